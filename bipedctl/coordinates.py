@@ -22,7 +22,7 @@ acceleration J̇ q̇. Projecting the floating-base equations M q̈ + n = τ give
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -48,9 +48,8 @@ _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _XZ = slice(0, 3, 2)  # x and z rows as a view (fancy indexing costs ~2 µs per call)
 
 
-@dataclass(frozen=True)
-class ReducedState:
-    """Everything the reduced model gives at one (θ, θ̇).
+class ReducedState(NamedTuple):
+    """Everything the reduced model gives at one (θ, θ̇) (a NamedTuple: built every sample).
 
     Attributes:
         D: Inertia matrix D(θ), 5×5 [kg·m²].
@@ -110,6 +109,8 @@ class StanceCoordinates:
         # single matrix products: θ = A_q q + c and q = q₀ + Φ_joints (θ − c).
         self._phi_joint_rows = np.zeros((self._model.nv, 5))
         self._phi_joint_rows[self._rot] = self._A_inv
+        self._minus_phi_joint_rows = -self._phi_joint_rows
+        self._q_at_zero_theta = self._q_base_at_origin - self._phi_joint_rows @ self._c
         self._A_q = np.zeros((5, self._model.nv))
         self._A_q[:, self._rot] = self._A
         self._selection = self._actuator_selection()
@@ -167,29 +168,28 @@ class StanceCoordinates:
         """
         theta, dtheta = self._check_state(theta, dtheta)
         model, data = self._model, self._data
+        stance, swing = self._stance_foot, self._swing_foot
         q = self._configuration(theta)
         # First pass (kinematics only) for the stance Jacobian, hence Φ and v = Φ θ̇.
-        jac_stance = pin.computeFrameJacobian(model, data, q, self._stance_foot, _LWA)[_XZ]
-        phi = self._phi(jac_stance)
-        v = phi @ dtheta
-        pin.computeAllTerms(model, data, q, v)  # M, nle, Jacobians, drift data.a at q̈ = 0
-        pin.updateFramePlacements(model, data)
+        phi = self._phi(pin.computeFrameJacobian(model, data, q, stance, _LWA)[_XZ])
+        pin.computeAllTerms(model, data, q, phi @ dtheta)  # M, nle, Jacobians, drift at q̈ = 0
         mass = data.M
-        drift_stance = pin.getFrameClassicalAcceleration(model, data, self._stance_foot, _LWA)
-        drift_swing = pin.getFrameClassicalAcceleration(model, data, self._swing_foot, _LWA)
-        # q̈₀ has base rows only: the stance foot's drift, cancelled.
-        base_drift = -drift_stance.linear[_XZ]
-        jac_swing = pin.getFrameJacobian(model, data, self._swing_foot, _LWA)[_XZ]
+        # Drifts J̇q̇ of both feet. q̈₀ has base rows only: minus the stance foot's drift
+        # (the base x, z columns of every foot Jacobian are the identity), so it adds
+        # −M[:, :2] a_stance to the bias and −a_stance to the swing foot's drift.
+        stance_drift = pin.getFrameClassicalAcceleration(model, data, stance, _LWA).linear[_XZ]
+        swing_drift = pin.getFrameClassicalAcceleration(model, data, swing, _LWA).linear[_XZ]
+        jac_swing = pin.getFrameJacobian(model, data, swing, _LWA)[_XZ]
         position = (
-            data.oMf[self._swing_foot].translation[_XZ]
-            - data.oMf[self._stance_foot].translation[_XZ]
+            pin.updateFramePlacement(model, data, swing).translation
+            - pin.updateFramePlacement(model, data, stance).translation
         )
         return ReducedState(
             D=phi.T @ mass @ phi,
-            h=phi.T @ (data.nle + mass[:, :2] @ base_drift),
-            swing_foot_position_m=position,
+            h=phi.T @ (data.nle - mass[:, :2] @ stance_drift),
+            swing_foot_position_m=position[_XZ],
             swing_foot_jacobian=jac_swing @ phi,
-            swing_foot_drift=drift_swing.linear[_XZ] + jac_swing[:, :2] @ base_drift,
+            swing_foot_drift=swing_drift - stance_drift,
             phi=phi,
         )
 
@@ -255,12 +255,12 @@ class StanceCoordinates:
 
     def _configuration(self, theta: np.ndarray) -> np.ndarray:
         """Configuration with the base at the origin (x = z = 0) and the joints of θ."""
-        return self._q_base_at_origin + self._phi_joint_rows @ (theta - self._c)
+        return self._phi_joint_rows @ theta + self._q_at_zero_theta
 
     def _phi(self, jac_stance_xz: np.ndarray) -> np.ndarray:
-        """Φ = ∂q/∂θ: joint rows A⁻¹, base rows cancel the stance-foot velocity."""
+        """Φ = ∂q/∂θ: joint rows A⁻¹, base rows −J_stance Φ (the stance foot stays put)."""
         phi = self._phi_joint_rows.copy()
-        phi[:2] = -jac_stance_xz @ phi
+        np.matmul(jac_stance_xz, self._minus_phi_joint_rows, out=phi[:2])
         return phi
 
     def _neutral_offsets(self) -> np.ndarray:

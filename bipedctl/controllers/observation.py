@@ -15,7 +15,6 @@ L₁ = Jᵀ(J D⁻¹ Jᵀ)⁻¹, L₂ = J D⁻¹, the closed-chain dynamics read
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import cached_property
 from typing import Literal
 
 import numpy as np
@@ -23,6 +22,7 @@ import numpy as np
 from bipedctl.coordinates import ReducedState, StanceCoordinates
 
 Phase = Literal["ssp", "dsp"]
+_IDENTITY_5 = np.eye(5)
 
 
 class NominalModel:
@@ -39,10 +39,16 @@ class NominalModel:
         self._coords = coords
         self._theta = theta
         self._dtheta = dtheta
+        # Evaluated on first use (a plain attribute: Python 3.11's cached_property
+        # takes a lock on every first read, a measurable cost once per sample).
+        self._reduced: ReducedState | None = None
+        self._closed: tuple[np.ndarray, np.ndarray] | None = None
 
-    @cached_property
+    @property
     def _state(self) -> ReducedState:
-        return self._coords.evaluate(self._theta, self._dtheta)
+        if self._reduced is None:
+            self._reduced = self._coords.evaluate(self._theta, self._dtheta)
+        return self._reduced
 
     @property
     def D(self) -> np.ndarray:
@@ -69,13 +75,16 @@ class NominalModel:
         """J̇ θ̇, 2 [m/s²]."""
         return self._state.swing_foot_drift
 
-    @cached_property
+    @property
     def _closed_chain(self) -> tuple[np.ndarray, np.ndarray]:
-        jac = self.swing_foot_jacobian
-        d_inv_jt = np.linalg.solve(self.D, jac.T)
-        l1 = jac.T @ np.linalg.inv(jac @ d_inv_jt)  # L₁ = Jᵀ (J D⁻¹ Jᵀ)⁻¹
-        projector = np.eye(5) - l1 @ d_inv_jt.T  # I − L₁ L₂ with L₂ = J D⁻¹
-        return projector, projector @ self.h + l1 @ self.swing_foot_drift
+        if self._closed is None:
+            state = self._state
+            jac = state.swing_foot_jacobian
+            d_inv_jt = np.linalg.solve(state.D, jac.T)
+            l1 = jac.T @ np.linalg.inv(jac @ d_inv_jt)  # L₁ = Jᵀ (J D⁻¹ Jᵀ)⁻¹
+            projector = _IDENTITY_5 - l1 @ d_inv_jt.T  # I − L₁ L₂ with L₂ = J D⁻¹
+            self._closed = projector, projector @ state.h + l1 @ state.swing_foot_drift
+        return self._closed
 
     @property
     def projector(self) -> np.ndarray:
@@ -116,12 +125,12 @@ class Observation:
     ddtheta_d: np.ndarray
     model: NominalModel
 
-    @cached_property
+    @property
     def error(self) -> np.ndarray:
         """Tracking error e = θ − θ_d [rad]."""
         return self.theta - self.theta_d
 
-    @cached_property
+    @property
     def error_rate(self) -> np.ndarray:
         """ė = θ̇ − θ̇_d [rad/s]."""
         return self.dtheta - self.dtheta_d
