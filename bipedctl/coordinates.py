@@ -18,6 +18,9 @@ q̈ = Φ θ̈ + q̈₀, where q̈₀ (base rows only) cancels the stance foot's 
 acceleration J̇ q̇. Projecting the floating-base equations M q̈ + n = τ gives
 
 .. math:: D = Φ^T M Φ, \qquad h = Φ^T (n + M q̈_0), \qquad T_θ = Φ^T τ .
+
+The per-sample paths use ``ndarray.dot``: on these 5×7 operands ``@`` costs 70 %
+more (its generalized-ufunc dispatch), and they run at every control sample.
 """
 
 from __future__ import annotations
@@ -118,13 +121,19 @@ class StanceCoordinates:
         self._actuation = self._A_inv.T @ self._selection[self._rot]
         self._ssp_columns = self._ssp_actuator_columns()
         self._stance_ankle = 4 if self.stance == "left" else 5
-        self._ssp_inverse = np.linalg.inv(self._actuation[:, self._ssp_columns])
+        # u = U Tθ in single support: the inverse over hips, knees and the stance ankle,
+        # with a zero row for the swing ankle.
+        self._ssp_torque_map = np.zeros((6, 5))
+        self._ssp_torque_map[self._ssp_columns] = np.linalg.inv(
+            self._actuation[:, self._ssp_columns]
+        )
+        self._ankle_actuated = robot.spec.ankle_actuated
 
     # -- state maps ---------------------------------------------------------------
 
     def from_generalized(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """θ, θ̇ of the generalized state (q, v): θ = A q_rot + c, θ̇ = A v_rot."""
-        return self._A_q @ q + self._c, self._A_q @ v
+        return self._A_q.dot(q) + self._c, self._A_q.dot(v)
 
     def to_generalized(
         self,
@@ -172,7 +181,7 @@ class StanceCoordinates:
         q = self._configuration(theta)
         # First pass (kinematics only) for the stance Jacobian, hence Φ and v = Φ θ̇.
         phi = self._phi(pin.computeFrameJacobian(model, data, q, stance, _LWA)[_XZ])
-        pin.computeAllTerms(model, data, q, phi @ dtheta)  # M, nle, Jacobians, drift at q̈ = 0
+        pin.computeAllTerms(model, data, q, phi.dot(dtheta))  # M, nle, Jacobians, drift at q̈ = 0
         mass = data.M
         # Drifts J̇q̇ of both feet. q̈₀ has base rows only: minus the stance foot's drift
         # (the base x, z columns of every foot Jacobian are the identity), so it adds
@@ -185,10 +194,10 @@ class StanceCoordinates:
             - pin.updateFramePlacement(model, data, stance).translation
         )
         return ReducedState(
-            D=phi.T @ mass @ phi,
-            h=phi.T @ (data.nle - mass[:, :2] @ stance_drift),
+            D=phi.T.dot(mass.dot(phi)),
+            h=phi.T.dot(data.nle - mass[:, :2].dot(stance_drift)),
             swing_foot_position_m=position[_XZ],
-            swing_foot_jacobian=jac_swing @ phi,
+            swing_foot_jacobian=jac_swing.dot(phi),
             swing_foot_drift=swing_drift - stance_drift,
             phi=phi,
         )
@@ -219,10 +228,11 @@ class StanceCoordinates:
         T_theta = np.asarray(T_theta, dtype=float)
         if T_theta.shape != (5,):
             raise ConfigurationError(f"Tθ has shape {T_theta.shape}, expected (5,)")
-        u = np.zeros(6)
-        u[self._ssp_columns] = self._ssp_inverse @ T_theta
+        u = self._ssp_torque_map.dot(T_theta)
+        if self._ankle_actuated:
+            return u
         ankle = u[self._stance_ankle]
-        if not self.robot.spec.ankle_actuated and abs(ankle) > 1e-9 * max(1.0, abs(T_theta).max()):
+        if abs(ankle) > 1e-9 * max(1.0, abs(T_theta).max()):
             raise ActuationError(
                 f"robot '{self.robot.name}' has no ankle motor (spec ankle_actuated = false) but"
                 f" this Tθ needs {ankle:.4g} N·m at the {self.stance} ankle in single support",
@@ -255,7 +265,7 @@ class StanceCoordinates:
 
     def _configuration(self, theta: np.ndarray) -> np.ndarray:
         """Configuration with the base at the origin (x = z = 0) and the joints of θ."""
-        return self._phi_joint_rows @ theta + self._q_at_zero_theta
+        return self._phi_joint_rows.dot(theta) + self._q_at_zero_theta
 
     def _phi(self, jac_stance_xz: np.ndarray) -> np.ndarray:
         """Φ = ∂q/∂θ: joint rows A⁻¹, base rows −J_stance Φ (the stance foot stays put)."""

@@ -94,7 +94,9 @@ class PlantDynamics:
         self._models = pin.StdVec_RigidConstraintModel()
         self._datas = pin.StdVec_RigidConstraintData()
         self._forces = np.zeros((2, 2))
-        self._contact_rows: list[int] = []
+        #: Scatter of data.lambda_c (x, y, z per contact, in the contacts' order) into
+        #: the (left x, left z, right x, right z) forces: one product per forward().
+        self._force_map = np.zeros((4, 0))
 
     # -- contact sets ------------------------------------------------------------
 
@@ -130,7 +132,10 @@ class PlantDynamics:
             models.append(constraint)
             datas.append(constraint.createData())
         self._models, self._datas, self._contacts = models, datas, contacts
-        self._contact_rows = [_SIDE_INDEX[contact.side] for contact in contacts]
+        self._force_map = np.zeros((4, 3 * len(contacts)))
+        for k, contact in enumerate(contacts):
+            row = 2 * _SIDE_INDEX[contact.side]
+            self._force_map[row, 3 * k] = self._force_map[row + 1, 3 * k + 2] = 1.0
         if contacts:
             pin.initConstraintDynamics(self.model, self._data, models, datas)
 
@@ -151,11 +156,10 @@ class PlantDynamics:
             q̈ [m/s², rad/s²].
         """
         ddq = self._acceleration(q, v, tau, contacts)
-        self._forces[:] = 0.0
         if contacts:
-            # data.lambda_c stacks (x, y, z) per contact in the contacts' order.
-            stacked = self._data.lambda_c.reshape(-1, 3)[:, _XZ]
-            self._forces[self._contact_rows] = stacked
+            self._forces = self._force_map.dot(self._data.lambda_c).reshape(2, 2)
+        else:
+            self._forces = np.zeros((2, 2))
         return ddq
 
     def _acceleration(

@@ -81,9 +81,9 @@ class NominalModel:
             state = self._state
             jac = state.swing_foot_jacobian
             d_inv_jt = np.linalg.solve(state.D, jac.T)
-            l1 = jac.T @ np.linalg.inv(jac @ d_inv_jt)  # L₁ = Jᵀ (J D⁻¹ Jᵀ)⁻¹
-            projector = _IDENTITY_5 - l1 @ d_inv_jt.T  # I − L₁ L₂ with L₂ = J D⁻¹
-            self._closed = projector, projector @ state.h + l1 @ state.swing_foot_drift
+            l1 = jac.T.dot(np.linalg.inv(jac.dot(d_inv_jt)))  # L₁ = Jᵀ (J D⁻¹ Jᵀ)⁻¹
+            projector = _IDENTITY_5 - l1.dot(d_inv_jt.T)  # I − L₁ L₂ with L₂ = J D⁻¹
+            self._closed = projector, projector.dot(state.h) + l1.dot(state.swing_foot_drift)
         return self._closed
 
     @property

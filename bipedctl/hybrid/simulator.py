@@ -278,7 +278,7 @@ class _Run:
             )
             T_theta = np.asarray(sim.controller.compute(observation), dtype=float)
             u = self._joint_torques(observation, T_theta)
-            tau = self.selection @ u + self.external_torque
+            tau = self.selection.dot(u) + self.external_torque
             q, v = self._integrate(n, t, q, v, tau, theta, dtheta, T_theta, u)
             n += 1
             if sim.progress is not None and t >= next_progress:
@@ -643,7 +643,7 @@ class _Log:
 
     def record(self, n: int, values: list[np.ndarray], internals: dict[str, np.ndarray]) -> None:
         """Write sample n: ``values`` in :attr:`fields` order, then the controller internals."""
-        parts = values + [np.ravel(value) for value in internals.values()]
+        parts = values + [value.ravel() for value in internals.values()]
         if self.rows is None:  # the internals' keys and shapes are fixed from the first sample
             self.internal_fields = [(name, np.shape(value)) for name, value in internals.items()]
             width = sum(int(np.prod(shape)) for _, shape in self.fields + self.internal_fields)
