@@ -253,27 +253,28 @@ class PlantDynamics:
         frame = self._foot_ids[side]
         return float(pin.updateFramePlacement(self.model, self._kin_data, frame).translation[2])
 
-    def feet_positions_m(self, q: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-        """World (x, z) of both feet, rows (left, right) [m] (written into ``out`` if given).
+    def landmarks_m(self, q: np.ndarray) -> np.ndarray:
+        """World (x, z) of the left foot, the right foot and the hip point, rows in that order [m].
 
-        Also leaves the joint placements of q in the kinematics workspace for
-        :meth:`hip_position_m`.
-        """
-        pin.forwardKinematics(self.model, self._kin_data, q)
-        out = np.empty((2, 2)) if out is None else out
-        for row, frame in enumerate(self._foot_frames):
-            out[row] = pin.updateFramePlacement(self.model, self._kin_data, frame).translation[_XZ]
-        return out
-
-    def hip_position_m(self, q: np.ndarray | None = None) -> np.ndarray:
-        """World (x, z) of the hip point [m] (of the last :meth:`feet_positions_m` if q is None).
-
+        One kinematics pass: the simulator's touchdown guard and its log share it.
         The hip point is shared by both hip joints in the sagittal plane; it is the
         torso origin only for URDFs drawn that way (the seed robot, not Bolt).
         """
-        if q is not None:
-            pin.forwardKinematics(self.model, self._kin_data, q)
-        return self._kin_data.oMi[self._hip_joint].translation[_XZ].copy()
+        model, data = self.model, self._kin_data
+        pin.forwardKinematics(model, data, q)
+        out = np.empty((3, 2))
+        out[0] = pin.updateFramePlacement(model, data, self._foot_frames[0]).translation[_XZ]
+        out[1] = pin.updateFramePlacement(model, data, self._foot_frames[1]).translation[_XZ]
+        out[2] = data.oMi[self._hip_joint].translation[_XZ]
+        return out
+
+    def feet_positions_m(self, q: np.ndarray) -> np.ndarray:
+        """World (x, z) of both feet, rows (left, right) [m]."""
+        return self.landmarks_m(q)[:2]
+
+    def hip_position_m(self, q: np.ndarray) -> np.ndarray:
+        """World (x, z) of the hip point [m] (see :meth:`landmarks_m`)."""
+        return self.landmarks_m(q)[2]
 
     def energy(self, q: np.ndarray, v: np.ndarray) -> tuple[float, float]:
         """Kinetic and potential energy [J] (potential zero at z = 0)."""

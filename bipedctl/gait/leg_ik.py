@@ -158,7 +158,6 @@ def _chain_rates(
     length = np.asarray(lengths)
     sin, cos = np.sin(angles), np.cos(angles)
     jacobian = np.stack([length * cos, -sigma * length * sin], axis=-2)  # (..., 2 rows, 2 cols)
-    inverse = np.linalg.pinv(jacobian, rcond=1e-9)
     det = jacobian[..., 0, 0] * jacobian[..., 1, 1] - jacobian[..., 0, 1] * jacobian[..., 1, 0]
     safe = np.where(regular, det, 1.0)[..., None, None]
     adjugate = np.stack(
@@ -168,7 +167,10 @@ def _chain_rates(
         ],
         axis=-2,
     )
-    inverse = np.where(regular[..., None, None], adjugate / safe, inverse)
+    inverse = adjugate / safe
+    if not np.all(regular):  # the pseudo-inverse (an SVD per sample) only where it is needed
+        irregular = ~np.broadcast_to(regular, det.shape)
+        inverse[irregular] = np.linalg.pinv(jacobian[irregular], rcond=1e-9)
     rates = np.einsum("...ij,...j->...i", inverse, velocity)
     e = np.stack([sin, sigma * cos], axis=-1)  # (..., link, xz)
     drift = -np.einsum("i,...i,...ik->...k", length, rates**2, e)

@@ -22,7 +22,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import asdict
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -41,6 +41,7 @@ from bipedctl.scenario import Scenario
 #: A function of (q, v) whose downward zero crossing is the event.
 Guard = Callable[[np.ndarray, np.ndarray], float]
 ProgressCallback = Callable[[float, float], None]
+_SIDE_ROW = {side: row for row, side in enumerate(SIDES)}  # rows of PlantDynamics.landmarks_m
 
 
 def locate_crossing(
@@ -88,19 +89,25 @@ class _PhaseReference:
         self._last = len(self.theta) - 1
         self._zero = np.zeros(5)
 
-    def row(self, sample: int) -> tuple[int, bool]:
-        """Row of ``sample`` and whether the reference is held (past its end)."""
+    def at(self, sample: int) -> _ReferenceSample:
+        """The reference at ``sample``; past the end: the last θ_d and targets, at rest."""
         index = sample - self.first_sample
         if index < 0:
             raise RuntimeError(f"sample {sample} precedes its phase's first sample")  # a bug
-        return (index, False) if index <= self._last else (self._last, True)
+        if index > self._last:
+            index = self._last
+            rates = self._zero, self._zero
+        else:
+            rates = self.dtheta[index], self.ddtheta[index]
+        return _ReferenceSample(self.theta[index], *rates, self.hip_m[index], self.foot_m[index])
 
-    def at(self, sample: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """θ_d, θ̇_d, θ̈_d at ``sample``; past the end: the last θ_d, at rest."""
-        index, held = self.row(sample)
-        if held:
-            return self.theta[index], self._zero, self._zero
-        return self.theta[index], self.dtheta[index], self.ddtheta[index]
+
+class _ReferenceSample(NamedTuple):
+    theta: np.ndarray
+    dtheta: np.ndarray
+    ddtheta: np.ndarray
+    hip_m: np.ndarray
+    foot_m: np.ndarray
 
 
 class Simulator:
@@ -251,6 +258,7 @@ class _Run:
         self.stance_anchor = np.array(self.contacts[0].anchor_m)[[0, 2]]
         self.stance_anchor_z = float(self.stance_anchor[1])
         self.armed = False
+        self.landmarks = self.plant.landmarks_m(q)  # feet and hip of q, for the guard and log
         self._start_ssp(0.0, 0)
         n = 0
         next_progress = 0.1
@@ -262,24 +270,32 @@ class _Run:
             q, v = self._sample_events(n, t, q, v)
             if self.done:
                 break
-            theta, dtheta = sim.coords[self.stance].from_generalized(q, v)
+            coords = sim.coords[self.stance]
+            theta, dtheta = coords.from_generalized(q, v)
             measured = self._measure(theta, dtheta)
-            theta_d, dtheta_d, ddtheta_d = self.reference.at(n)
+            reference = self.reference.at(n)
             observation = Observation(
                 t_s=t,
                 phase=self.phase.value,  # type: ignore[arg-type]
                 stance=self.stance,
                 theta=measured[0],
                 dtheta=measured[1],
-                theta_d=theta_d,
-                dtheta_d=dtheta_d,
-                ddtheta_d=ddtheta_d,
-                model=NominalModel(sim.coords[self.stance], measured[0], measured[1]),
+                theta_d=reference.theta,
+                dtheta_d=reference.dtheta,
+                ddtheta_d=reference.ddtheta,
+                model=NominalModel(coords, measured[0], measured[1]),
             )
             T_theta = np.asarray(sim.controller.compute(observation), dtype=float)
             u = self._joint_torques(observation, T_theta)
             tau = self.selection.dot(u) + self.external_torque
-            q, v = self._integrate(n, t, q, v, tau, theta, dtheta, T_theta, u)
+            header = [t, PHASE_CODES[self.phase.value], SIDE_CODES[self.stance], self.step_index]
+            row = [
+                np.array(header), q, v, theta, dtheta,
+                reference.theta, reference.dtheta, reference.ddtheta, T_theta, u,
+                self.contact_mask, self.landmarks.ravel(),  # feet, then hip
+                reference.hip_m, reference.foot_m,
+            ]  # fmt: skip
+            q, v = self._integrate(n, q, v, tau, row)
             n += 1
             if sim.progress is not None and t >= next_progress:
                 sim.progress(t, sim.t_end_s)
@@ -356,32 +372,26 @@ class _Run:
     # -- integration with guards ---------------------------------------------------
 
     def _integrate(
-        self,
-        n: int,
-        t: float,
-        q: np.ndarray,
-        v: np.ndarray,
-        tau: np.ndarray,
-        theta: np.ndarray,
-        dtheta: np.ndarray,
-        T_theta: np.ndarray,
-        u: np.ndarray,
+        self, n: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray, row: list[np.ndarray]
     ) -> tuple[np.ndarray, np.ndarray]:
+        """Integrate sample n's control period; ``row`` is its log row without the forces."""
         sim, plant = self.sim, self.plant
         dt = sim.dt_plant_s
-        t_sub = t
+        t_sub = n * sim.dt_control_s
         logged = False
         for _ in range(sim.substeps):
             q_next, v_next = plant.step(q, v, tau, dt, self.contacts)
-            if not logged:
-                self._log_sample(n, t, q, v, theta, dtheta, T_theta, u, plant.contact_forces_N)
+            if not logged:  # the forces at the sample are those of the step's first stage
+                self._log_sample(n, row, plant.contact_forces_N)
                 logged = True
+            self.landmarks = plant.landmarks_m(q_next)
             if self.phase is Phase.SSP:
-                height = self._swing_height(q_next, v_next)
+                height = self.landmarks[_SIDE_ROW[self.swing], 1] - self.stance_anchor_z
                 if self.armed and height <= 0.0:
                     h, q_hit, v_hit = self._localise(q, v, tau, dt)
                     q, v = self._touchdown(t_sub + h, q_hit, v_hit, None)
                     q_next, v_next = self._advance(q, v, tau, dt - h)
+                    self.landmarks = plant.landmarks_m(q_next)
                 elif not self.armed and height >= self.cfg.touchdown_arm_height_m:
                     self.armed = True
             elif self.phase is Phase.DSP:
@@ -393,6 +403,7 @@ class _Run:
                     if self.done:
                         return q, v
                     q_next, v_next = self._advance(q, v, tau, dt - h)
+                    self.landmarks = plant.landmarks_m(q_next)
             q, v = q_next, v_next
             t_sub += dt
             reason = self._fall_check(q, v)
@@ -533,32 +544,10 @@ class _Run:
 
     # -- logging -------------------------------------------------------------------
 
-    def _log_sample(
-        self,
-        n: int,
-        t: float,
-        q: np.ndarray,
-        v: np.ndarray,
-        theta: np.ndarray,
-        dtheta: np.ndarray,
-        T_theta: np.ndarray,
-        u: np.ndarray,
-        forces: np.ndarray,
-    ) -> None:
-        row, _ = self.reference.row(n)
-        theta_d, dtheta_d, ddtheta_d = self.reference.at(n)  # as given to the controller
-        header = np.array(
-            [t, PHASE_CODES[self.phase.value], SIDE_CODES[self.stance], self.step_index]
-        )
-        self.log.record(
-            n,
-            [
-                header, q, v, theta, dtheta, theta_d, dtheta_d, ddtheta_d, T_theta, u,
-                forces.ravel(), self.contact_mask, self.plant.feet_positions_m(q).ravel(),
-                self.plant.hip_position_m(), self.reference.hip_m[row], self.reference.foot_m[row],
-            ],
-            self.sim.controller.internals(),
-        )  # fmt: skip
+    def _log_sample(self, n: int, row: list[np.ndarray], forces: np.ndarray) -> None:
+        """Write sample n: ``row`` holds the :class:`_Log` fields up to the forces."""
+        row.append(forces.ravel())
+        self.log.record(n, row, self.sim.controller.internals())
 
     def _trajectory(self, wall_time_s: float) -> Trajectory:
         sim = self.sim
@@ -635,8 +624,8 @@ class _Log:
         self.fields: list[tuple[str, tuple[int, ...]]] = [
             ("header", (4,)), ("q", (nq,)), ("v", (nv,)), ("theta", (5,)), ("dtheta", (5,)),
             ("theta_d", (5,)), ("dtheta_d", (5,)), ("ddtheta_d", (5,)), ("T_theta", (5,)),
-            ("u", (6,)), ("forces", (2, 2)), ("in_contact", (2,)), ("feet", (2, 2)),
-            ("hip", (2,)), ("hip_ref", (2,)), ("foot_ref", (2,)),
+            ("u", (6,)), ("in_contact", (2,)), ("feet", (2, 2)), ("hip", (2,)),
+            ("hip_ref", (2,)), ("foot_ref", (2,)), ("forces", (2, 2)),
         ]  # fmt: skip
         self.internal_fields: list[tuple[str, tuple[int, ...]]] = []
         self.rows: np.ndarray | None = None
