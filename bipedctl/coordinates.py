@@ -19,6 +19,19 @@ acceleration J̇ q̇. Projecting the floating-base equations M q̈ + n = τ give
 
 .. math:: D = Φ^T M Φ, \qquad h = Φ^T (n + M q̈_0), \qquad T_θ = Φ^T τ .
 
+D and h are evaluated on an equivalent model instead (same numbers, to ~1e-14 in
+the tests, with a third of the work per sample): the **stance-rooted** model, a
+fixed-base Pinocchio model of the same five bodies whose root is a hinge at the
+stance foot, then hinges at the stance knee, the hip, the swing hip and the swing
+knee, with frames aligned with the world at the neutral configuration. Its joint
+angles are the differences of successive absolute pitches ψ_i = σ_i (θ_i − c_i),
+so q_r = L (θ − c) with a constant L, and
+
+.. math:: D = L^T M_r L, \qquad h = L^T n_r, \qquad J_θ = J_r L,
+
+with no drift term (L is constant). Every body of the URDF is lumped, at the
+neutral configuration, into the link whose hinge moves it.
+
 The per-sample paths use ``ndarray.dot``: on these 5×7 operands ``@`` costs 70 %
 more (its generalized-ufunc dispatch), and they run at every control sample.
 """
@@ -60,7 +73,6 @@ class ReducedState(NamedTuple):
         swing_foot_position_m: Swing foot minus stance foot, world (x, z) [m].
         swing_foot_jacobian: ∂(swing foot position)/∂θ, 2×5 [m/rad].
         swing_foot_drift: J̇ θ̇, the swing-foot acceleration at θ̈ = 0, 2 [m/s²].
-        phi: Φ(θ) with q̇ = Φ θ̇, nv×5.
     """
 
     D: np.ndarray
@@ -68,7 +80,6 @@ class ReducedState(NamedTuple):
     swing_foot_position_m: np.ndarray
     swing_foot_jacobian: np.ndarray
     swing_foot_drift: np.ndarray
-    phi: np.ndarray
 
 
 class StanceCoordinates:
@@ -128,6 +139,12 @@ class StanceCoordinates:
             self._actuation[:, self._ssp_columns]
         )
         self._ankle_actuated = robot.spec.ankle_actuated
+        self._rooted, self._rooted_swing_foot = _stance_rooted_model(robot, stance)
+        self._rooted_data = self._rooted.createData()
+        # q_r = L (θ − c): differences of successive absolute pitches ψ = σ (θ − c).
+        self._to_rooted = (np.eye(5) - np.eye(5, k=-1)) @ np.diag(SIGMA)
+        self._to_rooted_T = self._to_rooted.T.copy()
+        self._rooted_offset = self._to_rooted @ self._c
 
     # -- state maps ---------------------------------------------------------------
 
@@ -170,37 +187,32 @@ class StanceCoordinates:
         return state.swing_foot_position_m, state.swing_foot_jacobian, state.swing_foot_drift
 
     def evaluate(self, theta: np.ndarray, dtheta: np.ndarray) -> ReducedState:
-        """D, h, Φ and the swing-foot kinematics at (θ, θ̇), from one Pinocchio pass.
+        """D, h and the swing-foot kinematics at (θ, θ̇), from one pass of the stance-rooted model.
 
-        The base is placed at the origin: M, n and the Jacobians do not depend on
-        the base translation, and foot positions are returned relative.
+        D = Lᵀ M_r L and h = Lᵀ n_r at q_r = L (θ − c), v_r = L θ̇ (module docstring);
+        the swing foot's position is relative to the stance foot (the rooted model's
+        origin).
         """
         theta, dtheta = self._check_state(theta, dtheta)
-        model, data = self._model, self._data
-        stance, swing = self._stance_foot, self._swing_foot
-        q = self._configuration(theta)
-        # First pass (kinematics only) for the stance Jacobian, hence Φ and v = Φ θ̇.
-        phi = self._phi(pin.computeFrameJacobian(model, data, q, stance, _LWA)[_XZ])
-        pin.computeAllTerms(model, data, q, phi.dot(dtheta))  # M, nle, Jacobians, drift at q̈ = 0
-        mass = data.M
-        # Drifts J̇q̇ of both feet. q̈₀ has base rows only: minus the stance foot's drift
-        # (the base x, z columns of every foot Jacobian are the identity), so it adds
-        # −M[:, :2] a_stance to the bias and −a_stance to the swing foot's drift.
-        stance_drift = pin.getFrameClassicalAcceleration(model, data, stance, _LWA).linear[_XZ]
-        swing_drift = pin.getFrameClassicalAcceleration(model, data, swing, _LWA).linear[_XZ]
-        jac_swing = pin.getFrameJacobian(model, data, swing, _LWA)[_XZ]
-        position = (
-            pin.updateFramePlacement(model, data, swing).translation
-            - pin.updateFramePlacement(model, data, stance).translation
-        )
+        model, data, foot = self._rooted, self._rooted_data, self._rooted_swing_foot
+        to_rooted = self._to_rooted
+        q = to_rooted.dot(theta) - self._rooted_offset
+        pin.computeAllTerms(model, data, q, to_rooted.dot(dtheta))  # M, nle, J, drift at q̈ = 0
+        jac = pin.getFrameJacobian(model, data, foot, _LWA)[_XZ]
         return ReducedState(
-            D=phi.T.dot(mass.dot(phi)),
-            h=phi.T.dot(data.nle - mass[:, :2].dot(stance_drift)),
-            swing_foot_position_m=position[_XZ],
-            swing_foot_jacobian=jac_swing.dot(phi),
-            swing_foot_drift=swing_drift - stance_drift,
-            phi=phi,
+            D=self._to_rooted_T.dot(data.M.dot(to_rooted)),
+            h=self._to_rooted_T.dot(data.nle),
+            swing_foot_position_m=pin.updateFramePlacement(model, data, foot).translation[_XZ],
+            swing_foot_jacobian=jac.dot(to_rooted),
+            swing_foot_drift=pin.getFrameClassicalAcceleration(model, data, foot, _LWA).linear[_XZ],
         )
+
+    def phi(self, theta: np.ndarray) -> np.ndarray:
+        """Φ(θ) = ∂q/∂θ of the generalized configuration with the stance foot fixed, nv×5."""
+        theta, _ = self._check_state(theta, np.zeros(5))
+        q = self._configuration(theta)
+        return self._phi(pin.computeFrameJacobian(self._model, self._data, q, self._stance_foot,
+                                                  _LWA)[_XZ])  # fmt: skip
 
     # -- torques ------------------------------------------------------------------
 
@@ -316,3 +328,49 @@ class StanceCoordinates:
     def _ssp_actuator_columns(self) -> np.ndarray:
         swing_ankle = 4 if self.swing == "left" else 5
         return np.array([i for i in range(6) if i != swing_ankle])
+
+
+def _stance_rooted_model(robot: Robot, stance: str) -> tuple[pin.Model, int]:
+    """The fixed-base model of ``robot`` rooted at the ``stance`` foot, and its swing-foot frame.
+
+    Five RY hinges in chain order (stance foot, stance knee, hip, swing hip, swing
+    knee), their frames aligned with the world at the neutral configuration and the
+    stance foot at the origin. Each link's inertia is the sum, at the neutral
+    configuration, of the bodies its hinge moves: the stance knee's subtree (shank),
+    the stance hip's subtree without it (thigh), the swing leg likewise, and every
+    other body (the torso, the root's body and anything rigidly on it).
+    """
+    model = robot.model
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, robot.neutral_configuration())
+    st, sw = robot.leg(stance), robot.leg(other_side(stance))
+    origin = np.array(data.oMf[st.foot_frame_id].translation)
+    joints = (st.knee_joint_id, st.hip_joint_id, sw.hip_joint_id, sw.knee_joint_id)
+    hinges = [np.zeros(3)] + [np.array(data.oMi[j].translation) - origin for j in joints]
+
+    def subtree(joint: int) -> set[int]:
+        return set(model.subtrees[joint])
+
+    stance_shank, swing_shank = subtree(st.knee_joint_id), subtree(sw.knee_joint_id)
+    stance_thigh = subtree(st.hip_joint_id) - stance_shank
+    swing_thigh = subtree(sw.hip_joint_id) - swing_shank
+    torso = set(range(1, model.njoints)) - stance_shank - stance_thigh - swing_thigh - swing_shank
+    rooted = pin.Model()
+    rooted.name = f"{model.name}_rooted_at_{stance}_foot"
+    rooted.gravity = model.gravity
+    parent, previous = 0, np.zeros(3)
+    links = (stance_shank, stance_thigh, torso, swing_thigh, swing_shank)
+    for number, (bodies, hinge) in enumerate(zip(links, hinges, strict=True), start=1):
+        placement = pin.SE3(np.eye(3), hinge - previous)
+        joint = rooted.addJoint(parent, pin.JointModelRY(), placement, f"link_{number}")
+        inertia = pin.Inertia.Zero()
+        for body in sorted(bodies):
+            body_in_hinge = pin.SE3(
+                data.oMi[body].rotation, data.oMi[body].translation - origin - hinge
+            )
+            inertia = inertia + body_in_hinge.act(model.inertias[body])
+        rooted.appendBodyToJoint(joint, inertia, pin.SE3.Identity())
+        parent, previous = joint, hinge
+    foot = np.array(data.oMf[sw.foot_frame_id].translation) - origin - hinges[-1]
+    frame = pin.Frame("swing_foot", parent, pin.SE3(np.eye(3), foot), pin.FrameType.OP_FRAME)
+    return rooted, rooted.addFrame(frame)

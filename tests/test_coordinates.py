@@ -79,11 +79,47 @@ def test_swing_foot_position_and_jacobian_match_closed_form_and_finite_differenc
         np.testing.assert_allclose(drift, (jac_plus - jac_minus) @ dtheta / (2 * eps), atol=1e-7)
 
 
+def _floating_base_projection(coords, theta, dtheta):
+    """D = Φᵀ M Φ and h = Φᵀ (n + M q̈₀) on the robot's own floating-base model."""
+    import pinocchio as pin
+
+    model, data = coords.robot.model, coords.robot.model.createData()
+    q, v = coords.to_generalized(theta, dtheta)
+    phi = coords.phi(theta)
+    mass = pin.crba(model, data, q)
+    bias = pin.nonLinearEffects(model, data, q, v)
+    pin.forwardKinematics(model, data, q, v, np.zeros(model.nv))
+    frame = coords.robot.leg(coords.stance).foot_frame_id
+    drift = pin.getFrameClassicalAcceleration(model, data, frame, pin.LOCAL_WORLD_ALIGNED).linear
+    base_acceleration = np.zeros(model.nv)
+    base_acceleration[[0, 1]] = -drift[[0, 2]]  # the base x, z columns of J_foot are I
+    return phi.T @ mass @ phi, phi.T @ (bias + mass @ base_acceleration)
+
+
+@pytest.mark.parametrize("name", ["five_link", "rabbit", "bolt"])
+@pytest.mark.parametrize("stance", ["left", "right"])
+def test_stance_rooted_dynamics_equal_the_floating_base_projection(name, stance, rng):
+    robot = bc.load_robot(name).perturbed(mass_scale=1.3, inertia_scale=0.8)
+    robot = robot.with_payload(link="torso", mass=2.0, offset=(0.03, 0.0, 0.05))
+    coords = bc.StanceCoordinates(robot, stance=stance)
+    for _ in range(10):
+        theta = coords.from_generalized(robot.neutral_configuration(), np.zeros(robot.model.nv))[0]
+        theta = theta + rng.uniform(-0.4, 0.4, 5)
+        dtheta = rng.uniform(-2.0, 2.0, 5)
+        D_ref, h_ref = _floating_base_projection(coords, theta, dtheta)
+        D, h = coords.dynamics(theta, dtheta)
+        scale = max(1.0, float(np.abs(D_ref).max()))
+        np.testing.assert_allclose(D, D_ref, rtol=0, atol=1e-12 * scale)
+        np.testing.assert_allclose(
+            h, h_ref, rtol=0, atol=1e-11 * max(1.0, float(np.abs(h_ref).max()))
+        )
+
+
 def test_phi_is_the_derivative_of_the_generalized_configuration(robot, rng):
     coords = bc.StanceCoordinates(robot, stance="right")
     eps = 1e-6
     theta, dtheta = random_state(rng)
-    phi = coords.evaluate(theta, dtheta).phi
+    phi = coords.phi(theta)
     fd = np.column_stack(
         [
             (coords.to_generalized(theta + eps * e, dtheta)[0]
