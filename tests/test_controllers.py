@@ -537,6 +537,13 @@ def test_dsp_allocation_leaves_the_plant_motion_unchanged(robot, rng):
     assert np.abs(forces_allocated - plant.contact_forces_N).max() > 1.0
 
 
+def test_dsp_allocation_refuses_a_singular_closed_chain(robot):
+    """A front-foot Jacobian of rank < 2 (a degenerate chain) has no allocation: say so."""
+    coords = bc.StanceCoordinates(robot, "left")
+    with pytest.raises(bc.ControllerError, match="cannot be realized"):
+        allocate_double_support(coords, THETA_DSP, np.ones(5), jacobian=np.zeros((2, 5)))
+
+
 def test_dsp_allocation_without_ankle_motors_uses_hips_and_knees_only(robot, rng):
     no_ankles = bc.Robot(robot.model, dataclasses.replace(robot.spec, ankle_actuated=False))
     coords = bc.StanceCoordinates(no_ankles, "left")

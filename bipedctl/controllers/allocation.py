@@ -14,22 +14,31 @@ errata §4):
     u^\star = \arg\min_u \|u\| \quad \text{s.t.} \quad
     B u = T_θ + J^T ν \ \text{for some } ν, \quad u_{\text{rear ankle}} = 0 .
 
-With Z (5×3) an orthonormal basis of ker J, the constraint is Zᵀ(B u − Tθ) = 0
-(Bu − Tθ ∈ range Jᵀ = (ker J)^⊥), so over the free actuators F
+Over the free actuators F (|F| = 5, or 4 if the robot's ankles are not actuated,
+``spec.ankle_actuated``) this is min ½‖u_F‖² subject to B_F u_F + Jᵀν = Tθ with ν
+free. Its optimality conditions give u_F = B_Fᵀ λ and one 7×7 linear system,
 
-.. math:: u_F^\star = (Z^T B_F)^+ Z^T T_θ ,
+.. math::
 
-the minimum-norm solution of 3 equations in |F| unknowns (|F| = 5, or 4 if the
-robot's ankles are not actuated, ``spec.ankle_actuated``). The allocation is a
+    \begin{bmatrix} B_F B_F^T & J^T \\ J & 0 \end{bmatrix}
+    \begin{bmatrix} λ \\ ν \end{bmatrix} =
+    \begin{bmatrix} T_θ \\ 0 \end{bmatrix},
+
+which is regular exactly when the free actuators and the front-foot force span the
+five generalized directions (B_F B_Fᵀ is constant per stance). The allocation is a
 simulator step shared by every controller; controllers only command Tθ.
 """
 
 from __future__ import annotations
 
+import weakref
+from typing import NamedTuple
+
 import numpy as np
 
 from bipedctl.coordinates import StanceCoordinates
 from bipedctl.errors import ControllerError
+from bipedctl.linalg import solve
 
 #: Relative residual above which Tθ is declared not realizable by the actuators.
 _RESIDUAL_TOLERANCE = 1e-9
@@ -64,24 +73,46 @@ def allocate_double_support(
         raise ControllerError(f"Tθ has shape {T_theta.shape}, expected (5,)")
     if jacobian is None:
         jacobian = coords.swing_foot(theta, np.zeros(5))[1]
-    free = free_actuators(coords)
-    _, _, vt = np.linalg.svd(jacobian)
-    null_basis = vt[jacobian.shape[0] :].T  # Z: ker J, orthonormal
-    reduced = null_basis.T @ coords.actuation_matrix[:, free]
-    target = null_basis.T @ T_theta
-    u = np.zeros(len(coords.robot.actuator_names))
-    # Minimum-norm solution of the 3 × |F| system: u_F = Rᵀ (R Rᵀ)⁻¹ Zᵀ Tθ.
+    plan = _plan(coords)
+    kkt = plan.kkt.copy()
+    kkt[:5, 5:] = jacobian.T
+    kkt[5:, :5] = jacobian
     try:
-        u[free] = reduced.T @ np.linalg.solve(reduced @ reduced.T, target)
+        solution = solve(kkt, np.concatenate((T_theta, _ZERO_2)))
     except np.linalg.LinAlgError:
-        u[free] = np.nan
-    residual = np.linalg.norm(reduced @ u[free] - target)
-    if not residual <= _RESIDUAL_TOLERANCE * max(1.0, float(np.linalg.norm(T_theta))):
+        solution = np.full(7, np.nan)
+    # The first block row is B_F u_F + Jᵀν = Tθ: what the allocation must realize.
+    residual = float(np.abs(kkt[:5].dot(solution) - T_theta).max())
+    if not residual <= _RESIDUAL_TOLERANCE * max(1.0, float(np.abs(T_theta).max())):
         raise ControllerError(
             f"double-support torque cannot be realized (residual {residual:.3g} N·m)",
             "the free actuators must span the closed chain's three degrees of freedom",
         )
-    return u
+    return plan.torque_map.dot(solution[:5])
+
+
+class _Plan(NamedTuple):
+    """What the allocation needs of one StanceCoordinates, fixed per stance."""
+
+    kkt: np.ndarray  # 7×7 with B_F B_Fᵀ in the top-left block, zeros elsewhere
+    torque_map: np.ndarray  # 6×5: u = (B_Fᵀ on the free rows, zero rows elsewhere) λ
+
+
+_PLANS: weakref.WeakKeyDictionary[StanceCoordinates, _Plan] = weakref.WeakKeyDictionary()
+_ZERO_2 = np.zeros(2)
+
+
+def _plan(coords: StanceCoordinates) -> _Plan:
+    plan = _PLANS.get(coords)
+    if plan is None:
+        free = free_actuators(coords)
+        actuation = coords.actuation_matrix[:, free]
+        kkt = np.zeros((7, 7))
+        kkt[:5, :5] = actuation @ actuation.T
+        torque_map = np.zeros((len(coords.robot.actuator_names), 5))
+        torque_map[free] = actuation.T
+        plan = _PLANS[coords] = _Plan(kkt, torque_map)
+    return plan
 
 
 def free_actuators(coords: StanceCoordinates) -> np.ndarray:

@@ -20,6 +20,7 @@ from typing import Literal
 import numpy as np
 
 from bipedctl.coordinates import ReducedState, StanceCoordinates
+from bipedctl.linalg import solve
 
 Phase = Literal["ssp", "dsp"]
 _IDENTITY_5 = np.eye(5)
@@ -80,8 +81,8 @@ class NominalModel:
         if self._closed is None:
             state = self._state
             jac = state.swing_foot_jacobian
-            d_inv_jt = np.linalg.solve(state.D, jac.T)
-            l1 = jac.T.dot(np.linalg.inv(jac.dot(d_inv_jt)))  # L₁ = Jᵀ (J D⁻¹ Jᵀ)⁻¹
+            d_inv_jt = solve(state.D, jac.T)
+            l1 = solve(jac.dot(d_inv_jt), jac).T  # L₁ = Jᵀ (J D⁻¹ Jᵀ)⁻¹ (the 2×2 is symmetric)
             projector = _IDENTITY_5 - l1.dot(d_inv_jt.T)  # I − L₁ L₂ with L₂ = J D⁻¹
             self._closed = projector, projector.dot(state.h) + l1.dot(state.swing_foot_drift)
         return self._closed
