@@ -32,4 +32,4 @@ def solve(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 def _gesv() -> Callable[..., Any]:
     from scipy.linalg.lapack import dgesv
 
-    return dgesv  # type: ignore[no-any-return]
+    return dgesv
