@@ -42,6 +42,7 @@ _PROXIMAL = pin.ProximalSettings(1e-14, 1e-10, 10)
 #: energy drift 1.2e-6 over 0.5 s of passive fall (tests/test_dynamics.py).
 DEFAULT_PLANT_DT_S = 1e-3
 _SIDE_INDEX = {side: i for i, side in enumerate(SIDES)}
+_TWO = np.array(2.0)  # a 0-d array, see PlantDynamics._rk4_weights
 
 
 @dataclass(frozen=True)
@@ -97,6 +98,7 @@ class PlantDynamics:
         #: Scatter of data.lambda_c (x, y, z per contact, in the contacts' order) into
         #: the (left x, left z, right x, right z) forces: one product per forward().
         self._force_map = np.zeros((4, 0))
+        self._weights: dict[float, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
 
     # -- contact sets ------------------------------------------------------------
 
@@ -191,19 +193,32 @@ class PlantDynamics:
         The planar root has plain coordinates, so q integrates as q + v·dt.
         After the step :attr:`contact_forces_N` holds the forces at the step's start.
         """
-        half = 0.5 * dt_s
+        half, full, sixth = self._rk4_weights(dt_s)
+        acceleration = self._acceleration
         a1 = self.forward(q, v, tau, contacts)
         v2 = v + half * a1
-        a2 = self._acceleration(q + half * v, v2, tau, contacts)
+        a2 = acceleration(q + half * v, v2, tau, contacts)
         v3 = v + half * a2
-        a3 = self._acceleration(q + half * v2, v3, tau, contacts)
-        v4 = v + dt_s * a3
-        a4 = self._acceleration(q + dt_s * v3, v4, tau, contacts)
-        sixth = dt_s / 6.0
+        a3 = acceleration(q + half * v2, v3, tau, contacts)
+        v4 = v + full * a3
+        a4 = acceleration(q + full * v3, v4, tau, contacts)
         return (
-            q + sixth * (v + 2.0 * (v2 + v3) + v4),
-            v + sixth * (a1 + 2.0 * (a2 + a3) + a4),
+            q + sixth * (v + _TWO * (v2 + v3) + v4),
+            v + sixth * (a1 + _TWO * (a2 + a3) + a4),
         )
+
+    def _rk4_weights(self, dt_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(dt/2, dt, dt/6) as 0-d arrays, kept for the few step sizes a run uses.
+
+        NumPy 2 multiplies an array by a Python float 40 % slower than by a 0-d
+        array (the float goes through scalar promotion on every call).
+        """
+        weights = self._weights.get(dt_s)
+        if weights is None:
+            weights = (np.array(0.5 * dt_s), np.array(dt_s), np.array(dt_s / 6.0))
+            if len(self._weights) < 4:  # the control period's steps, not every bisection step
+                self._weights[dt_s] = weights
+        return weights
 
     def impact(
         self, q: np.ndarray, v_minus: np.ndarray, sides: Iterable[str] = SIDES

@@ -184,7 +184,8 @@ class ANFTSM(Controller):
 
     def internals(self) -> dict[str, np.ndarray]:
         """S, both estimates, the adaptation rate, the switching gain, T_eq and T_au."""
-        values = {key: value.copy() for key, value in self._internals.items()}
+        values = dict(self._internals)  # compute() builds new arrays every sample
+        values["delta_hat_rate"] = values["delta_hat_rate"].copy()  # the pending update's rate
         values["delta_hat_ssp"] = self._estimates["ssp"].copy()
         values["delta_hat_dsp"] = self._estimates["dsp"].copy()
         return values

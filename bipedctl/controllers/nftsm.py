@@ -108,7 +108,7 @@ class NFTSM(Controller):
 
     def internals(self) -> dict[str, np.ndarray]:
         """S, T_eq and T_au of the last sample."""
-        return {key: value.copy() for key, value in self._internals.items()}
+        return dict(self._internals)  # compute() builds new arrays every sample
 
     def parameters(self) -> dict[str, object]:
         """The constructor's arguments."""
