@@ -122,8 +122,16 @@ class TerminalSurface:
                 stacklevel=4,
             )
 
-    def terms(self, error: np.ndarray, error_rate: np.ndarray) -> SurfaceTerms:
-        r"""S of (27), the equivalent error acceleration of (30) and |ė|^(β−1), together.
+    def law_terms(
+        self,
+        error: np.ndarray,
+        error_rate: np.ndarray,
+        ddtheta_d: np.ndarray,
+        reaching_gain: np.ndarray,
+        switching_gain: np.ndarray,
+        boundary_layer: float | None,
+    ) -> SurfaceTerms:
+        r"""S of (27) and the per-joint accelerations of the law (30), together.
 
         .. math::
 
@@ -132,8 +140,10 @@ class TerminalSurface:
             \ddot e_{eq} = -\frac{1}{β w_2} |ė|^{2-β} (1 + α w_1 |e|^{α-1})
             \operatorname{sign}(ė),
 
-        and |ė|^(β−1), the factor of Ṡ's control channel and of the adaptation (31).
-        Negative powers use the floors (|ė| ≥ rate_floor, |e| ≥ error_floor).
+        the equivalent command θ̈_d + ë_eq, the auxiliary command −(w S + K sign(S))
+        (sat(S/φ) with a boundary layer φ), and |ė|^(β−1), the factor of Ṡ's control
+        channel and of the adaptation (31). Negative powers use the floors
+        (|ė| ≥ rate_floor, |e| ≥ error_floor).
         """
         alpha, beta, w1, w2 = self.alpha, self.beta, self.w1, self.w2
         to_equivalent, alpha_w1 = -1.0 / (beta * w2), alpha * w1
@@ -141,20 +151,32 @@ class TerminalSurface:
         floor_eq = self.rate_floor if beta > 2.0 else 0.0  # |ė|^(2−β)
         floor_error = self.error_floor if alpha < 1.0 else 0.0  # |e|^(α−1)
         floor_weight = self.rate_floor if beta < 1.0 else 0.0  # |ė|^(β−1)
-        value, equivalent, weight = [], [], []
-        # Joint by joint on floats: the law is per channel (errata §4), and one pass over
-        # five joints costs half of the twenty NumPy calls of the vector form.
-        # |x|^p sign(x) = copysign(|x|^p, x) for p > 0; sign(ė) = 0 zeroes ë_eq.
         p_eq, p_error, p_weight = 2.0 - beta, alpha - 1.0, beta - 1.0
-        for e, r in zip(error.tolist(), error_rate.tolist(), strict=True):
+        layer = boundary_layer
+        value, equivalent, auxiliary, weight = [], [], [], []
+        # Joint by joint on floats: the law is per channel (errata §4), and one pass over
+        # five joints costs a third of the thirty NumPy calls of the vector form.
+        # |x|^p sign(x) = copysign(|x|^p, x) for p > 0; sign(ė) = 0 zeroes ë_eq.
+        for e, r, acceleration_d, w, k in zip(
+            error.tolist(), error_rate.tolist(), ddtheta_d.tolist(),
+            reaching_gain.tolist(), switching_gain.tolist(), strict=True,
+        ):  # fmt: skip
             abs_e, abs_r = abs(e), abs(r)
-            value.append(e + w1 * copysign(abs_e**alpha, e) + w2 * copysign(abs_r**beta, r))
+            s = e + w1 * copysign(abs_e**alpha, e) + w2 * copysign(abs_r**beta, r)
             rate_term = (abs_r if abs_r > floor_eq else floor_eq) ** p_eq
             error_term = (abs_e if abs_e > floor_error else floor_error) ** p_error
             drive = rate_term * (1.0 + alpha_w1 * error_term)
-            equivalent.append(to_equivalent * copysign(drive, r) if r != 0.0 else 0.0)
+            equivalent.append(acceleration_d + (to_equivalent * copysign(drive, r) if r else 0.0))
+            if layer is None:
+                switch = copysign(1.0, s) if s else 0.0
+            else:
+                switch = min(1.0, max(-1.0, s / layer))
+            auxiliary.append(-(w * s + k * switch))
             weight.append((abs_r if abs_r > floor_weight else floor_weight) ** p_weight)
-        return SurfaceTerms(np.array(value), np.array(equivalent), np.array(weight))
+            value.append(s)
+        return SurfaceTerms(
+            np.array(value), np.array(equivalent), np.array(auxiliary), np.array(weight)
+        )
 
 
 def phase_surfaces(
@@ -175,12 +197,14 @@ class SurfaceTerms(NamedTuple):
 
     Attributes:
         value: S [rad].
-        equivalent_acceleration: ë_eq of (30) [rad/s²].
+        equivalent_command: θ̈_d + ë_eq, the acceleration T_eq commands (30) [rad/s²].
+        auxiliary_command: −(w S + K sign(S)), the acceleration T_au commands [rad/s²].
         rate_weight: |ė|^(β−1) [(rad/s)^(β−1)].
     """
 
     value: np.ndarray
-    equivalent_acceleration: np.ndarray
+    equivalent_command: np.ndarray
+    auxiliary_command: np.ndarray
     rate_weight: np.ndarray
 
 
@@ -227,11 +251,12 @@ def terminal_sliding_torque(
         switching_gain: K, per joint [rad/s²].
         boundary_layer: φ [rad], or None for the literal sign(S).
     """
-    value, equivalent_acceleration, rate_weight = surface.terms(
-        observation.error, observation.error_rate
+    terms = surface.law_terms(
+        observation.error, observation.error_rate, observation.ddtheta_d,
+        reaching_gain, switching_gain, boundary_layer,
+    )  # fmt: skip
+    equivalent = computed_torque(observation, terms.equivalent_command)
+    auxiliary = observation.model.D.dot(terms.auxiliary_command)
+    return SlidingTorque(
+        equivalent + auxiliary, terms.value, equivalent, auxiliary, terms.rate_weight
     )
-    equivalent = computed_torque(observation, observation.ddtheta_d + equivalent_acceleration)
-    auxiliary = observation.model.D.dot(
-        -(reaching_gain * value + switching_gain * switching(value, boundary_layer))
-    )
-    return SlidingTorque(equivalent + auxiliary, value, equivalent, auxiliary, rate_weight)

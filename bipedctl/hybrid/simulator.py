@@ -42,6 +42,7 @@ from bipedctl.scenario import Scenario
 Guard = Callable[[np.ndarray, np.ndarray], float]
 ProgressCallback = Callable[[float, float], None]
 _SIDE_ROW = {side: row for row, side in enumerate(SIDES)}  # rows of PlantDynamics.landmarks_m
+_EVENT_EPS_S = 1e-9  # events scheduled at a sample instant fire at that sample
 
 
 def locate_crossing(
@@ -228,6 +229,8 @@ class _Run:
             else self.cfg.fall_hip_height_m
         )
         self.done = False
+        self.quiet_until_s = -math.inf  # see _next_sample_event_s
+        self.reference: _PhaseReference  # set by _start_ssp and _start_dsp
 
     # -- setup ---------------------------------------------------------------------
 
@@ -331,7 +334,9 @@ class _Run:
     def _sample_events(
         self, n: int, t: float, q: np.ndarray, v: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
-        eps = 1e-9
+        if t < self.quiet_until_s:  # nothing can fire before then (most samples)
+            return q, v
+        eps = _EVENT_EPS_S
         while self.pending_payloads and self.pending_payloads[0].t_s <= t + eps:
             event = self.pending_payloads.pop(0)
             self.plant_robot = self.plant_robot.with_payload(
@@ -367,7 +372,24 @@ class _Run:
                         f"no touchdown {self.cfg.late_touchdown_limit_s} s after the"
                         f" SSP reference ended (swing foot {height * 1e3:.1f} mm up)",
                     )
+        self.quiet_until_s = self._next_sample_event_s(t)
         return q, v
+
+    def _next_sample_event_s(self, t: float) -> float:
+        """A time before which :meth:`_sample_events` cannot change anything (after t)."""
+        eps = _EVENT_EPS_S
+        times = [math.inf]
+        if self.pending_payloads:
+            times.append(self.pending_payloads[0].t_s - eps)
+        for index, (torque, _) in enumerate(self.torque_links):
+            end = torque.t_s + torque.duration_s - eps
+            if index in self.active_torques:
+                times.append(end)
+            elif t < end:  # starts later
+                times.append(torque.t_s - eps)
+        if self.phase is Phase.SSP:
+            times.append(self.phase_start_s + self.params.ssp_duration_s - eps)
+        return min(times) - eps
 
     # -- integration with guards ---------------------------------------------------
 
@@ -434,13 +456,13 @@ class _Run:
 
     def _fall_check(self, q: np.ndarray, v: np.ndarray) -> str | None:
         # A NaN or inf anywhere reaches the base within one step of the dynamics.
-        hip_height = float(q[1]) - self.stance_anchor_z
-        if not (math.isfinite(hip_height) and math.isfinite(float(q[2] + v[1] + v[2]))):
+        hip_height, pitch = q.item(1) - self.stance_anchor_z, q.item(2)
+        if not (math.isfinite(hip_height) and math.isfinite(pitch + v.item(1) + v.item(2))):
             return "non-finite state"
         if hip_height < self.fall_hip_height_m:
             return f"hip height {hip_height:.3f} m below {self.fall_hip_height_m:.3f} m"
-        if abs(q[2]) > self.cfg.fall_torso_pitch_rad:
-            return f"torso pitch {q[2]:.3f} rad beyond ±{self.cfg.fall_torso_pitch_rad} rad"
+        if abs(pitch) > self.cfg.fall_torso_pitch_rad:
+            return f"torso pitch {pitch:.3f} rad beyond ±{self.cfg.fall_torso_pitch_rad} rad"
         return None
 
     # -- resets --------------------------------------------------------------------
@@ -522,6 +544,7 @@ class _Run:
 
     def _start_ssp(self, t: float, first_sample: int) -> None:
         self.phase_start_s = t
+        self.quiet_until_s = -math.inf  # the new phase's timed touchdown: check from now
         times = self._sample_times(first_sample, self.params.ssp_duration_s) - t
         times = np.clip(times, 0.0, self.params.ssp_duration_s * (1 - 1e-12))
         kinematics = self.gait.kinematics(times)
