@@ -43,6 +43,7 @@ _PROXIMAL = pin.ProximalSettings(1e-14, 1e-10, 10)
 DEFAULT_PLANT_DT_S = 1e-3
 _SIDE_INDEX = {side: i for i, side in enumerate(SIDES)}
 _TWO = np.array(2.0)  # a 0-d array, see PlantDynamics._rk4_weights
+_LANDMARK_XZ = np.array([0, 2, 3, 5, 6, 8])  # x, z of three stacked 3-D points
 
 
 @dataclass(frozen=True)
@@ -90,11 +91,14 @@ class PlantDynamics:
         self._kin_data = self.model.createData()
         self._foot_ids = {side: robot.leg(side).foot_frame_id for side in SIDES}
         self._foot_frames = [self._foot_ids[side] for side in SIDES]
-        self._hip_joint = robot.leg("left").hip_joint_id
+        # The hip joint's own JOINT frame (identity placement): its placement is oMi of
+        # the hip, read through updateFramePlacement, cheaper than data.oMi[...].
+        self._hip_frame = self.model.getFrameId(self.model.names[robot.leg("left").hip_joint_id])
+        self._landmark_frames = (*self._foot_frames, self._hip_frame)
         self._contacts: tuple[Contact, ...] | None = None
         self._models = pin.StdVec_RigidConstraintModel()
         self._datas = pin.StdVec_RigidConstraintData()
-        self._forces = np.zeros((2, 2))
+        self._forces = np.zeros(4)
         #: Scatter of data.lambda_c (x, y, z per contact, in the contacts' order) into
         #: the (left x, left z, right x, right z) forces: one product per forward().
         self._force_map = np.zeros((4, 0))
@@ -158,10 +162,8 @@ class PlantDynamics:
             q̈ [m/s², rad/s²].
         """
         ddq = self._acceleration(q, v, tau, contacts)
-        if contacts:
-            self._forces = self._force_map.dot(self._data.lambda_c).reshape(2, 2)
-        else:
-            self._forces = np.zeros((2, 2))
+        # Flat (left x, left z, right x, right z); contact_forces_N shapes it.
+        self._forces = self._force_map.dot(self._data.lambda_c) if contacts else np.zeros(4)
         return ddq
 
     def _acceleration(
@@ -178,7 +180,7 @@ class PlantDynamics:
     @property
     def contact_forces_N(self) -> np.ndarray:
         """Ground force on each foot of the last :meth:`forward`, rows (left, right), (x, z) [N]."""
-        return self._forces.copy()
+        return self._forces.reshape(2, 2).copy()
 
     def step(
         self,
@@ -277,11 +279,11 @@ class PlantDynamics:
         """
         model, data = self.model, self._kin_data
         pin.forwardKinematics(model, data, q)
-        out = np.empty((3, 2))
-        out[0] = pin.updateFramePlacement(model, data, self._foot_frames[0]).translation[_XZ]
-        out[1] = pin.updateFramePlacement(model, data, self._foot_frames[1]).translation[_XZ]
-        out[2] = data.oMi[self._hip_joint].translation[_XZ]
-        return out
+        left, right, hip = (
+            pin.updateFramePlacement(model, data, frame).translation
+            for frame in self._landmark_frames
+        )
+        return np.concatenate((left, right, hip))[_LANDMARK_XZ].reshape(3, 2)
 
     def feet_positions_m(self, q: np.ndarray) -> np.ndarray:
         """World (x, z) of both feet, rows (left, right) [m]."""

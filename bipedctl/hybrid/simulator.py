@@ -290,7 +290,9 @@ class _Run:
             )
             T_theta = np.asarray(sim.controller.compute(observation), dtype=float)
             u = self._joint_torques(observation, T_theta)
-            tau = self.selection.dot(u) + self.external_torque
+            tau = self.selection.dot(u)
+            if self.active_torques:
+                tau += self.external_torque
             header = [t, PHASE_CODES[self.phase.value], SIDE_CODES[self.stance], self.step_index]
             row = [
                 np.array(header), q, v, theta, dtheta,
