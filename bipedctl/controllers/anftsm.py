@@ -173,9 +173,7 @@ class ANFTSM(Controller):
         result = terminal_sliding_torque(
             observation, surface, self.w[phase], gain, self.boundary_layer
         )
-        rate = (self._eps_columns[phase] * regressor) * (
-            np.abs(result.surface) * result.rate_weight
-        )
+        rate = (self._eps_columns[phase] * regressor) * result.adaptation_drive
         self._pending = (phase, rate)
         self._internals = {
             "S": result.surface,

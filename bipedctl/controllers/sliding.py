@@ -124,14 +124,14 @@ class TerminalSurface:
 
     def law_terms(
         self,
-        error: np.ndarray,
-        error_rate: np.ndarray,
-        ddtheta_d: np.ndarray,
+        observation: Observation,
         reaching_gain: np.ndarray,
         switching_gain: np.ndarray,
         boundary_layer: float | None,
     ) -> SurfaceTerms:
         r"""S of (27) and the per-joint accelerations of the law (30), together.
+
+        With e = θ − θ_d and ė = θ̇ − θ̇_d,
 
         .. math::
 
@@ -141,9 +141,9 @@ class TerminalSurface:
             \operatorname{sign}(ė),
 
         the equivalent command θ̈_d + ë_eq, the auxiliary command −(w S + K sign(S))
-        (sat(S/φ) with a boundary layer φ), and |ė|^(β−1), the factor of Ṡ's control
-        channel and of the adaptation (31). Negative powers use the floors
-        (|ė| ≥ rate_floor, |e| ≥ error_floor).
+        (sat(S/φ) with a boundary layer φ), and |S| |ė|^(β−1), the drive of the
+        adaptation (31) (|ė|^(β−1) is the factor of Ṡ's control channel). Negative
+        powers use the floors (|ė| ≥ rate_floor, |e| ≥ error_floor).
         """
         alpha, beta, w1, w2 = self.alpha, self.beta, self.w1, self.w2
         to_equivalent, alpha_w1 = -1.0 / (beta * w2), alpha * w1
@@ -153,14 +153,17 @@ class TerminalSurface:
         floor_weight = self.rate_floor if beta < 1.0 else 0.0  # |ė|^(β−1)
         p_eq, p_error, p_weight = 2.0 - beta, alpha - 1.0, beta - 1.0
         layer = boundary_layer
-        value, equivalent, auxiliary, weight = [], [], [], []
+        value, equivalent, auxiliary, drive_31 = [], [], [], []
         # Joint by joint on floats: the law is per channel (errata §4), and one pass over
         # five joints costs a third of the thirty NumPy calls of the vector form.
         # |x|^p sign(x) = copysign(|x|^p, x) for p > 0; sign(ė) = 0 zeroes ë_eq.
-        for e, r, acceleration_d, w, k in zip(
-            error.tolist(), error_rate.tolist(), ddtheta_d.tolist(),
+        obs = observation
+        for theta, theta_d, dtheta, dtheta_d, acceleration_d, w, k in zip(
+            obs.theta.tolist(), obs.theta_d.tolist(), obs.dtheta.tolist(),
+            obs.dtheta_d.tolist(), obs.ddtheta_d.tolist(),
             reaching_gain.tolist(), switching_gain.tolist(), strict=True,
         ):  # fmt: skip
+            e, r = theta - theta_d, dtheta - dtheta_d
             abs_e, abs_r = abs(e), abs(r)
             s = e + w1 * copysign(abs_e**alpha, e) + w2 * copysign(abs_r**beta, r)
             rate_term = (abs_r if abs_r > floor_eq else floor_eq) ** p_eq
@@ -172,10 +175,11 @@ class TerminalSurface:
             else:
                 switch = min(1.0, max(-1.0, s / layer))
             auxiliary.append(-(w * s + k * switch))
-            weight.append((abs_r if abs_r > floor_weight else floor_weight) ** p_weight)
+            weight = (abs_r if abs_r > floor_weight else floor_weight) ** p_weight
+            drive_31.append(abs(s) * weight)
             value.append(s)
         return SurfaceTerms(
-            np.array(value), np.array(equivalent), np.array(auxiliary), np.array(weight)
+            np.array(value), np.array(equivalent), np.array(auxiliary), np.array(drive_31)
         )
 
 
@@ -199,13 +203,13 @@ class SurfaceTerms(NamedTuple):
         value: S [rad].
         equivalent_command: θ̈_d + ë_eq, the acceleration T_eq commands (30) [rad/s²].
         auxiliary_command: −(w S + K sign(S)), the acceleration T_au commands [rad/s²].
-        rate_weight: |ė|^(β−1) [(rad/s)^(β−1)].
+        adaptation_drive: |S| |ė|^(β−1), the common factor of the rates (31).
     """
 
     value: np.ndarray
     equivalent_command: np.ndarray
     auxiliary_command: np.ndarray
-    rate_weight: np.ndarray
+    adaptation_drive: np.ndarray
 
 
 class SlidingTorque(NamedTuple):
@@ -216,14 +220,14 @@ class SlidingTorque(NamedTuple):
         surface: S of (27) [rad].
         equivalent: T_eq of (30) (T̄_eq of (49) in DSP) [N·m].
         auxiliary: T_au of (30) (T̄_au of (49) in DSP) [N·m].
-        rate_weight: |ė|^(β−1) (floored), for the adaptation (31).
+        adaptation_drive: |S| |ė|^(β−1) (floored), for the adaptation (31).
     """
 
     torque: np.ndarray
     surface: np.ndarray
     equivalent: np.ndarray
     auxiliary: np.ndarray
-    rate_weight: np.ndarray
+    adaptation_drive: np.ndarray
 
 
 def terminal_sliding_torque(
@@ -251,12 +255,9 @@ def terminal_sliding_torque(
         switching_gain: K, per joint [rad/s²].
         boundary_layer: φ [rad], or None for the literal sign(S).
     """
-    terms = surface.law_terms(
-        observation.error, observation.error_rate, observation.ddtheta_d,
-        reaching_gain, switching_gain, boundary_layer,
-    )  # fmt: skip
+    terms = surface.law_terms(observation, reaching_gain, switching_gain, boundary_layer)
     equivalent = computed_torque(observation, terms.equivalent_command)
     auxiliary = observation.model.D.dot(terms.auxiliary_command)
     return SlidingTorque(
-        equivalent + auxiliary, terms.value, equivalent, auxiliary, terms.rate_weight
+        equivalent + auxiliary, terms.value, equivalent, auxiliary, terms.adaptation_drive
     )
