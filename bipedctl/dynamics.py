@@ -42,7 +42,6 @@ _PROXIMAL = pin.ProximalSettings(1e-14, 1e-10, 10)
 #: energy drift 1.2e-6 over 0.5 s of passive fall (tests/test_dynamics.py).
 DEFAULT_PLANT_DT_S = 1e-3
 _SIDE_INDEX = {side: i for i, side in enumerate(SIDES)}
-_TWO = np.array(2.0)  # a 0-d array, see PlantDynamics._rk4_weights
 _LANDMARK_XZ = np.array([0, 2, 3, 5, 6, 8])  # x, z of three stacked 3-D points
 
 
@@ -102,7 +101,7 @@ class PlantDynamics:
         #: Scatter of data.lambda_c (x, y, z per contact, in the contacts' order) into
         #: the (left x, left z, right x, right z) forces: one product per forward().
         self._force_map = np.zeros((4, 0))
-        self._weights: dict[float, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self._weights: dict[float, tuple[np.ndarray, ...]] = {}
 
     # -- contact sets ------------------------------------------------------------
 
@@ -190,35 +189,45 @@ class PlantDynamics:
         dt_s: float,
         contacts: tuple[Contact, ...],
     ) -> tuple[np.ndarray, np.ndarray]:
-        """One classical RK4 step of (q̇, v̇) = (v, q̈) with τ held and contacts fixed.
+        r"""One classical RK4 step of (q̇, v̇) = (v, q̈) with τ held and contacts fixed.
 
-        The planar root has plain coordinates, so q integrates as q + v·dt.
+        The planar root has plain coordinates, so q integrates as q + v·dt. With the
+        stage accelerations a₁…a₄ as the rows of A, RK4's update written out for
+        q̇ = v (its q⁺ = q + dt/6 (v + 2v₂ + 2v₃ + v₄), v_i = v + c_i dt a_{i−1}) is
+
+        .. math:: v^+ = v + \tfrac{dt}{6} [1, 2, 2, 1]\, A, \qquad
+                  q^+ = q + dt\, v + \tfrac{dt^2}{6} [1, 1, 1, 0]\, A .
+
         After the step :attr:`contact_forces_N` holds the forces at the step's start.
         """
-        half, full, sixth = self._rk4_weights(dt_s)
+        half, full, v_weights, q_weights = self._rk4_weights(dt_s)
         acceleration = self._acceleration
         a1 = self.forward(q, v, tau, contacts)
         v2 = v + half * a1
         a2 = acceleration(q + half * v, v2, tau, contacts)
         v3 = v + half * a2
         a3 = acceleration(q + half * v2, v3, tau, contacts)
-        v4 = v + full * a3
-        a4 = acceleration(q + full * v3, v4, tau, contacts)
-        return (
-            q + sixth * (v + _TWO * (v2 + v3) + v4),
-            v + sixth * (a1 + _TWO * (a2 + a3) + a4),
-        )
+        a4 = acceleration(q + full * v3, v + full * a3, tau, contacts)
+        stages = np.array((a1, a2, a3, a4))
+        return q + full * v + q_weights.dot(stages), v + v_weights.dot(stages)
 
-    def _rk4_weights(self, dt_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(dt/2, dt, dt/6) as 0-d arrays, kept for the few step sizes a run uses.
+    def _rk4_weights(self, dt_s: float) -> tuple[np.ndarray, ...]:
+        """dt/2 and dt as 0-d arrays and the update weights, kept per step size.
 
         NumPy 2 multiplies an array by a Python float 40 % slower than by a 0-d
-        array (the float goes through scalar promotion on every call).
+        array (the float goes through scalar promotion on every call). Kept for the
+        few step sizes a run repeats (the control period's), not for every
+        bisection step.
         """
         weights = self._weights.get(dt_s)
         if weights is None:
-            weights = (np.array(0.5 * dt_s), np.array(dt_s), np.array(dt_s / 6.0))
-            if len(self._weights) < 4:  # the control period's steps, not every bisection step
+            weights = (
+                np.array(0.5 * dt_s),
+                np.array(dt_s),
+                dt_s / 6.0 * np.array([1.0, 2.0, 2.0, 1.0]),
+                dt_s**2 / 6.0 * np.array([1.0, 1.0, 1.0, 0.0]),
+            )
+            if len(self._weights) < 4:
                 self._weights[dt_s] = weights
         return weights
 
