@@ -288,11 +288,14 @@ class PlantDynamics:
         """
         model, data = self.model, self._kin_data
         pin.forwardKinematics(model, data, q)
-        left, right, hip = (
-            pin.updateFramePlacement(model, data, frame).translation
-            for frame in self._landmark_frames
-        )
-        return np.concatenate((left, right, hip))[_LANDMARK_XZ].reshape(3, 2)
+        left, right, hip = self._landmark_frames
+        return np.concatenate(
+            (
+                pin.updateFramePlacement(model, data, left).translation,
+                pin.updateFramePlacement(model, data, right).translation,
+                pin.updateFramePlacement(model, data, hip).translation,
+            )
+        )[_LANDMARK_XZ].reshape(3, 2)
 
     def feet_positions_m(self, q: np.ndarray) -> np.ndarray:
         """World (x, z) of both feet, rows (left, right) [m]."""

@@ -662,7 +662,7 @@ class _Log:
             self.internal_fields = [(name, np.shape(value)) for name, value in internals.items()]
             width = sum(int(np.prod(shape)) for _, shape in self.fields + self.internal_fields)
             self.rows = np.zeros((self.n_max, width))
-        self.rows[n] = np.concatenate(parts)
+        np.concatenate(parts, out=self.rows[n])
         self.count = n + 1
 
     def columns(self) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:
