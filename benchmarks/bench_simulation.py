@@ -15,6 +15,7 @@ of the loop (state maps, reference, torque maps, events).
 from __future__ import annotations
 
 import argparse
+import statistics
 import time
 from collections.abc import Callable
 from typing import Any
@@ -60,11 +61,11 @@ def instrumented_split(scenario: bc.Scenario) -> tuple[dict[str, float], int]:
 def main() -> None:
     """Print the real-time factors and the per-step split as a table."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--repeat", type=int, default=15)
     parser.add_argument("--scenarios", default="paper,paper-walk")
     args = parser.parse_args()
     print(f"{'scenario':12s} {'sim [s]':>8s} {'setup [ms]':>10s} {'run [ms]':>9s} "
-          f"{'RTF':>6s} {'RTF+setup':>9s}")  # fmt: skip
+          f"{'RTF':>6s} {'RTF+setup':>9s} {'median RTF':>10s}")  # fmt: skip
     splits = {}
     for name in args.scenarios.split(","):
         scenario = bc.load_scenario(name)
@@ -79,7 +80,8 @@ def main() -> None:
             sim_time = float(traj.meta["sim_time_s"])
         setup, run = min(setups), min(runs)
         print(f"{name:12s} {sim_time:8.3f} {setup * 1e3:10.1f} {run * 1e3:9.1f} "
-              f"{sim_time / run:6.1f} {sim_time / (run + setup):9.1f}")  # fmt: skip
+              f"{sim_time / run:6.1f} {sim_time / (run + setup):9.1f} "
+              f"{sim_time / statistics.median(runs):10.1f}")  # fmt: skip
         splits[name] = instrumented_split(scenario)
     print()
     print(f"{'per control step [µs]':22s} {'integration':>11s} {'controller':>10s} "
@@ -96,8 +98,9 @@ def main() -> None:
             )
         )
     print(
-        f"\n(setup and run: minimum of {args.repeat} runs; the split: one instrumented run,"
-        " whose timers inflate the total)"
+        f"\n(setup and run: minimum of {args.repeat} runs, the machine's speed without the"
+        " noise of a shared host; median RTF: the median run; the split: one instrumented"
+        " run, whose timers inflate the total)"
     )
 
 

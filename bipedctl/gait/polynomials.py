@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 from math import factorial
 
 import numpy as np
@@ -78,11 +79,19 @@ class Polynomial:
 
     def __call__(self, t: float | np.ndarray, order: int = 0) -> np.ndarray:
         """The ``order``-th derivative d^r p/dt^r at ``t`` (scalar or array)."""
-        return np.asarray(npoly.polyval(t, npoly.polyder(np.asarray(self.coefficients), order)))
+        return np.asarray(npoly.polyval(t, _derivative_coefficients(self.coefficients, order)))
 
     def residual(self, condition: Condition) -> float:
         """p^{(r)}(t) − value for a condition the polynomial was not fitted to."""
         return float(self(condition.time_s, condition.order)) - condition.value
+
+
+@lru_cache(maxsize=1024)
+def _derivative_coefficients(coefficients: tuple[float, ...], order: int) -> np.ndarray:
+    """Coefficients of the ``order``-th derivative (read-only; cached: polyder is slow)."""
+    derivative = npoly.polyder(np.asarray(coefficients), order)
+    derivative.setflags(write=False)
+    return np.asarray(derivative)
 
 
 def _derivative_row(t: float, order: int, n: int) -> np.ndarray:
