@@ -100,7 +100,6 @@ class StanceCoordinates:
         self._data = self._model.createData()
         st, sw = robot.leg(stance), robot.leg(self.swing)
         self._stance_foot = st.foot_frame_id
-        self._swing_foot = sw.foot_frame_id
         #: v indices of (pitch, stance hip, stance knee, swing hip, swing knee).
         self._rot = np.array([ROOT_PITCH, st.hip_v, st.knee_v, sw.hip_v, sw.knee_v])
         self._base = np.array([ROOT_X, ROOT_Z])

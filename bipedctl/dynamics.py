@@ -301,10 +301,6 @@ class PlantDynamics:
         """World (x, z) of both feet, rows (left, right) [m]."""
         return self.landmarks_m(q)[:2]
 
-    def hip_position_m(self, q: np.ndarray) -> np.ndarray:
-        """World (x, z) of the hip point [m] (see :meth:`landmarks_m`)."""
-        return self.landmarks_m(q)[2]
-
     def energy(self, q: np.ndarray, v: np.ndarray) -> tuple[float, float]:
         """Kinetic and potential energy [J] (potential zero at z = 0)."""
         kinetic = pin.computeKineticEnergy(self.model, self._kin_data, q, v)
