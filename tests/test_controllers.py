@@ -391,6 +391,25 @@ def test_anftsm_integrates_each_phase_estimate_by_explicit_euler(robot, rng):
         shared.compute(random_observation(robot, rng, "ssp", 0.0))
 
 
+def test_terminal_law_passes_a_nan_on_and_names_an_overflow(robot, rng):
+    """A NaN rate reaches Tθ (the fall check looks for it); an overflow is a ControllerError.
+
+    Python's float ** raises OverflowError where NumPy returned inf; the law names the state.
+    """
+    obs = random_observation(robot, rng, "ssp", 0.0)
+    nan_rate = dataclasses.replace(obs, dtheta=np.where(np.arange(5) == 1, np.nan, obs.dtheta))
+    controller = ANFTSM()
+    with np.errstate(invalid="ignore"):
+        assert np.isnan(controller.compute(nan_rate)[1])
+    assert np.isnan(controller.internals()["T_eq"]).any()  # the equivalent part too
+    huge_rate = dataclasses.replace(obs, dtheta=obs.dtheta_d + 1e200)
+    with (
+        pytest.raises(ControllerError, match="overflows"),
+        np.errstate(over="ignore", invalid="ignore"),
+    ):
+        ANFTSM().compute(huge_rate)  # (the regressor |θ̇|² overflows to inf on the way)
+
+
 def test_boundary_layer_replaces_sign_by_saturation(robot, rng):
     obs = random_observation(robot, rng, "ssp")
     literal = ANFTSM(xi_ssp=1.0, w_ssp=0.0)
@@ -537,9 +556,24 @@ def test_dsp_allocation_leaves_the_plant_motion_unchanged(robot, rng):
     assert np.abs(forces_allocated - plant.contact_forces_N).max() > 1.0
 
 
-def test_dsp_allocation_refuses_a_singular_closed_chain(robot):
-    """A front-foot Jacobian of rank < 2 (a degenerate chain) has no allocation: say so."""
+def test_dsp_allocation_with_a_rank_one_front_foot_jacobian_is_still_least_norm(robot, rng):
+    """Straight legs make J rank 1 (the KKT system is singular, ν not unique): u is still found."""
     coords = bc.StanceCoordinates(robot, "left")
+    B, free = coords.actuation_matrix, [0, 1, 2, 3, 5]
+    row = coords.swing_foot(THETA_DSP, np.zeros(5))[1][0]
+    jac = np.vstack([row, 2.0 * row])
+    T = rng.normal(0.0, 20.0, 5)
+    u = allocate_double_support(coords, THETA_DSP, T, jacobian=jac)
+    nu = np.linalg.lstsq(jac.T, B @ u - T, rcond=None)[0]
+    np.testing.assert_allclose(jac.T @ nu, B @ u - T, atol=1e-9)  # B u − Tθ ∈ range Jᵀ
+    full = np.hstack([B[:, free], -1e7 * jac.T])  # min ‖u_F‖² + ‖ν‖²/k², k → ∞
+    np.testing.assert_allclose(u[free], np.linalg.lstsq(full, T, rcond=None)[0][:5], atol=1e-7)
+
+
+def test_dsp_allocation_refuses_a_torque_the_actuators_cannot_realize(robot):
+    """Without ankle motors and with no front-foot force (J = 0), B_F u = Tθ has no solution."""
+    no_ankles = bc.Robot(robot.model, dataclasses.replace(robot.spec, ankle_actuated=False))
+    coords = bc.StanceCoordinates(no_ankles, "left")
     with pytest.raises(bc.ControllerError, match="cannot be realized"):
         allocate_double_support(coords, THETA_DSP, np.ones(5), jacobian=np.zeros((2, 5)))
 

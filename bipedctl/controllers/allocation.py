@@ -74,26 +74,51 @@ def allocate_double_support(
     if jacobian is None:
         jacobian = coords.swing_foot(theta, np.zeros(5))[1]
     plan = _plan(coords)
-    kkt = plan.kkt.copy()
-    kkt[:5, 5:] = jacobian.T
-    kkt[5:, :5] = jacobian
-    try:
-        solution = solve(kkt, np.concatenate((T_theta, _ZERO_2)))
-    except np.linalg.LinAlgError:
-        solution = np.full(7, np.nan)
-    # The first block row is B_F u_F + Jᵀν = Tθ: what the allocation must realize.
-    residual = float(np.abs(kkt[:5].dot(solution) - T_theta).max())
+    if _full_row_rank(jacobian):
+        kkt = plan.kkt.copy()
+        kkt[:5, 5:] = jacobian.T
+        kkt[5:, :5] = jacobian
+        try:
+            return plan.torque_map.dot(solve(kkt, np.concatenate((T_theta, _ZERO_2)))[:5])
+        except np.linalg.LinAlgError:
+            pass  # singular: the free actuators do not span; the fallback says by how much
+    return _least_norm_in_null_space(plan, jacobian, T_theta)
+
+
+def _full_row_rank(jacobian: np.ndarray) -> bool:
+    """Whether the two rows of J are independent (sin² of their angle above 1e-12)."""
+    (xx, xz), (_, zz) = jacobian.dot(jacobian.T).tolist()
+    return xx * zz - xz * xz > 1e-12 * xx * zz > 0.0
+
+
+def _least_norm_in_null_space(plan: _Plan, jacobian: np.ndarray, T_theta: np.ndarray) -> np.ndarray:
+    """The same allocation through ker J, for a degenerate J (straight legs) or actuators.
+
+    With Z an orthonormal basis of ker J (rank-revealing SVD), the constraint is
+    Zᵀ(B_F u_F − Tθ) = 0 and u_F its least-norm solution; raises if it has none.
+    """
+    _, singular, vt = np.linalg.svd(jacobian)
+    rank = int(np.sum(singular > 1e-10 * max(1.0, float(singular.max()))))
+    null_basis = vt[rank:].T
+    reduced = null_basis.T @ plan.actuation
+    target = null_basis.T @ T_theta
+    u_free = np.linalg.lstsq(reduced, target, rcond=None)[0]
+    residual = float(np.linalg.norm(reduced @ u_free - target))
     if not residual <= _RESIDUAL_TOLERANCE * max(1.0, float(np.abs(T_theta).max())):
         raise ControllerError(
             f"double-support torque cannot be realized (residual {residual:.3g} N·m)",
             "the free actuators must span the closed chain's three degrees of freedom",
         )
-    return plan.torque_map.dot(solution[:5])
+    u = np.zeros(plan.torque_map.shape[0])
+    u[plan.free] = u_free
+    return u
 
 
 class _Plan(NamedTuple):
     """What the allocation needs of one StanceCoordinates, fixed per stance."""
 
+    free: np.ndarray  # indices of the free actuators F
+    actuation: np.ndarray  # B_F, 5×|F|
     kkt: np.ndarray  # 7×7 with B_F B_Fᵀ in the top-left block, zeros elsewhere
     torque_map: np.ndarray  # 6×5: u = (B_Fᵀ on the free rows, zero rows elsewhere) λ
 
@@ -111,7 +136,7 @@ def _plan(coords: StanceCoordinates) -> _Plan:
         kkt[:5, :5] = actuation @ actuation.T
         torque_map = np.zeros((len(coords.robot.actuator_names), 5))
         torque_map[free] = actuation.T
-        plan = _PLANS[coords] = _Plan(kkt, torque_map)
+        plan = _PLANS[coords] = _Plan(free, actuation, kkt, torque_map)
     return plan
 
 

@@ -165,9 +165,17 @@ class TerminalSurface:
         ):  # fmt: skip
             e, r = theta - theta_d, dtheta - dtheta_d
             abs_e, abs_r = abs(e), abs(r)
-            s = e + w1 * copysign(abs_e**alpha, e) + w2 * copysign(abs_r**beta, r)
-            rate_term = (abs_r if abs_r > floor_eq else floor_eq) ** p_eq
-            error_term = (abs_e if abs_e > floor_error else floor_error) ** p_error
+            # "not x < floor" keeps a NaN (a comparison with NaN is False): it must reach Tθ.
+            try:
+                s = e + w1 * copysign(abs_e**alpha, e) + w2 * copysign(abs_r**beta, r)
+                rate_term = (abs_r if not abs_r < floor_eq else floor_eq) ** p_eq
+                error_term = (abs_e if not abs_e < floor_error else floor_error) ** p_error
+                weight = (abs_r if not abs_r < floor_weight else floor_weight) ** p_weight
+            except OverflowError:  # float ** raises where NumPy would return inf
+                raise ControllerError(
+                    f"{self.label} terminal law overflows at e = {e:.3g} rad, ė = {r:.3g} rad/s",
+                    "the state has diverged: lower the gains or check the reference",
+                ) from None
             drive = rate_term * (1.0 + alpha_w1 * error_term)
             equivalent.append(acceleration_d + (to_equivalent * copysign(drive, r) if r else 0.0))
             if layer is None:
@@ -175,7 +183,6 @@ class TerminalSurface:
             else:
                 switch = min(1.0, max(-1.0, s / layer))
             auxiliary.append(-(w * s + k * switch))
-            weight = (abs_r if abs_r > floor_weight else floor_weight) ** p_weight
             drive_31.append(abs(s) * weight)
             value.append(s)
         return SurfaceTerms(
