@@ -1,7 +1,7 @@
 r"""Stance (paper) coordinates θ and the reduced dynamics D(θ) θ̈ + h(θ, θ̇) = Tθ.
 
 Paper coordinates are the five absolute link angles rooted at the stance foot
-(notes/paper-errata.md §1): links 1 stance shank, 2 stance thigh, 3 torso,
+(docs/errata.md §1): links 1 stance shank, 2 stance thigh, 3 torso,
 4 swing thigh, 5 swing shank. With σ = (+1, +1, +1, −1, −1) the unit vector of
 link i, pointing along the chain away from the stance foot, is
 

@@ -36,7 +36,7 @@ _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _XZ = slice(0, 3, 2)  # the x and z rows (a view: fancy indexing costs ~2 µs per call)
 #: Proximal damping of the constraint solve. Planar models need μ > 0 (the y rows
 #: of a 3-D contact Jacobian are zero); with 10 iterations the solution is exact
-#: to ~1e-13 (cookbook §2.1).
+#: to ~1e-13 (measured against a hand-written KKT solve).
 _PROXIMAL = pin.ProximalSettings(1e-14, 1e-10, 10)
 #: Default plant integration step [s]: one RK4 step per 1 kHz control sample; relative
 #: energy drift 1.2e-6 over 0.5 s of passive fall (tests/test_dynamics.py).

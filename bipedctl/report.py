@@ -231,7 +231,7 @@ def render(summary: dict[str, Any], traj: Trajectory, figures: list[str] | None 
         lines.append(f"| {event['t_s']:.4f} | {event['kind']} | {_cell(_event_details(details))} |")
     lines += ["", "## Readings that differ from the printed paper", ""]
     lines += [f"* {reading}" for reading in READINGS]
-    lines += ["", "Source: `notes/paper-errata.md`; each reading is tested in `tests/`."]
+    lines += ["", "Source: `docs/errata.md`; each reading is tested in `tests/`."]
     if figures:
         lines += ["", "## Figures", ""] + [f"![{f}](figures/{f})" for f in figures]
     return "\n".join(lines) + "\n"

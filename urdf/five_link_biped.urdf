@@ -1,7 +1,7 @@
 <?xml version="1.0"?>
 <!--
   Five-link planar biped of Azarbani, Menhaj and Fakharian (2022), Table 1,
-  read as in notes/paper-errata.md section 1. See urdf/README.md for provenance
+  read as in docs/errata.md section 1. See urdf/README.md for provenance
   and conventions. Rooted at the torso; the planar PX-PZ-RY base is added in code.
   Joint limits: paper sec. 3 (absolute angles) converted to these relative joints,
   derivation in five_link_biped.toml. Effort limits are NOT from the paper.

@@ -1,7 +1,7 @@
 r"""Inverse kinematics of one two-segment leg in paper coordinates.
 
 A leg is a shank (foot–knee, length :math:`l_s`) and a thigh (knee–hip,
-:math:`l_t`). Paper coordinates (notes/paper-errata.md §1) give every link the
+:math:`l_t`). Paper coordinates (docs/errata.md §1) give every link the
 unit vector :math:`e(θ) = (\sin θ, σ \cos θ)` along the chain away from the
 stance foot:
 

@@ -1,4 +1,4 @@
-r"""The seed paper's gait (sec. 3, eqs. 13–21) under reading R1 of notes/paper-errata.md §3.
+r"""The seed paper's gait (sec. 3, eqs. 13–21) under reading R1 of docs/errata.md §3.
 
 Positions are relative to the current stance foot, x forward, z up. One step
 lasts :math:`T = T_S + T_D`: single support (SSP) for τ ∈ [0, T_S), then double

@@ -11,7 +11,7 @@ reduced model D θ̈ + h = Tθ (:class:`~bipedctl.coordinates.StanceCoordinates`
   :math:`\bar h = P h + L_1 \dot J \dot θ` (P = I − L₁ J D⁻¹),
   :math:`T_θ = D\,\ddot θ_d + \bar h` and u =
   :func:`~bipedctl.controllers.allocation.allocate_double_support` (θ_d, Tθ): the
-  minimum-norm joint torques with the rear ankle free (notes/paper-errata.md §4).
+  minimum-norm joint torques with the rear ankle free (docs/errata.md §4).
   This is right because the DSP reference keeps the front foot still,
   J θ̈_d + J̇ θ̇_d = 0. (Using h instead of h̄ gives the same u: they differ by
   Jᵀ(J D⁻¹ Jᵀ)⁻¹(J D⁻¹ h − J̇θ̇) ∈ range Jᵀ, which the allocation ignores.)

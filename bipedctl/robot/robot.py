@@ -2,7 +2,8 @@
 
 The URDF is rooted at the torso. The planar floating base is added in code as a
 composite PX–PZ–RY root joint, so ``q = (x, z, pitch, joints...)`` with
-``nq = nv`` and ``v[:2]`` the world velocity of the torso origin (cookbook §1).
+``nq = nv``, plain coordinates (``integrate`` is q + v) and ``v[:2]`` the world
+velocity of the torso origin.
 
 A Robot is immutable: :meth:`Robot.perturbed` and :meth:`Robot.with_payload`
 return new Robots with their own model, so a plant and a controller never share

@@ -21,7 +21,7 @@ Meshcat keeps the scene in a server process and exports static HTML by asking
 it. :class:`OfflineWindow` stands in for that server inside this process: it
 keeps the same scene tree and renders the HTML with meshcat's bundled
 ``main.min.js`` inlined, so :func:`write_html` needs no subprocess, no port and
-no network (cookbook §6). The page accepts ``#t=SECONDS`` in its URL to open
+no network. The page accepts ``#t=SECONDS`` in its URL to open
 paused at that instant.
 
 meshcat is imported inside the functions that need it; if it (or one of its own

@@ -3,8 +3,7 @@
 meshcat's server keeps every command it receives in a scene tree and builds
 static HTML from it (``Visualizer.static_html()`` asks the server). An
 :class:`OfflineWindow` keeps the same tree in this process and renders the page
-itself, with meshcat's bundled ``main.min.js`` inlined: the page opens offline
-(cookbook §6).
+itself, with meshcat's bundled ``main.min.js`` inlined: the page opens offline.
 """
 
 from __future__ import annotations
