@@ -122,13 +122,19 @@ class StanceCoordinates:
         # single matrix products: θ = A_q q + c and q = q₀ + Φ_joints (θ − c).
         self._phi_joint_rows = np.zeros((self._model.nv, 5))
         self._phi_joint_rows[self._rot] = self._A_inv
+        # A foot body (robot.with_feet) is held level: its ankle angle cancels the
+        # shank's pitch, which is σ_i (θ_i − c_i) for the stance (i = 1) and swing (5) shank.
+        for leg, i in ((st, 0), (sw, 4)):
+            if leg.ankle_v is not None:
+                self._phi_joint_rows[leg.ankle_v, i] = -SIGMA[i] / leg.ankle_axis_sign
         self._minus_phi_joint_rows = -self._phi_joint_rows
         self._q_at_zero_theta = self._q_base_at_origin - self._phi_joint_rows @ self._c
         self._A_q = np.zeros((5, self._model.nv))
         self._A_q[:, self._rot] = self._A
         self._selection = self._actuator_selection()
-        # Φᵀ S: no actuator has a base-translation component, so only A⁻¹ enters.
-        self._actuation = self._A_inv.T @ self._selection[self._rot]
+        # B = Φᵀ S: no actuator has a base-translation component, so only the
+        # constant joint rows of Φ enter.
+        self._actuation = self._phi_joint_rows.T @ self._selection
         self._ssp_columns = self._ssp_actuator_columns()
         self._stance_ankle = 4 if self.stance == "left" else 5
         # u = U Tθ in single support: the inverse over hips, knees and the stance ankle,
@@ -207,7 +213,7 @@ class StanceCoordinates:
         )
 
     def phi(self, theta: np.ndarray) -> np.ndarray:
-        """Φ(θ) = ∂q/∂θ of the generalized configuration with the stance foot fixed, nv×5."""
+        """Φ(θ) = ∂q/∂θ with the stance foot fixed (and any foot body level), nv×5."""
         theta, _ = self._check_state(theta, np.zeros(5))
         q = self._configuration(theta)
         return self._phi(pin.computeFrameJacobian(self._model, self._data, q, self._stance_foot,
@@ -307,8 +313,11 @@ class StanceCoordinates:
     def _actuator_selection(self) -> np.ndarray:
         """S with τ = S u: generalized force of each actuator (nv×6).
 
-        Hip/knee columns are unit vectors; an ankle column is the y row of the
-        foot's angular Jacobian, which is constant for a planar chain.
+        Hip/knee columns are unit vectors. An ankle torque u is the torque about +y
+        on the shank: for a point foot the ground applies it, and its column is the y
+        row of the shank's angular Jacobian (constant for a planar chain); for a foot
+        body the ankle joint applies it, −u on the foot, so its column is
+        −(axis sign) on the ankle coordinate.
         """
         model, data = self._model, self._data
         pin.computeJointJacobians(model, data, self.robot.neutral_configuration())
@@ -321,7 +330,12 @@ class StanceCoordinates:
                 column[index] = 1.0
                 columns.append(column)
         for leg in legs:
-            columns.append(pin.getFrameJacobian(model, data, leg.foot_frame_id, _LWA)[4].copy())
+            if leg.ankle_v is None:
+                column = pin.getFrameJacobian(model, data, leg.foot_frame_id, _LWA)[4].copy()
+            else:
+                column = np.zeros(model.nv)
+                column[leg.ankle_v] = -leg.ankle_axis_sign
+            columns.append(column)
         return np.column_stack(columns)
 
     def _ssp_actuator_columns(self) -> np.ndarray:
@@ -338,6 +352,11 @@ def _stance_rooted_model(robot: Robot, stance: str) -> tuple[pin.Model, int]:
     configuration, of the bodies its hinge moves: the stance knee's subtree (shank),
     the stance hip's subtree without it (thigh), the swing leg likewise, and every
     other body (the torso, the root's body and anything rigidly on it).
+
+    A foot body (``robot.with_feet``) is held level by its ankle: the stance foot
+    rests on the ground and takes no part in the motion; the swing foot translates
+    with the swing ankle without turning, so its kinetic and potential energy are
+    those of its mass at the ankle point, which is what the swing shank carries.
     """
     model = robot.model
     data = model.createData()
@@ -350,10 +369,15 @@ def _stance_rooted_model(robot: Robot, stance: str) -> tuple[pin.Model, int]:
     def subtree(joint: int) -> set[int]:
         return set(model.subtrees[joint])
 
-    stance_shank, swing_shank = subtree(st.knee_joint_id), subtree(sw.knee_joint_id)
-    stance_thigh = subtree(st.hip_joint_id) - stance_shank
-    swing_thigh = subtree(sw.hip_joint_id) - swing_shank
+    stance_foot = subtree(st.ankle_joint_id) if st.ankle_joint_id is not None else set()
+    swing_foot = subtree(sw.ankle_joint_id) if sw.ankle_joint_id is not None else set()
+    stance_shank = subtree(st.knee_joint_id) - stance_foot
+    swing_shank = subtree(sw.knee_joint_id) - swing_foot
+    stance_thigh = subtree(st.hip_joint_id) - subtree(st.knee_joint_id)
+    swing_thigh = subtree(sw.hip_joint_id) - subtree(sw.knee_joint_id)
     torso = set(range(1, model.njoints)) - stance_shank - stance_thigh - swing_thigh - swing_shank
+    torso = torso - stance_foot - swing_foot
+    swing_ankle = np.array(data.oMf[sw.foot_frame_id].translation) - origin
     rooted = pin.Model()
     rooted.name = f"{model.name}_rooted_at_{stance}_foot"
     rooted.gravity = model.gravity
@@ -368,8 +392,12 @@ def _stance_rooted_model(robot: Robot, stance: str) -> tuple[pin.Model, int]:
                 data.oMi[body].rotation, data.oMi[body].translation - origin - hinge
             )
             inertia = inertia + body_in_hinge.act(model.inertias[body])
+        if number == 5:
+            foot_mass = sum(model.inertias[body].mass for body in swing_foot)
+            if foot_mass > 0:
+                inertia = inertia + pin.Inertia(foot_mass, swing_ankle - hinge, np.zeros((3, 3)))
         rooted.appendBodyToJoint(joint, inertia, pin.SE3.Identity())
         parent, previous = joint, hinge
-    foot = np.array(data.oMf[sw.foot_frame_id].translation) - origin - hinges[-1]
-    frame = pin.Frame("swing_foot", parent, pin.SE3(np.eye(3), foot), pin.FrameType.OP_FRAME)
+    frame = pin.Frame("swing_foot", parent, pin.SE3(np.eye(3), swing_ankle - hinges[-1]),
+                      pin.FrameType.OP_FRAME)  # fmt: skip
     return rooted, rooted.addFrame(frame)

@@ -96,10 +96,17 @@ def _floating_base_projection(coords, theta, dtheta):
     return phi.T @ mass @ phi, phi.T @ (bias + mass @ base_acceleration)
 
 
-@pytest.mark.parametrize("name", ["five_link", "rabbit", "bolt"])
+def _load(name: str) -> bc.Robot:
+    """A shipped robot; "<name>+feet" with its [foot] bodies (robot.with_feet)."""
+    base, _, feet = name.partition("+")
+    robot = bc.load_robot(base)
+    return robot.with_feet() if feet else robot
+
+
+@pytest.mark.parametrize("name", ["five_link", "five_link+feet", "rabbit", "bolt"])
 @pytest.mark.parametrize("stance", ["left", "right"])
 def test_stance_rooted_dynamics_equal_the_floating_base_projection(name, stance, rng):
-    robot = bc.load_robot(name).perturbed(mass_scale=1.3, inertia_scale=0.8)
+    robot = _load(name).perturbed(mass_scale=1.3, inertia_scale=0.8)
     robot = robot.with_payload(link="torso", mass=2.0, offset=(0.03, 0.0, 0.05))
     coords = bc.StanceCoordinates(robot, stance=stance)
     for _ in range(10):
@@ -115,8 +122,9 @@ def test_stance_rooted_dynamics_equal_the_floating_base_projection(name, stance,
         )
 
 
-def test_phi_is_the_derivative_of_the_generalized_configuration(robot, rng):
-    coords = bc.StanceCoordinates(robot, stance="right")
+@pytest.mark.parametrize("name", ["five_link", "five_link+feet"])
+def test_phi_is_the_derivative_of_the_generalized_configuration(name, rng):
+    coords = bc.StanceCoordinates(_load(name), stance="right")
     eps = 1e-6
     theta, dtheta = random_state(rng)
     phi = coords.phi(theta)
@@ -130,8 +138,10 @@ def test_phi_is_the_derivative_of_the_generalized_configuration(robot, rng):
     np.testing.assert_allclose(phi, fd, atol=1e-9)
 
 
+@pytest.mark.parametrize("name", ["five_link", "five_link+feet"])
 @pytest.mark.parametrize("stance", ["left", "right"])
-def test_virtual_power_of_joint_torques_equals_paper_torques(robot, rng, stance):
+def test_virtual_power_of_joint_torques_equals_paper_torques(name, rng, stance):
+    robot = _load(name)
     coords = bc.StanceCoordinates(robot, stance=stance)
     legs = {side: robot.leg(side) for side in ("left", "right")}
     for _ in range(10):
@@ -140,7 +150,8 @@ def test_virtual_power_of_joint_torques_equals_paper_torques(robot, rng, stance)
         T_theta = rng.normal(0.0, 20.0, 5)
         u = coords.joint_torques(T_theta)
         # Actuator rates written out independently: joint rates, and each shank's
-        # absolute pitch rate = base pitch + hip + knee rates (all axes +y here).
+        # absolute pitch rate = base pitch + hip + knee rates (all axes +y here); with
+        # feet the ankle rate relative to a level foot is that rate too.
         phi_dot = np.array(
             [
                 v[legs["left"].hip_v],
@@ -177,3 +188,30 @@ def test_bad_state_shape_names_the_problem(robot):
         coords.dynamics(np.zeros(4), np.zeros(5))
     with pytest.raises(bc.ConfigurationError, match="'middle'"):
         bc.StanceCoordinates(robot, stance="middle")
+
+
+@pytest.mark.parametrize("stance", ["left", "right"])
+def test_feet_add_the_swing_foot_mass_at_the_ankle_and_stay_level(robot, rng, stance):
+    """Closed form: a level-held foot of mass m adds m Jᵀ J to D and m (Jᵀ J̇θ̇ + g J_z) to h."""
+    import pinocchio as pin
+
+    footed = robot.with_feet()
+    mass = robot.spec.foot.mass_kg
+    point, feet = bc.StanceCoordinates(robot, stance), bc.StanceCoordinates(footed, stance)
+    model, data = footed.model, footed.model.createData()
+    for _ in range(10):
+        theta, dtheta = random_state(rng)
+        _, jac, drift = point.swing_foot(theta, dtheta)
+        D_point, h_point = point.dynamics(theta, dtheta)
+        D_feet, h_feet = feet.dynamics(theta, dtheta)
+        np.testing.assert_allclose(D_feet - D_point, mass * jac.T @ jac, atol=1e-12)
+        np.testing.assert_allclose(h_feet - h_point, mass * (jac.T @ drift + 9.81 * jac[1]),
+                                   atol=1e-11)  # fmt: skip
+        q, v = feet.to_generalized(theta, dtheta)
+        pin.forwardKinematics(model, data, q, v)
+        for side in ("left", "right"):
+            sole = footed.leg(side).sole_frame_id
+            rotation = pin.updateFramePlacement(model, data, sole).rotation
+            np.testing.assert_allclose(rotation, np.eye(3), atol=1e-14)
+            spin = pin.getFrameVelocity(model, data, sole, pin.LOCAL_WORLD_ALIGNED).angular
+            np.testing.assert_allclose(spin, 0.0, atol=1e-14)

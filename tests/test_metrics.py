@@ -76,7 +76,7 @@ def test_zmp_of_one_foot_with_ankle_torque_and_of_two_feet():
     zmp = metrics.zmp(traj)
     assert zmp[0] == pytest.approx(0.05)
     assert zmp[1] == pytest.approx((0.1 * 100 + 0.4 * 300 - 5.0) / 400)
-    sole = SoleSpec(length_m=0.2, heel_to_ankle_m=0.05)
+    sole = SoleSpec(heel_m=(-0.05, 0.0), toe_m=(0.15, 0.0))
     margins = metrics.zmp_margins_m(traj, sole)
     assert margins[0] == pytest.approx(0.0, abs=1e-15)  # heel at 0.05 = the ZMP, toe at 0.25
     assert margins[1] == pytest.approx(min(zmp[1] - 0.05, 0.55 - zmp[1]))

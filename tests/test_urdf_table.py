@@ -39,6 +39,8 @@ SPEC_KEYS = (
     "torso_link",
     "legs",
     "sole",
+    "foot",
+    "torque_limits_Nm",
     "ankle_actuated",
     "ankle_torque_limit_Nm",
     "joint_limits_rad",
@@ -184,7 +186,8 @@ def test_cli_writes_a_urdf_and_spec_that_load(tmp_path, capsys):
             r"shank\.inertia_kgm2 = 0\.033 kg·m² about the knee is not more than m·r²",
         ),
         ({("hip", "lower_rad"): 2.0}, r"hip limits \[2\.0, 1\.1\] rad are empty"),
-        ({("sole", "heel_to_ankle_m"): 0.3}, r"is not a sole"),
+        ({("sole", "heel_m"): [0.3, 0.0]}, r"not behind toe"),
+        ({("foot", "inertia_kgm2"): -1.0}, r"foot.inertia_kgm2"),
     ],
 )
 def test_bad_tables_are_rejected_naming_the_item(tmp_path, changes, match):

@@ -5,9 +5,9 @@ composite PX–PZ–RY root joint, so ``q = (x, z, pitch, joints...)`` with
 ``nq = nv``, plain coordinates (``integrate`` is q + v) and ``v[:2]`` the world
 velocity of the torso origin.
 
-A Robot is immutable: :meth:`Robot.perturbed` and :meth:`Robot.with_payload`
-return new Robots with their own model, so a plant and a controller never share
-one.
+A Robot is immutable: :meth:`Robot.perturbed`, :meth:`Robot.with_payload` and
+:meth:`Robot.with_feet` return new Robots with their own model, so a plant and a
+controller never share one.
 """
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -38,9 +39,15 @@ class Leg:
         hip_joint_id, knee_joint_id: Pinocchio joint ids.
         hip_v, knee_v: Their indices in v (and q: nq = nv).
         hip_axis_sign, knee_axis_sign: +1 if the joint turns about world +y, -1 for -y.
-        foot_frame_id: Pinocchio frame id of the point foot (rigid on the shank).
+        foot_frame_id: Pinocchio frame id of the foot frame: the point foot, rigid on
+            the shank tip, which is also the ankle of a foot body.
         thigh_length_m: Hip-to-knee distance in the sagittal plane [m].
         shank_length_m: Knee-to-foot distance in the sagittal plane [m].
+        ankle_joint_id: Joint id of the ankle of a foot body (None: point foot).
+        ankle_v: Its index in v and q (None: point foot).
+        ankle_axis_sign: +1 if the ankle turns about world +y, -1 for -y.
+        sole_frame_id: Frame of the foot body at the ankle, level when the foot is
+            (None: point foot); heel and toe are given in it.
     """
 
     side: str
@@ -53,6 +60,15 @@ class Leg:
     foot_frame_id: int
     thigh_length_m: float
     shank_length_m: float
+    ankle_joint_id: int | None = None
+    ankle_v: int | None = None
+    ankle_axis_sign: float = 1.0
+    sole_frame_id: int | None = None
+
+    @property
+    def has_sole(self) -> bool:
+        """Whether this leg ends in a foot body on an ankle joint (else a point foot)."""
+        return self.sole_frame_id is not None
 
 
 def planar_root_joint() -> pin.JointModelComposite:
@@ -135,6 +151,11 @@ class Robot:
         return self._torso_frame_id
 
     @property
+    def has_soles(self) -> bool:
+        """Whether the feet are bodies on ankle joints with soles (:meth:`with_feet`)."""
+        return self._legs["left"].has_sole
+
+    @property
     def total_mass_kg(self) -> float:
         """Total mass [kg]."""
         return float(sum(inertia.mass for inertia in self._model.inertias))
@@ -150,11 +171,20 @@ class Robot:
         return self._actuator_names
 
     def torque_limits_Nm(self) -> np.ndarray:
-        """Torque limit per actuator [N·m], in :attr:`actuator_names` order."""
-        joints = [self._legs[s] for s in SIDES]
-        efforts = [self._model.effortLimit[j] for leg in joints for j in (leg.hip_v, leg.knee_v)]
-        ankle = self._spec.ankle_torque_limit_Nm if self._spec.ankle_actuated else 0.0
-        return np.array([*efforts, ankle, ankle])
+        """Torque limit per actuator [N·m], in :attr:`actuator_names` order.
+
+        The spec's ``torque_limits_Nm`` if it names the actuator, else the URDF's
+        ``effort`` for hips and knees and ``ankle_torque_limit_Nm`` for the ankles
+        (0 without an ankle motor).
+        """
+        spec = self._spec
+        efforts = [self._model.effortLimit[j] for s in SIDES
+                   for j in (self._legs[s].hip_v, self._legs[s].knee_v)]  # fmt: skip
+        ankle = spec.ankle_torque_limit_Nm if spec.ankle_actuated else 0.0
+        defaults = dict(zip(self._actuator_names, (*efforts, ankle, ankle), strict=True))
+        return np.array(
+            [spec.torque_limits_Nm.get(name, limit) for name, limit in defaults.items()]
+        )
 
     def neutral_configuration(self) -> np.ndarray:
         """Configuration with the base at the origin and every joint at zero."""
@@ -200,6 +230,52 @@ class Robot:
         spec = replace(self._spec, ankle_actuated=True)
         return Robot(pin.Model(self._model), spec, self._package_dirs,
                      self._variant + "[virtual ankles]")  # fmt: skip
+
+    def with_feet(self) -> Robot:
+        """A copy whose legs end in the spec's ``[foot]``: a body on an actuated ankle.
+
+        At each leg's foot frame an ankle joint (revolute about +y, range and
+        velocity limit from ``[foot]``, effort ``ankle_torque_limit_Nm``) carries a
+        rigid foot (``[foot]`` mass, COM and inertia) whose frame
+        ``{side}_sole`` is aligned with the world when the ankle angle is 0 at the
+        URDF's zero posture; the spec's ``[sole]`` heel and toe are in that frame.
+        The ideal plant keeps the point foot; the frictional plant uses this.
+
+        Raises:
+            SpecError: The spec has no ``[foot]`` table.
+        """
+        foot = self._spec.foot
+        if foot is None:
+            raise SpecError(
+                f"robot '{self.name}' has point feet: its spec has no [foot] table",
+                "add a [foot] table (mass_kg, inertia_kgm2, com_m; docs/model.md) to the spec",
+            )
+        if self.has_soles:
+            return self
+        model = self._model
+        data = model.createData()
+        pin.framesForwardKinematics(model, data, pin.neutral(model))
+        ankles = []
+        for side in SIDES:
+            frame_id = model.getFrameId(self._spec.legs[side].foot_frame)
+            frame = model.frames[frame_id]
+            # The joint frame is the foot frame's position with the world's axes at the
+            # zero posture, so "level" is ankle angle 0 whatever the shank frame's tilt.
+            world_rotation = data.oMi[frame.parentJoint].rotation
+            com = np.array([foot.com_m[0], 0.0, foot.com_m[1]])
+            ankles.append(
+                _Ankle(
+                    side=side,
+                    parent_joint=frame.parentJoint,
+                    parent_frame=frame_id,
+                    placement=pin.SE3(world_rotation.T, frame.placement.translation),
+                    inertia=pin.Inertia(foot.mass_kg, com, np.eye(3) * foot.inertia_kgm2),
+                    limits=(self._spec.ankle_torque_limit_Nm, foot.ankle_velocity_limit_rad_s,
+                            foot.ankle_lower_rad, foot.ankle_upper_rad),
+                )
+            )  # fmt: skip
+        model = _with_ankles(model, ankles)
+        return Robot(model, self._spec, self._package_dirs, self._variant + "[feet]")
 
     def with_payload(
         self, link: str, mass: float, offset: Sequence[float] = (0.0, 0.0, 0.0)
@@ -285,11 +361,85 @@ class Robot:
                 f"cannot load the visuals of '{self.urdf_path}': {exc}",
                 "install the package holding its meshes, or fix the mesh paths",
             ) from exc
-        if not self._spec.locked_joints:
-            return geometry
-        ids = _locked_ids(full, self._spec)
-        _, reduced = pin.buildReducedModel(full, geometry, ids, pin.neutral(full))
-        return reduced
+        planar = full
+        if self._spec.locked_joints:
+            ids = _locked_ids(full, self._spec)
+            planar, geometry = pin.buildReducedModel(full, geometry, ids, pin.neutral(full))
+        if self.has_soles:
+            # with_feet renumbered the joints (frames keep their ids): re-attach by name.
+            for visual in geometry.geometryObjects:
+                visual.parentJoint = self._model.getJointId(planar.names[visual.parentJoint])
+            for side in SIDES:
+                geometry.addGeometryObject(self._sole_visual(side))
+        return geometry
+
+    def _sole_visual(self, side: str) -> pin.GeometryObject:
+        """A flat box from heel to toe under the ankle of the foot on ``side``."""
+        import coal
+
+        sole, leg = self._spec.sole, self._legs[side]
+        assert leg.ankle_joint_id is not None
+        thickness_m, width_m = 0.02, 0.07
+        centre = np.array([0.5 * (sole.heel_m[0] + sole.toe_m[0]), 0.0,
+                           sole.height_m + 0.5 * thickness_m])  # fmt: skip
+        box = coal.Box(sole.length_m, width_m, thickness_m)
+        visual = pin.GeometryObject(f"{side}_sole_visual", leg.ankle_joint_id, leg.sole_frame_id,
+                                    pin.SE3(np.eye(3), centre), box)  # fmt: skip
+        visual.meshColor = np.array([0.2, 0.2, 0.2, 1.0])
+        return visual
+
+
+@dataclass(frozen=True)
+class _Ankle:
+    """An ankle joint and foot body to add under a shank (see :meth:`Robot.with_feet`)."""
+
+    side: str
+    parent_joint: int
+    parent_frame: int
+    placement: pin.SE3
+    inertia: pin.Inertia
+    limits: tuple[float, float, float, float]  # effort, velocity, lower, upper
+
+
+def _with_ankles(model: pin.Model, ankles: Sequence[_Ankle]) -> pin.Model:
+    """A copy of ``model`` with each ankle's revolute joint (+y) and foot body added.
+
+    Pinocchio's algorithms (crba above all) need every subtree's velocity indices
+    contiguous, which ``Model.addJoint`` on a built model does not keep: the copy is
+    rebuilt joint by joint, each ankle inserted right after its parent's subtree.
+    Frames keep their ids; each foot gets a BODY frame ``{side}_sole`` on its ankle.
+    """
+    after = {max([a.parent_joint, *model.subtrees[a.parent_joint]]): a for a in ankles}
+    new = pin.Model()
+    new.name, new.gravity = model.name, model.gravity
+    ids = {0: 0}
+    added = {}
+    for j in range(1, model.njoints):
+        joint = model.joints[j]
+        iq, iv = (
+            slice(joint.idx_q, joint.idx_q + joint.nq),
+            slice(joint.idx_v, joint.idx_v + joint.nv),
+        )
+        ids[j] = new.addJoint(
+            ids[model.parents[j]], joint, model.jointPlacements[j], model.names[j],
+            model.effortLimit[iv], model.velocityLimit[iv],
+            model.lowerPositionLimit[iq], model.upperPositionLimit[iq],
+        )  # fmt: skip
+        new.appendBodyToJoint(ids[j], model.inertias[j], pin.SE3.Identity())
+        ankle = after.get(j)
+        if ankle is not None:
+            effort, velocity, lower, upper = (np.array([x]) for x in ankle.limits)
+            added[ankle.side] = new.addJoint(ids[ankle.parent_joint], pin.JointModelRY(),
+                                             ankle.placement, f"{ankle.side}_ankle",
+                                             effort, velocity, lower, upper)  # fmt: skip
+            new.appendBodyToJoint(added[ankle.side], ankle.inertia, pin.SE3.Identity())
+    for frame in list(model.frames)[1:]:
+        new.addFrame(pin.Frame(frame.name, ids[frame.parentJoint], frame.parentFrame,
+                               frame.placement, frame.type, frame.inertia))  # fmt: skip
+    for ankle in ankles:
+        new.addBodyFrame(f"{ankle.side}_sole", added[ankle.side], pin.SE3.Identity(),
+                         ankle.parent_frame)  # fmt: skip
+    return new
 
 
 def check_side(side: str) -> None:
@@ -432,6 +582,16 @@ def _resolve_leg(model: pin.Model, spec: RobotSpec, side: str) -> Leg:
     hip = data.oMi[hip_id].translation
     knee = data.oMi[knee_id].translation
     foot = data.oMf[foot_id].translation
+    ankle: dict[str, Any] = {}
+    if model.existFrame(f"{side}_sole"):  # added by Robot.with_feet
+        sole_id = model.getFrameId(f"{side}_sole")
+        ankle_id = model.frames[sole_id].parentJoint
+        ankle = {
+            "ankle_joint_id": ankle_id,
+            "ankle_v": model.joints[ankle_id].idx_v,
+            "ankle_axis_sign": _axis_sign(model, data, ankle_id),
+            "sole_frame_id": sole_id,
+        }
     return Leg(
         side=side,
         hip_joint_id=hip_id,
@@ -443,6 +603,7 @@ def _resolve_leg(model: pin.Model, spec: RobotSpec, side: str) -> Leg:
         foot_frame_id=foot_id,
         thigh_length_m=float(np.hypot(*(knee - hip)[[0, 2]])),
         shank_length_m=float(np.hypot(*(foot - knee)[[0, 2]])),
+        **ankle,
     )
 
 

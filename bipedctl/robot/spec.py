@@ -1,13 +1,14 @@
 """Robot spec: the small TOML file beside a URDF naming what the URDF cannot say.
 
 A spec names the torso link, the hip and knee joints and the foot frame of each
-leg, the sole used for ZMP checks, whether the stance ankle is actuated, and the
-limits. Keys are checked strictly (:mod:`bipedctl.config`); see
+leg, the sole (heel and toe), an optional foot body on an ankle joint, whether the
+ankle is actuated, and the limits. Keys are checked strictly (:mod:`bipedctl.config`); see
 ``docs/model.md`` for the meaning of each key.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -29,20 +30,67 @@ class LegSpec:
 
 @dataclass(frozen=True)
 class SoleSpec:
-    """Sole of a point foot, used only to judge the ZMP [m].
+    """The sole of a foot: its heel and toe in the foot frame [m].
+
+    The foot frame has its origin at the ankle (the spec's ``foot_frame``) and its
+    axes along the world's (x forward, z up) when the foot is level. In the sagittal
+    plane a flat sole is the segment from heel to toe: a pressure distribution on it
+    is exactly a force at each end, so these two points are the sole's contact points.
+    On a robot with a ``[foot]`` they are where the ground touches it; on a point-foot
+    robot they only set the support interval for ZMP checks.
 
     Attributes:
-        length_m: Heel-to-toe length [m].
-        heel_to_ankle_m: Distance from the heel to the ankle (the point foot) [m].
+        heel_m: Heel (x, z) in the foot frame [m].
+        toe_m: Toe (x, z) in the foot frame [m]; the same z as the heel.
     """
 
-    length_m: float = 0.2
-    heel_to_ankle_m: float = 0.05
+    heel_m: tuple[float, float] = (-0.05, 0.0)
+    toe_m: tuple[float, float] = (0.15, 0.0)
+
+    @property
+    def length_m(self) -> float:
+        """Heel-to-toe length [m]."""
+        return self.toe_m[0] - self.heel_m[0]
+
+    @property
+    def heel_to_ankle_m(self) -> float:
+        """How far the ankle is ahead of the heel [m]."""
+        return -self.heel_m[0]
+
+    @property
+    def height_m(self) -> float:
+        """Height of the sole plane in the foot frame [m] (0: the sole passes through the ankle)."""
+        return self.heel_m[1]
 
     def support_interval_m(self, ankle_x_m: float) -> tuple[float, float]:
-        """Return the sole's (heel, toe) x coordinates for an ankle at ``ankle_x_m`` [m]."""
-        heel = ankle_x_m - self.heel_to_ankle_m
-        return heel, heel + self.length_m
+        """Return the sole's (heel, toe) x coordinates for a level foot whose ankle is at x [m]."""
+        return ankle_x_m + self.heel_m[0], ankle_x_m + self.toe_m[0]
+
+
+@dataclass(frozen=True)
+class FootSpec:
+    """A foot body on an actuated ankle pitch joint, added at each leg's foot frame.
+
+    With a ``[foot]`` table, :meth:`~bipedctl.robot.Robot.with_feet` gives the robot
+    a real foot: a rigid body on a revolute ankle (axis +y) at the spec's
+    ``foot_frame``, whose sole (``[sole]``) touches the ground at heel and toe. The
+    frictional plant uses it; the ideal plant keeps the URDF's point foot.
+
+    Attributes:
+        mass_kg: Foot mass [kg].
+        inertia_kgm2: Rotational inertia about the foot's COM, y axis [kg·m²].
+        com_m: COM (x, z) in the foot frame (origin at the ankle) [m].
+        ankle_lower_rad, ankle_upper_rad: Ankle joint range; 0 is the foot level
+            with the shank at the URDF's zero posture [rad].
+        ankle_velocity_limit_rad_s: Ankle velocity limit [rad/s] (recorded in the model).
+    """
+
+    mass_kg: float
+    inertia_kgm2: float
+    com_m: tuple[float, float] = (0.0, 0.0)
+    ankle_lower_rad: float = -1.0
+    ankle_upper_rad: float = 1.0
+    ankle_velocity_limit_rad_s: float = 20.0
 
 
 @dataclass(frozen=True)
@@ -63,9 +111,16 @@ class RobotSpec:
         description: One line for ``bipedctl robots``.
         torso_link: URDF link of the torso (the URDF root).
         legs: ``{"left": LegSpec, "right": LegSpec}``.
-        sole: Sole geometry for ZMP checks.
-        ankle_actuated: Whether the stance ankle has a motor (ground-shank torque).
+        sole: Heel and toe of each foot in its foot frame: the contact points of a
+            ``foot``, the ZMP support interval of a point foot.
+        foot: The foot body on an ankle joint (:class:`FootSpec`), or None for a
+            point foot.
+        ankle_actuated: Whether the ankle has a motor (on a point foot: a torque
+            between the ground and the stance shank).
         ankle_torque_limit_Nm: Ankle torque limit [N·m].
+        torque_limits_Nm: Torque limits by actuator name (hip and knee joint names,
+            ``left_ankle``, ``right_ankle``) overriding the URDF's ``effort`` and
+            ``ankle_torque_limit_Nm`` [N·m].
         joint_limits_rad: Optional stated joint limits [rad]; must match the URDF.
         paper_limits: Optional limits in paper coordinates.
         locked_joints: URDF joints locked at 0 to make the model planar.
@@ -79,8 +134,10 @@ class RobotSpec:
     legs: dict[str, LegSpec]
     description: str = ""
     sole: SoleSpec = field(default_factory=SoleSpec)
+    foot: FootSpec | None = None
     ankle_actuated: bool = True
     ankle_torque_limit_Nm: float = float("inf")
+    torque_limits_Nm: dict[str, float] = field(default_factory=dict)
     joint_limits_rad: dict[str, tuple[float, float]] = field(default_factory=dict)
     paper_limits: PaperLimits | None = None
     locked_joints: tuple[str, ...] = ()
@@ -143,10 +200,76 @@ def load_spec(path: Path) -> RobotSpec:
                 f"{path}: joint_limits_rad.{joint} = [{lower}, {upper}] is empty",
                 "give [lower, upper] with lower < upper",
             )
-    if spec.sole.length_m <= 0 or not 0 <= spec.sole.heel_to_ankle_m <= spec.sole.length_m:
+    if spec.ankle_actuated and not spec.ankle_torque_limit_Nm > 0:
         raise SpecError(
-            f"{path}: sole length {spec.sole.length_m} m with ankle {spec.sole.heel_to_ankle_m} m"
-            " from the heel is not a sole",
-            "use length_m > 0 and 0 <= heel_to_ankle_m <= length_m",
+            f"{path}: ankle_torque_limit_Nm = {spec.ankle_torque_limit_Nm} N·m with an ankle motor",
+            "give the ankle motor's peak torque in N·m (> 0)",
         )
+    problem = sole_problem(spec.sole)
+    if problem is None and spec.foot is not None:
+        problem = foot_problem(spec.foot, spec.ankle_actuated)
+    if problem is not None:
+        raise SpecError(f"{path}: {problem[0]}", problem[1])
+    actuators = (*spec.actuated_joints(), "left_ankle", "right_ankle")
+    for name, limit in spec.torque_limits_Nm.items():
+        if name not in actuators:
+            raise SpecError(
+                f"{path}: torque_limits_Nm names '{name}', not an actuator",
+                f"use one of: {', '.join(actuators)}",
+            )
+        if not (math.isfinite(limit) and limit > 0):
+            raise SpecError(
+                f"{path}: torque_limits_Nm.{name} = {limit} N·m is not a positive number",
+                "give the actuator's peak torque in N·m (> 0)",
+            )
     return replace(spec, source=path.resolve())
+
+
+def sole_problem(sole: SoleSpec) -> tuple[str, str] | None:
+    """(problem, fix) if ``sole`` is not a sole, else None (shared by specs and tables)."""
+    if not all(math.isfinite(x) for x in (*sole.heel_m, *sole.toe_m)):
+        return "sole.heel_m / sole.toe_m are not finite", "give (x, z) in metres"
+    if not sole.heel_m[0] < sole.toe_m[0]:
+        return (
+            f"sole heel x = {sole.heel_m[0]} m is not behind toe x = {sole.toe_m[0]} m",
+            "the heel is the rear end of the sole: give heel_m[0] < toe_m[0] (x forward)",
+        )
+    if sole.heel_m[1] != sole.toe_m[1]:
+        return (
+            f"sole heel z = {sole.heel_m[1]} m and toe z = {sole.toe_m[1]} m differ: the points"
+            " are off one sole plane",
+            "give heel and toe the same z (the sole plane in the foot frame; 0 = ankle height)",
+        )
+    if sole.heel_m[1] > 0:
+        return (
+            f"sole z = {sole.heel_m[1]} m puts the sole above the ankle",
+            "give z <= 0: the sole plane is at or below the ankle",
+        )
+    return None
+
+
+def foot_problem(foot: FootSpec, ankle_actuated: bool) -> tuple[str, str] | None:
+    """(problem, fix) if ``foot`` is not a foot the robot can have, else None."""
+    if not (math.isfinite(foot.mass_kg) and foot.mass_kg > 0):
+        return f"foot.mass_kg = {foot.mass_kg}", "give the foot mass in kg (> 0)"
+    if not (math.isfinite(foot.inertia_kgm2) and foot.inertia_kgm2 > 0):
+        return (
+            f"foot.inertia_kgm2 = {foot.inertia_kgm2}",
+            "give the foot's inertia about its COM in kg·m² (> 0)",
+        )
+    if not all(math.isfinite(x) for x in foot.com_m):
+        return f"foot.com_m = {foot.com_m}", "give (x, z) in metres"
+    if not foot.ankle_lower_rad < 0.0 < foot.ankle_upper_rad:
+        return (
+            f"foot ankle range [{foot.ankle_lower_rad}, {foot.ankle_upper_rad}] rad does not"
+            " contain 0 (the level foot)",
+            "give ankle_lower_rad < 0 < ankle_upper_rad",
+        )
+    if not (math.isfinite(foot.ankle_velocity_limit_rad_s) and foot.ankle_velocity_limit_rad_s > 0):
+        return f"foot.ankle_velocity_limit_rad_s = {foot.ankle_velocity_limit_rad_s}", "give > 0"
+    if not ankle_actuated:
+        return (
+            "a [foot] needs an ankle motor, but ankle_actuated = false",
+            "set ankle_actuated = true (a passive ankle would let the foot flop), or drop [foot]",
+        )
+    return None

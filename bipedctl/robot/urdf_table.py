@@ -15,7 +15,7 @@ each checked (an unknown key is an error):
   about the point ``inertia_about``, optional ``visual_radius_m``;
 * ``[hip]``, ``[knee]``: ``lower_rad``, ``upper_rad``, ``effort_Nm``,
   ``velocity_rad_s`` (both legs);
-* ``[sole]``: ``length_m``, ``heel_to_ankle_m`` (ZMP checks only, as in the spec);
+* ``[sole]``: ``heel_m``, ``toe_m`` and the optional ``[foot]``, as in the spec;
 * optional ``[paper_limits]``: ``theta_lower_rad``, ``theta_upper_rad`` (as in the spec).
 
 Conventions. Each link is a segment; its COM lies on the segment (planar: no
@@ -75,7 +75,7 @@ from lxml import etree
 
 from bipedctl.config import from_mapping, read_toml
 from bipedctl.errors import BipedctlError
-from bipedctl.robot.spec import SIDES, PaperLimits, SoleSpec
+from bipedctl.robot.spec import SIDES, FootSpec, PaperLimits, SoleSpec, foot_problem, sole_problem
 
 #: Names of each link's two ends: (frame-origin end, far end).
 LINK_ENDS: dict[str, tuple[str, str]] = {
@@ -147,12 +147,13 @@ class RobotTable:
         torso, thigh, shank: The links' rows.
         hip, knee: The joints' limits.
         ankle_actuated: Whether the stance ankle has a motor.
-        sole: Sole for ZMP checks.
+        sole: Heel and toe in the foot frame (spec ``[sole]``).
         description: One line for ``bipedctl robots``.
         ankle_torque_limit_Nm: Ankle torque limit [N·m]; required if actuated. Left
             out, the spec's default (no limit) applies, e.g. to virtual ankles.
         leg_y_offset_m: Hips at y = ±offset [m], for the viewer only.
         paper_limits: Optional limits on θ1..θ5, copied into the spec.
+        foot: Optional foot body on an ankle joint, copied into the spec.
     """
 
     name: str
@@ -167,6 +168,7 @@ class RobotTable:
     ankle_torque_limit_Nm: float | None = None
     leg_y_offset_m: float = 0.08
     paper_limits: PaperLimits | None = None
+    foot: FootSpec | None = None
 
     def link(self, role: str) -> LinkTable:
         """The row of ``role`` ("torso", "thigh" or "shank")."""
@@ -320,13 +322,11 @@ def _check_table(table: RobotTable, path: Path) -> None:
             f"leg_y_offset_m = {table.leg_y_offset_m} is negative",
             "give the hips' distance from the mid-plane, >= 0 (left is +y)",
         )
-    sole = table.sole
-    if not (sole.length_m > 0 and 0 <= sole.heel_to_ankle_m <= sole.length_m):
-        raise fail(
-            f"sole length {sole.length_m} m with ankle {sole.heel_to_ankle_m} m from the heel"
-            " is not a sole",
-            "use length_m > 0 and 0 <= heel_to_ankle_m <= length_m",
-        )
+    problem = sole_problem(table.sole)
+    if problem is None and table.foot is not None:
+        problem = foot_problem(table.foot, table.ankle_actuated)
+    if problem is not None:
+        raise fail(*problem)
 
 
 # -- URDF -----------------------------------------------------------------------------
@@ -463,6 +463,9 @@ def _spec_text(table: RobotTable, table_path: Path, urdf_path: Path, spec_path: 
         ]
     lines += ["", "[sole]"]
     lines += [f"{f.name} = {_toml(getattr(table.sole, f.name))}" for f in fields(SoleSpec)]
+    if table.foot is not None:
+        lines += ["", "[foot]"]
+        lines += [f"{f.name} = {_toml(getattr(table.foot, f.name))}" for f in fields(FootSpec)]
     if table.paper_limits is not None:
         lines += ["", "[paper_limits]"]
         lines += [
