@@ -17,9 +17,9 @@ from pathlib import Path
 from typing import Any, Literal
 
 from bipedctl.config import from_mapping, read_toml
-from bipedctl.dynamics import DEFAULT_PLANT_DT_S
 from bipedctl.errors import BipedctlError
 from bipedctl.gait import GaitParameters
+from bipedctl.plant import DEFAULT_PLANT_DT_S
 
 
 class ScenarioError(BipedctlError):

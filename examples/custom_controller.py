@@ -26,7 +26,7 @@ from bipedctl.controllers import (
     make_controller,
     register_controller,
 )
-from bipedctl.dynamics import PlantDynamics
+from bipedctl.plant import IdealPlant
 
 
 @register_controller("ctc_integral")
@@ -94,12 +94,12 @@ def hold_on_one_foot(controller: Controller, duration_s: float = 1.0) -> np.ndar
     """
     nominal = bc.load_robot("five_link")
     plant_robot = nominal.perturbed(mass_scale=1.2, inertia_scale=1.2)
-    plant = PlantDynamics(plant_robot)
+    plant = IdealPlant(plant_robot)
     plant_coords = bc.StanceCoordinates(plant_robot, "left")
     nominal_coords = bc.StanceCoordinates(nominal, "left")
     theta_d = np.array([0.055, -0.4755, 0.0, -0.1291, -0.4390])
     q, v = plant_coords.to_generalized(theta_d + 0.03, np.zeros(5))
-    contacts = plant.contact_at(q, ["left"])
+    plant.hold(q, ["left"])
     zeros = np.zeros(5)
     errors = []
     controller.reset()
@@ -110,7 +110,7 @@ def hold_on_one_foot(controller: Controller, duration_s: float = 1.0) -> np.ndar
         u = plant_coords.joint_torques(controller.compute(obs))
         tau = plant_coords.actuator_selection @ u
         for _ in range(2):
-            q, v = plant.step(q, v, tau, 5e-4, contacts)
+            q, v = plant.step(q, v, tau, 5e-4)
         errors.append(obs.error)
     return np.array(errors)
 

@@ -15,7 +15,7 @@ import argparse
 import numpy as np
 
 import bipedctl as bc
-from bipedctl.dynamics import DEFAULT_PLANT_DT_S, PlantDynamics
+from bipedctl.plant import DEFAULT_PLANT_DT_S, IdealPlant
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -26,16 +26,16 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
 
     robot = bc.load_robot("five_link")
-    plant = PlantDynamics(robot)
+    plant = IdealPlant(robot)
     coords = bc.StanceCoordinates(robot, stance="left")
     theta_0 = np.array([0.055, -0.4755, 0.0, -0.1291, -0.60])  # right knee bent: foot up
     q, v = coords.to_generalized(theta_0, np.zeros(5))
-    contacts = plant.contact_at(q, ["left"])
+    plant.hold(q, ["left"])
     tau = np.zeros(robot.model.nv)
     times, energies = [0.0], [sum(plant.energy(q, v))]
     t = 0.0
     while True:
-        q_next, v_next = plant.step(q, v, tau, DEFAULT_PLANT_DT_S, contacts)
+        q_next, v_next = plant.step(q, v, tau, DEFAULT_PLANT_DT_S)
         height = plant.foot_state(q_next, v_next, "right")[0][1]
         if height <= 0.0 or t > 2.0:
             break

@@ -16,7 +16,7 @@ import numpy as np
 
 import bipedctl as bc
 from bipedctl.controllers import Controller, NominalModel, Observation, allocate_double_support
-from bipedctl.dynamics import PlantDynamics
+from bipedctl.plant import IdealPlant
 
 Reference = Callable[[float], tuple[np.ndarray, np.ndarray, np.ndarray]]
 
@@ -78,13 +78,13 @@ def run_fixed_phase(
     plant_dt_s: float = 5e-4,
 ) -> FixedPhaseRun:
     """Run ``controller`` on ``plant_robot`` in a fixed contact set for ``duration_s``."""
-    plant = PlantDynamics(plant_robot)
+    plant = IdealPlant(plant_robot)
     plant_coords = bc.StanceCoordinates(plant_robot, stance)
     nominal_coords = bc.StanceCoordinates(nominal, stance)
     selection = plant_coords.actuator_selection
     q, v = plant_coords.to_generalized(theta_0, dtheta_0)
     sides = [stance] if phase == "ssp" else ["left", "right"]
-    contacts = plant.contact_at(q, sides)
+    plant.hold(q, sides)
     substeps = round(control_dt_s / plant_dt_s)
     assert abs(substeps * plant_dt_s - control_dt_s) < 1e-12
     n = round(duration_s / control_dt_s)
@@ -106,9 +106,9 @@ def run_fixed_phase(
             u = allocate_double_support(plant_coords, theta, T_theta)
         tau = selection @ u
         for i in range(substeps):
-            q, v = plant.step(q, v, tau, plant_dt_s, contacts)
+            q, v = plant.step(q, v, tau, plant_dt_s)
             if i == 0:  # forces at the start of the first step: at the control instant
-                forces = plant.contact_forces_N
+                forces = plant.foot_forces_N()
         for key, value in zip(log, (theta, dtheta, theta_d, dtheta_d, T_theta, u, forces),
                               strict=True):  # fmt: skip
             log[key].append(np.array(value))

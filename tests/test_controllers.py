@@ -31,8 +31,8 @@ from bipedctl.controllers import (
 from bipedctl.controllers import registry as registry_module
 from bipedctl.controllers.contract import contract_observations
 from bipedctl.coordinates import T_SWITCH
-from bipedctl.dynamics import PlantDynamics
 from bipedctl.errors import ControllerContractError, ControllerError
+from bipedctl.plant import IdealPlant
 
 SHIPPED = ("anftsm", "ctc", "nftsm", "pd", "smc")
 PLUGIN = "plugin_controller:MyController"
@@ -542,18 +542,17 @@ def test_dsp_allocation_is_the_minimum_norm_split_with_the_rear_ankle_free(robot
 
 def test_dsp_allocation_leaves_the_plant_motion_unchanged(robot, rng):
     """Any u with B u = Tθ moves the closed chain alike; only the foot forces differ."""
-    coords, plant = bc.StanceCoordinates(robot, "left"), PlantDynamics(robot)
+    coords, plant = bc.StanceCoordinates(robot, "left"), IdealPlant(robot)
     selection = coords.actuator_selection
     theta = THETA_DSP + rng.uniform(-0.03, 0.03, 5)
     q, v = coords.to_generalized(theta, np.zeros(5))
-    contacts = plant.contact_at(q, ["left", "right"])
+    plant.hold(q, ["left", "right"])
     T = rng.normal(0.0, 20.0, 5)
-    ddq_allocated = plant.forward(q, v, selection @ allocate_double_support(coords, theta, T),
-                                  contacts)  # fmt: skip
-    forces_allocated = plant.contact_forces_N
-    ddq_exact = plant.forward(q, v, selection @ coords.joint_torques(T), contacts)
+    ddq_allocated = plant.forward(q, v, selection @ allocate_double_support(coords, theta, T))
+    forces_allocated = plant.foot_forces_N()
+    ddq_exact = plant.forward(q, v, selection @ coords.joint_torques(T))
     np.testing.assert_allclose(ddq_allocated, ddq_exact, atol=1e-8)
-    assert np.abs(forces_allocated - plant.contact_forces_N).max() > 1.0
+    assert np.abs(forces_allocated - plant.foot_forces_N()).max() > 1.0
 
 
 def test_dsp_allocation_with_a_rank_one_front_foot_jacobian_is_still_least_norm(robot, rng):

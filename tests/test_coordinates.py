@@ -9,7 +9,7 @@ from conftest import random_state
 
 import bipedctl as bc
 from bipedctl.coordinates import SIGMA, T_SWITCH
-from bipedctl.dynamics import PlantDynamics
+from bipedctl.plant import IdealPlant
 
 
 def _closed_form_params(mass_scale: float, inertia_scale: float, torso_payload_kg: float) -> dict:
@@ -43,7 +43,7 @@ def test_reduced_dynamics_equal_corrected_closed_form(
 @pytest.mark.parametrize("stance", ["left", "right"])
 def test_state_maps_round_trip_and_pin_the_stance_foot(robot, rng, stance):
     coords = bc.StanceCoordinates(robot, stance=stance)
-    plant = PlantDynamics(robot)
+    plant = IdealPlant(robot)
     for _ in range(10):
         theta, dtheta = random_state(rng)
         anchor = rng.uniform(-1, 1, 2)

@@ -8,22 +8,22 @@ import pytest
 from conftest import THETA_PAPER_0
 
 import bipedctl as bc
-from bipedctl.dynamics import DEFAULT_PLANT_DT_S, PlantDynamics
+from bipedctl.plant import DEFAULT_PLANT_DT_S, IdealPlant
 
 _THETA = THETA_PAPER_0 + np.array([0.0, 0.0, 0.05, 0.0, 0.0])
 
 
-def _energy_drift(plant, q, v, contacts, dt_s, duration_s=0.5):
+def _energy_drift(plant, q, v, dt_s, duration_s=0.5):
     energy_0 = sum(plant.energy(q, v))
     tau = np.zeros(plant.model.nv)
     for _ in range(round(duration_s / dt_s)):
-        q, v = plant.step(q, v, tau, dt_s, contacts)
+        q, v = plant.step(q, v, tau, dt_s)
     return (sum(plant.energy(q, v)) - energy_0) / abs(energy_0), q
 
 
 def _consistent_double_support_state(robot, rng):
     coords = bc.StanceCoordinates(robot, "left")
-    plant = PlantDynamics(robot)
+    plant = IdealPlant(robot)
     q, _ = coords.to_generalized(_THETA, np.zeros(5))
     jac = plant.contact_jacobian(q, ("left", "right"))
     null = np.eye(robot.model.nv) - np.linalg.pinv(jac) @ jac
@@ -31,12 +31,12 @@ def _consistent_double_support_state(robot, rng):
 
 
 def test_passive_single_support_conserves_energy_at_fourth_order(robot):
-    plant = PlantDynamics(robot)
+    plant = IdealPlant(robot)
     coords = bc.StanceCoordinates(robot, "left")
     q, v = coords.to_generalized(_THETA, np.array([0.5, -0.3, 0.2, 1.0, -0.5]))
-    contacts = plant.contact_at(q, ["left"])
-    drift, q_end = _energy_drift(plant, q, v, contacts, DEFAULT_PLANT_DT_S)
-    drift_half, _ = _energy_drift(plant, q, v, contacts, DEFAULT_PLANT_DT_S / 2)
+    plant.hold(q, ["left"])
+    drift, q_end = _energy_drift(plant, q, v, DEFAULT_PLANT_DT_S)
+    drift_half, _ = _energy_drift(plant, q, v, DEFAULT_PLANT_DT_S / 2)
     assert abs(q_end[2] - q[2]) > 1.0, "the robot must actually fall for this to test anything"
     # Measured 1.2e-6 at the default dt = 1 ms; RK4's error shrinks 16x per halving of dt.
     assert abs(drift) < 2e-6
@@ -44,23 +44,23 @@ def test_passive_single_support_conserves_energy_at_fourth_order(robot):
 
 
 def test_passive_double_support_conserves_energy_at_fourth_order(robot, rng):
-    plant = PlantDynamics(robot)
+    plant = IdealPlant(robot)
     q, v = _consistent_double_support_state(robot, rng)
-    contacts = plant.contact_at(q, ["left", "right"])
-    drift, _ = _energy_drift(plant, q, v, contacts, DEFAULT_PLANT_DT_S)
-    drift_half, _ = _energy_drift(plant, q, v, contacts, DEFAULT_PLANT_DT_S / 2)
+    plant.hold(q, ["left", "right"])
+    drift, _ = _energy_drift(plant, q, v, DEFAULT_PLANT_DT_S)
+    drift_half, _ = _energy_drift(plant, q, v, DEFAULT_PLANT_DT_S / 2)
     # Measured 3.8e-5 at the default dt = 1 ms (a fast closed-chain motion), 12x less at dt/2.
     assert abs(drift) < 5e-5
     assert 10.0 < abs(drift / drift_half) < 25.0
 
 
 def test_constraint_forces_satisfy_the_kkt_system(robot, rng):
-    plant = PlantDynamics(robot)
+    plant = IdealPlant(robot)
     q, v = _consistent_double_support_state(robot, rng)
     tau = np.concatenate([np.zeros(3), rng.normal(0.0, 10.0, 4)])
-    contacts = plant.contact_at(q, ["left", "right"])
-    ddq = plant.forward(q, v, tau, contacts)
-    forces = plant.contact_forces_N.reshape(-1)
+    plant.hold(q, ["left", "right"])
+    ddq = plant.forward(q, v, tau)
+    forces = plant.foot_forces_N().reshape(-1)
     data = robot.model.createData()
     mass = pin.crba(robot.model, data, q)
     nle = pin.nonLinearEffects(robot.model, data, q, v)
@@ -77,7 +77,7 @@ def test_constraint_forces_satisfy_the_kkt_system(robot, rng):
 
 
 def test_double_impact_stops_both_feet_and_is_the_mass_weighted_projection(robot, rng):
-    plant = PlantDynamics(robot)
+    plant = IdealPlant(robot)
     coords = bc.StanceCoordinates(robot, "left")
     data = robot.model.createData()
     for _ in range(10):
@@ -98,7 +98,7 @@ def test_double_impact_stops_both_feet_and_is_the_mass_weighted_projection(robot
 
 def test_impulse_signs_are_reported_not_assumed(robot):
     """A stance foot moving up is pulled down by the impact: its normal impulse is negative."""
-    plant = PlantDynamics(robot)
+    plant = IdealPlant(robot)
     coords = bc.StanceCoordinates(robot, "left")
     q, _ = coords.to_generalized(_THETA, np.zeros(5))
     v_minus = np.zeros(robot.model.nv)
@@ -111,31 +111,31 @@ def test_impulse_signs_are_reported_not_assumed(robot):
 
 
 def test_standing_with_gravity_compensation_is_an_equilibrium(robot):
-    plant = PlantDynamics(robot)
+    plant = IdealPlant(robot)
     coords = bc.StanceCoordinates(robot, "left")
     q, v = coords.to_generalized(_THETA, np.zeros(5))
-    contacts = plant.contact_at(q, ["left", "right"])
+    plant.hold(q, ["left", "right"])
     selection = coords.actuator_selection
     jac = plant.contact_jacobian(q, ("left", "right"))
     gravity = pin.computeGeneralizedGravity(robot.model, robot.model.createData(), q)
     # Any u with S u + Jᵀ λ = g holds the robot still; take the least-squares one.
     solution = np.linalg.lstsq(np.hstack([selection, jac.T]), gravity, rcond=None)[0]
     tau = selection @ solution[:6]
-    ddq = plant.forward(q, v, tau, contacts)
+    ddq = plant.forward(q, v, tau)
     np.testing.assert_allclose(ddq, 0.0, atol=1e-9)
     weight = robot.total_mass_kg * 9.81
-    assert plant.contact_forces_N[:, 1].sum() == pytest.approx(weight, rel=1e-12)
-    assert plant.contact_forces_N[:, 0].sum() == pytest.approx(0.0, abs=1e-9)
+    assert plant.foot_forces_N()[:, 1].sum() == pytest.approx(weight, rel=1e-12)
+    assert plant.foot_forces_N()[:, 0].sum() == pytest.approx(0.0, abs=1e-9)
 
 
 def test_torso_torque_enters_inside_the_constraint_solve(robot):
-    plant = PlantDynamics(robot)
+    plant = IdealPlant(robot)
     coords = bc.StanceCoordinates(robot, "left")
     q, v = coords.to_generalized(_THETA, np.zeros(5))
-    contacts = plant.contact_at(q, ["left", "right"])
+    plant.hold(q, ["left", "right"])
     tau_ext = plant.link_torque("torso", 5.0)
     assert tau_ext[2] == 5.0 and np.count_nonzero(tau_ext) == 1
-    ddq = plant.forward(q, v, tau_ext, contacts)
+    ddq = plant.forward(q, v, tau_ext)
     jac = plant.contact_jacobian(q, ("left", "right"))
     # The feet stay on the ground: the torque is balanced by the contact forces.
     np.testing.assert_allclose(jac @ ddq, 0.0, atol=1e-9)

@@ -11,9 +11,9 @@ import pytest
 import bipedctl as bc
 from bipedctl.controllers import Controller
 from bipedctl.coordinates import T_SWITCH
-from bipedctl.dynamics import PlantDynamics
 from bipedctl.hybrid import locate_crossing
 from bipedctl.hybrid.trajectory import PHASE_CODES
+from bipedctl.plant import IdealPlant
 from bipedctl.scenario import ControllerConfig, EventsConfig, PlantConfig, SensorNoise
 
 
@@ -79,7 +79,7 @@ def test_touchdowns_are_localised_on_the_ground_and_impulses_logged(two_steps):
 
 def test_crossing_time_matches_free_fall_closed_form(robot):
     """With no contact, no torque and v = 0, every point falls as z0 − g t²/2 (RK4-exact)."""
-    plant = PlantDynamics(robot)
+    plant = IdealPlant(robot)
     coords = bc.StanceCoordinates(robot, "left")
     q0, _ = coords.to_generalized(np.array([0.1, -0.3, 0.0, -0.1, -0.4]), np.zeros(5))
     q0[1] += 0.05
@@ -90,7 +90,7 @@ def test_crossing_time_matches_free_fall_closed_form(robot):
     dt = 1.5 * t_exact
 
     def advance(h):
-        return plant.step(q0, v0, tau, h, ())
+        return plant.step(q0, v0, tau, h)
 
     h, q_hit, _ = locate_crossing(advance, lambda q, v: plant.foot_height_m(q, "right"), dt, 1e-9)
     assert abs(h - t_exact) <= 1e-6

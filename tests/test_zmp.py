@@ -1,7 +1,7 @@
 """ZMP (contact-force and whole-body forms), reference inverse dynamics, ``bipedctl gait``.
 
 Independent references: the plant's constrained forward dynamics
-(``PlantDynamics.forward``, Pinocchio ``constraintDynamics``) for forces and
+(``IdealPlant.forward``, Pinocchio ``constraintDynamics``) for forces and
 accelerations; Pinocchio's ``centerOfMass`` for c̈; the gait's analytic θ̈_d;
 the arithmetic (S_L/2)/(T_S + T_D) for the walking speed.
 """
@@ -19,12 +19,12 @@ from conftest import THETA_PAPER_0
 
 from bipedctl.controllers.allocation import allocate_double_support
 from bipedctl.coordinates import T_SWITCH, StanceCoordinates
-from bipedctl.dynamics import PlantDynamics
 from bipedctl.errors import GaitInfeasible
 from bipedctl.gait import PaperGait
 from bipedctl.gait.gait_cli import add_gait_parser
 from bipedctl.gait.reference_analysis import ReferenceAnalysis, analyze_reference
 from bipedctl.gait.zmp import ground_reaction, whole_body_zmp_x, zmp_x
+from bipedctl.plant import IdealPlant
 from bipedctl.robot import SIDES, Robot, other_side
 
 #: Double-support posture (pre-swap labels): the end of DSP is T_SWITCH θ(0).
@@ -51,14 +51,15 @@ def _random_torques(
 
 
 def _zmp_pair(
-    robot: Robot, plant: PlantDynamics, coords: StanceCoordinates, q, v, u, sides
+    robot: Robot, plant: IdealPlant, coords: StanceCoordinates, q, v, u, sides
 ) -> tuple[float, float]:
     """(contact-force ZMP, whole-body ZMP) of the plant's motion under u."""
-    ddq = plant.forward(q, v, coords.actuator_selection @ u, plant.contact_at(q, sides))
+    plant.hold(q, sides)
+    ddq = plant.forward(q, v, coords.actuator_selection @ u)
     in_contact = np.array([side in sides for side in SIDES])
     contact = zmp_x(
         plant.feet_positions_m(q)[None],
-        plant.contact_forces_N[None],
+        plant.foot_forces_N()[None],
         u[None, 4:6],
         in_contact[None],
     )[0]
@@ -70,14 +71,14 @@ def _zmp_pair(
 
 @pytest.mark.parametrize("stance", SIDES)
 def test_whole_body_zmp_is_ankle_torque_zmp_in_single_support(robot, rng, stance):
-    coords, plant = StanceCoordinates(robot, stance), PlantDynamics(robot)
+    coords, plant = StanceCoordinates(robot, stance), IdealPlant(robot)
     for _ in range(SAMPLES):
         theta = THETA_PAPER_0 + rng.uniform(-0.15, 0.15, 5)
         dtheta = rng.uniform(-1.0, 1.0, 5)
         q, v = coords.to_generalized(theta, dtheta)
         u = _random_torques(rng, coords, theta, dtheta, double=False)
         contact, whole_body = _zmp_pair(robot, plant, coords, q, v, u, (stance,))
-        force = plant.contact_forces_N[SIDES.index(stance)]
+        force = plant.foot_forces_N()[SIDES.index(stance)]
         assert force[1] > 0
         foot_x = plant.feet_positions_m(q)[SIDES.index(stance), 0]
         ankle = u[SIDES.index(stance) + 4]
@@ -88,7 +89,7 @@ def test_whole_body_zmp_is_ankle_torque_zmp_in_single_support(robot, rng, stance
 
 @pytest.mark.parametrize("rear", SIDES)
 def test_whole_body_zmp_is_two_foot_centre_of_pressure_in_double_support(robot, rng, rear):
-    coords, plant = StanceCoordinates(robot, rear), PlantDynamics(robot)
+    coords, plant = StanceCoordinates(robot, rear), IdealPlant(robot)
     for _ in range(SAMPLES):
         theta = THETA_DSP + rng.uniform(-0.05, 0.05, 5)
         jacobian = coords.swing_foot(theta, np.zeros(5))[1]
@@ -97,19 +98,21 @@ def test_whole_body_zmp_is_two_foot_centre_of_pressure_in_double_support(robot, 
         q, v = coords.to_generalized(theta, dtheta)
         u = _random_torques(rng, coords, theta, dtheta, double=True)  # both ankles loaded
         contact, whole_body = _zmp_pair(robot, plant, coords, q, v, u, SIDES)
-        assert np.all(plant.contact_forces_N[:, 1] > 0)
+        assert np.all(plant.foot_forces_N()[:, 1] > 0)
         assert whole_body == pytest.approx(contact, abs=1e-9)
 
 
 def test_ground_reaction_is_the_sum_of_foot_forces_and_nan_in_free_fall(robot, rng):
-    coords, plant = StanceCoordinates(robot, "left"), PlantDynamics(robot)
+    coords, plant = StanceCoordinates(robot, "left"), IdealPlant(robot)
     q, v = coords.to_generalized(THETA_DSP, np.zeros(5))
     u = _random_torques(rng, coords, THETA_DSP, np.zeros(5), double=True)
-    ddq = plant.forward(q, v, coords.actuator_selection @ u, plant.contact_at(q, SIDES))
+    plant.hold(q, SIDES)
+    ddq = plant.forward(q, v, coords.actuator_selection @ u)
     reaction = ground_reaction(robot.model, q, v, ddq)  # a bare pin.Model works too
-    np.testing.assert_allclose(reaction.force_N, plant.contact_forces_N.sum(axis=0), atol=1e-9)
+    np.testing.assert_allclose(reaction.force_N, plant.foot_forces_N().sum(axis=0), atol=1e-9)
     assert reaction.mass_kg == pytest.approx(robot.total_mass_kg)
-    falling = plant.forward(q, v, np.zeros(robot.model.nv), ())
+    plant.hold(q, ())
+    falling = plant.forward(q, v, np.zeros(robot.model.nv))
     assert np.isnan(whole_body_zmp_x(robot, q, v, falling))
 
 
@@ -124,7 +127,7 @@ def analysis(request) -> tuple[PaperGait, ReferenceAnalysis]:
 
 def test_reference_torques_reproduce_the_reference_accelerations(analysis):
     gait, result = analysis
-    coords, plant = StanceCoordinates(gait.robot, result.stance), PlantDynamics(gait.robot)
+    coords, plant = StanceCoordinates(gait.robot, result.stance), IdealPlant(gait.robot)
     ddtheta_d = gait.kinematics(result.time_s).ddtheta
     boundary = int(np.flatnonzero(result.phase == "dsp")[0])
     picks = sorted({*range(0, len(result.time_s), 25), boundary - 1, boundary, -1})
@@ -135,7 +138,8 @@ def test_reference_torques_reproduce_the_reference_accelerations(analysis):
         q, v, u = result.q[k], result.v[k], result.u_Nm[k]
         sides = [s for s, on in zip(SIDES, result.in_contact[k], strict=True) if on]
         assert len(sides) == (1 if result.phase[k] == "ssp" else 2)
-        ddq = plant.forward(q, v, coords.actuator_selection @ u, plant.contact_at(q, sides))
+        plant.hold(q, sides)
+        ddq = plant.forward(q, v, coords.actuator_selection @ u)
         np.testing.assert_allclose(ddq, result.a[k], atol=1e-8)
         np.testing.assert_allclose(coords.from_generalized(q, ddq)[1], ddtheta_d[k], atol=1e-8)
 

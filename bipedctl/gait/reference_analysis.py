@@ -17,7 +17,7 @@ reduced model D θ̈ + h = Tθ (:class:`~bipedctl.coordinates.StanceCoordinates`
   Jᵀ(J D⁻¹ Jᵀ)⁻¹(J D⁻¹ h − J̇θ̇) ∈ range Jᵀ, which the allocation ignores.)
 
 The ground forces then come from the plant's own constrained forward dynamics
-(:meth:`~bipedctl.dynamics.PlantDynamics.forward`) at the reference state
+(:meth:`~bipedctl.plant.IdealPlant.forward`) at the reference state
 (q, v) = ``to_generalized(θ_d, θ̇_d)`` with τ = S u and the stance foot (SSP) or
 both feet (DSP) held where they are. The q̈ it returns must be the reference
 acceleration q̈_d = Φ θ̈_d + q̈₀ (Φ = ∂q/∂θ, q̈₀ the base acceleration that keeps
@@ -50,10 +50,10 @@ import pinocchio as pin
 from bipedctl.controllers.allocation import allocate_double_support
 from bipedctl.controllers.observation import NominalModel
 from bipedctl.coordinates import StanceCoordinates
-from bipedctl.dynamics import PlantDynamics
 from bipedctl.gait.feasibility import FeasibilityReport, check_gait, evaluate_gait
 from bipedctl.gait.paper_gait import PaperGait
 from bipedctl.gait.zmp import support_interval_m, whole_body_zmp_x, zmp_margin_m, zmp_x
+from bipedctl.plant import IdealPlant
 from bipedctl.robot import SIDES, Robot
 from bipedctl.robot.robot import ROOT_X, ROOT_Z
 from bipedctl.robot.spec import SoleSpec
@@ -266,7 +266,7 @@ def analyze_reference(
 
     stance = gait.parameters.first_stance
     coords = StanceCoordinates(robot, stance)
-    plant = PlantDynamics(robot)
+    plant = IdealPlant(robot)
     model = robot.model
     data = model.createData()
     selection = coords.actuator_selection
@@ -288,10 +288,8 @@ def analyze_reference(
                 coords, theta, T_theta, jacobian=nominal.swing_foot_jacobian
             )
         a = _generalized_acceleration(coords, data, theta, ddtheta, q, v)
-        contacts = plant.contact_at(
-            q, [s for s, on in zip(SIDES, in_contact[i], strict=True) if on]
-        )
-        ddq = plant.forward(q, v, selection @ u, contacts)
+        plant.hold(q, [s for s, on in zip(SIDES, in_contact[i], strict=True) if on])
+        ddq = plant.forward(q, v, selection @ u)
         for key, value in (
             ("q", q),
             ("v", v),
@@ -299,7 +297,7 @@ def analyze_reference(
             ("T", T_theta),
             ("u", u),
             ("feet", plant.feet_positions_m(q)),
-            ("forces", plant.contact_forces_N),
+            ("forces", plant.foot_forces_N()),
             ("residual", np.array(np.abs(ddq - a).max())),
             ("wb", np.array(whole_body_zmp_x(model, q, v, a, data=data))),
         ):

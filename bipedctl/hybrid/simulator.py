@@ -29,19 +29,19 @@ import numpy as np
 from bipedctl.controllers import Controller, NominalModel, Observation, make_controller
 from bipedctl.controllers.allocation import allocate_double_support
 from bipedctl.coordinates import StanceCoordinates
-from bipedctl.dynamics import BaumgarteGains, Contact, PlantDynamics
 from bipedctl.gait import PaperGait
 from bipedctl.gait.paper_gait import StepKinematics
 from bipedctl.gait.scaling import gait_parameters_for
 from bipedctl.hybrid.phase import Phase
 from bipedctl.hybrid.trajectory import PHASE_CODES, SIDE_CODES, Trajectory
+from bipedctl.plant import BaumgarteGains, IdealPlant
 from bipedctl.robot import SIDES, Robot, load_robot, other_side
 from bipedctl.scenario import Scenario
 
 #: A function of (q, v) whose downward zero crossing is the event.
 Guard = Callable[[np.ndarray, np.ndarray], float]
 ProgressCallback = Callable[[float, float], None]
-_SIDE_ROW = {side: row for row, side in enumerate(SIDES)}  # rows of PlantDynamics.landmarks_m
+_SIDE_ROW = {side: row for row, side in enumerate(SIDES)}  # rows of Plant.landmarks_m
 _EVENT_EPS_S = 1e-9  # events scheduled at a sample instant fire at that sample
 
 
@@ -175,9 +175,8 @@ def simulate(
     return Simulator(scenario, controller=controller, progress=progress).run()
 
 
-def _contact_mask(contacts: tuple[Contact, ...]) -> np.ndarray:
+def _contact_mask(sides: tuple[str, ...]) -> np.ndarray:
     """(left, right) booleans of the feet held on the ground."""
-    sides = {contact.side for contact in contacts}
     return np.array([side in sides for side in SIDES])
 
 
@@ -208,7 +207,7 @@ class _Run:
         self.cfg = scenario.simulation
         self.gait = sim.gait
         self.params = sim.gait.parameters.resolved()
-        self.plant = PlantDynamics(sim.plant_robot, sim._gains)
+        self.plant = IdealPlant(sim.plant_robot, sim._gains)
         self.pending_payloads = sorted(scenario.events.payloads, key=lambda e: e.t_s)
         self.plant_robot: Robot = sim.plant_robot
         self.torque_links = [(e, self.plant.link_torque(e.link, e.torque_Nm))
@@ -256,9 +255,9 @@ class _Run:
         self.swing = other_side(self.stance)
         self.phase = Phase.SSP
         self.step_index = 0
-        self.contacts = self.plant.contact_at(q, [self.stance])
-        self.contact_mask = _contact_mask(self.contacts)
-        self.stance_anchor = np.array(self.contacts[0].anchor_m)[[0, 2]]
+        self.plant.hold(q, [self.stance])
+        self.contact_mask = _contact_mask(self.plant.held_sides)
+        self.stance_anchor = self.plant.foot_state(q, v, self.stance)[0]
         self.stance_anchor_z = float(self.stance_anchor[1])
         self.armed = False
         self.landmarks = self.plant.landmarks_m(q)  # feet and hip of q, for the guard and log
@@ -344,7 +343,7 @@ class _Run:
             self.plant_robot = self.plant_robot.with_payload(
                 link=event.link, mass=event.mass_kg, offset=event.offset_m
             )
-            self.plant = PlantDynamics(self.plant_robot, self.sim._gains)
+            self.plant = self.plant.with_robot(self.plant_robot)
             self.torque_links = [(e, self.plant.link_torque(e.link, e.torque_Nm))
                                  for e, _ in self.torque_links]  # fmt: skip
             self.events.append({"kind": "payload", "t_s": t, "link": event.link,
@@ -404,9 +403,9 @@ class _Run:
         t_sub = n * sim.dt_control_s
         logged = False
         for _ in range(sim.substeps):
-            q_next, v_next = plant.step(q, v, tau, dt, self.contacts)
+            q_next, v_next = plant.step(q, v, tau, dt)
             if not logged:  # the forces at the sample are those of the step's first stage
-                self._log_sample(n, row, plant.contact_forces_N)
+                self._log_sample(n, row, plant.foot_forces_N())
                 logged = True
             self.landmarks = plant.landmarks_m(q_next)
             if self.phase is Phase.SSP:
@@ -441,15 +440,13 @@ class _Run:
     ) -> tuple[np.ndarray, np.ndarray]:
         if h <= 0.0:
             return q, v
-        return self.plant.step(q, v, tau, h, self.contacts)
+        return self.plant.step(q, v, tau, h)
 
     def _localise(
         self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, dt: float
     ) -> tuple[float, np.ndarray, np.ndarray]:
-        contacts = self.contacts
-
         def advance(h: float) -> tuple[np.ndarray, np.ndarray]:
-            return self.plant.step(q, v, tau, h, contacts)
+            return self.plant.step(q, v, tau, h)
 
         return locate_crossing(advance, self._swing_height, dt, self.cfg.touchdown_time_tolerance_s)
 
@@ -475,16 +472,14 @@ class _Run:
         swing = other_side(self.stance)
         position, velocity = self.plant.foot_state(q, v, swing)
         kinetic_before = self.plant.energy(q, v)[0]
-        v_plus, impulses = self.plant.impact(q, v, SIDES)
+        v_plus, impulses = self.plant.touch_down(q, v, SIDES)
         time_in_phase = t - self.phase_start_s
         if timing is None:
             late = time_in_phase - self.params.ssp_duration_s
             window = self.sim.dt_control_s
             timing = "early" if late < -window else "late" if late > window else "on_time"
-        self.contacts = self.plant.contact_at(q, SIDES)
-        self.contact_mask = _contact_mask(self.contacts)
-        front = next(c for c in self.contacts if c.side == swing)
-        self.front_anchor = np.array(front.anchor_m)[[0, 2]]
+        self.contact_mask = _contact_mask(self.plant.held_sides)
+        self.front_anchor = position
         self.events.append(
             {
                 "kind": "touchdown",
@@ -510,8 +505,8 @@ class _Run:
 
     def _swap(self, t: float, q: np.ndarray, v: np.ndarray, next_sample: int) -> None:
         new_stance = other_side(self.stance)
-        self.contacts = tuple(c for c in self.contacts if c.side == new_stance)
-        self.contact_mask = _contact_mask(self.contacts)
+        self.plant.lift(self.stance)
+        self.contact_mask = _contact_mask(self.plant.held_sides)
         theta_before, dtheta_before = self.sim.coords[self.stance].from_generalized(q, v)
         theta_after, dtheta_after = self.sim.coords[new_stance].from_generalized(q, v)
         self.events.append(

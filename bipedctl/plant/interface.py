@@ -1,0 +1,224 @@
+r"""The plant interface: what the simulator asks of a contact model, and the contact points.
+
+A plant is the robot's true dynamics (its own Robot, never the controller's) on a
+flat ground at z = 0, with one contact model:
+
+* :class:`~bipedctl.plant.ideal.IdealPlant`: the paper's assumption. A foot the
+  phase machine puts down is held bilaterally where it landed; touchdown is a
+  plastic impact. Exact, and it lets the ground pull.
+* :class:`~bipedctl.plant.frictional.FrictionalPlant`: a real floor. Every contact
+  point is unilateral with Coulomb friction, solved at each time step; lift-off,
+  slip, foot roll and inelastic impact come out of the contact model.
+
+Both take the same generalized force τ (actuators, already saturated, plus
+external loads), step (q, v) over dt, and report the ground force on every
+contact point and its status (:class:`ContactStatus`). The phase machine tells
+the plant which feet it expects on the ground (:meth:`Plant.touch_down`,
+:meth:`Plant.lift`); the ideal plant obeys, the frictional one ignores it.
+
+Contact points (:func:`contact_points`): a point foot is one point at the foot
+frame; a foot body (``robot.with_feet()``) touches at the heel and toe of its sole.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Iterable
+from dataclasses import dataclass
+from enum import IntEnum
+from typing import ClassVar
+
+import numpy as np
+import pinocchio as pin
+
+from bipedctl.robot import SIDES, Robot
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+_XZ = slice(0, 3, 2)  # the x and z rows (a view: fancy indexing costs ~2 µs per call)
+_LANDMARK_XZ = np.array([0, 2, 3, 5, 6, 8])  # x, z of three stacked 3-D points
+#: Plant integration step used unless a scenario says otherwise [s].
+DEFAULT_PLANT_DT_S = 1e-3
+
+
+class ContactStatus(IntEnum):
+    """State of one contact point over a plant step (logged as these integer codes)."""
+
+    OPEN = 0  #: no normal force (the point is off the ground, or touching without load)
+    STICK = 1  #: loaded, not sliding
+    SLIP = 2  #: loaded and sliding: the friction force is on the cone's edge
+
+
+@dataclass(frozen=True)
+class ContactPoint:
+    """A point of a foot that can touch the ground.
+
+    Attributes:
+        name: ``{side}_foot`` for a point foot, ``{side}_heel`` / ``{side}_toe`` for a sole.
+        side: "left" or "right".
+        joint_id: Pinocchio joint carrying the point.
+        placement: The point in that joint's frame (identity rotation).
+    """
+
+    name: str
+    side: str
+    joint_id: int
+    placement: pin.SE3
+
+
+def contact_points(robot: Robot) -> tuple[ContactPoint, ...]:
+    """The contact points of ``robot``: per side, the point foot, or the heel then the toe."""
+    model = robot.model
+    points = []
+    for side in SIDES:
+        leg = robot.leg(side)
+        if leg.sole_frame_id is None:
+            frame = model.frames[leg.foot_frame_id]
+            points.append(ContactPoint(f"{side}_foot", side, frame.parentJoint, frame.placement))
+            continue
+        sole = model.frames[leg.sole_frame_id]
+        for label, (x, z) in (("heel", robot.spec.sole.heel_m), ("toe", robot.spec.sole.toe_m)):
+            offset = pin.SE3(np.eye(3), np.array([x, 0.0, z]))
+            points.append(ContactPoint(f"{side}_{label}", side, sole.parentJoint,
+                                       sole.placement * offset))  # fmt: skip
+    return tuple(points)
+
+
+class Plant(ABC):
+    """One simulated robot on flat ground: a contact model plus shared kinematics.
+
+    After each :meth:`step`, :attr:`point_forces_N` holds the ground force on every
+    contact point (rows in :attr:`points` order, columns world (x, z) [N]) and
+    :attr:`point_status` its :class:`ContactStatus`.
+
+    Args:
+        robot: The plant robot (true parameters).
+    """
+
+    contact_model: ClassVar[str] = ""
+
+    def __init__(self, robot: Robot) -> None:
+        """Kinematic workspaces and the contact points of ``robot``."""
+        self.robot = robot
+        self.model = robot.model
+        self._kin_data = self.model.createData()
+        self.points = contact_points(robot)
+        self._foot_ids = {side: robot.leg(side).foot_frame_id for side in SIDES}
+        # The hip joint's own JOINT frame (identity placement): its placement is oMi of
+        # the hip, read through updateFramePlacement, cheaper than data.oMi[...].
+        hip_frame = self.model.getFrameId(self.model.names[robot.leg("left").hip_joint_id])
+        self._landmark_frames = (self._foot_ids["left"], self._foot_ids["right"], hip_frame)
+        self.point_forces_N = np.zeros((len(self.points), 2))
+        self.point_status = np.zeros(len(self.points), dtype=np.int8)
+        #: Sum over a foot's points: (2 feet) × (P points).
+        self._foot_of_point = np.array(
+            [[point.side == side for point in self.points] for side in SIDES], dtype=float
+        )
+
+    # -- contact model -------------------------------------------------------------
+
+    @abstractmethod
+    def step(
+        self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, dt_s: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(q, v) after dt_s with the generalized force τ held [N, N·m]."""
+
+    @abstractmethod
+    def touch_down(
+        self, q: np.ndarray, v: np.ndarray, sides: Iterable[str]
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The phase machine puts the feet on ``sides`` down at (q, v).
+
+        Returns:
+            (v⁺, impulses) with the ground impulse on each foot [N·s], rows (left,
+            right), columns (x, z): the ideal plant's plastic impact; the frictional
+            plant changes nothing here (its impacts happen inside :meth:`step`).
+        """
+
+    @abstractmethod
+    def with_robot(self, robot: Robot) -> Plant:
+        """The same plant, in the same contact state, on a changed robot (a payload)."""
+
+    @abstractmethod
+    def lift(self, side: str) -> None:
+        """The phase machine takes the foot on ``side`` off the ground (ideal: releases it)."""
+
+    # -- forces --------------------------------------------------------------------
+
+    def foot_forces_N(self) -> np.ndarray:
+        """Ground force on each foot of the last step, rows (left, right), (x, z) [N]."""
+        return self._foot_of_point.dot(self.point_forces_N)
+
+    def foot_moments_Nm(self, q: np.ndarray) -> np.ndarray:
+        """Ground moment about +y on each foot about its foot frame origin (ankle) [N·m].
+
+        Σ over the foot's points of (r_p − r_ankle) × f_p, y component
+        (z f_x − x f_z), from the last step's forces at configuration q.
+        """
+        model, data = self.model, self._kin_data
+        pin.forwardKinematics(model, data, q)
+        moments = np.zeros(2)
+        for point, force in zip(self.points, self.point_forces_N, strict=True):
+            position = data.oMi[point.joint_id].act(point.placement.translation)
+            ankle = pin.updateFramePlacement(model, data, self._foot_ids[point.side]).translation
+            lever = position - ankle
+            moments[SIDES.index(point.side)] += lever[2] * force[0] - lever[0] * force[1]
+        return moments
+
+    # -- kinematics and energy -----------------------------------------------------
+
+    def point_positions_m(self, q: np.ndarray) -> np.ndarray:
+        """World (x, z) of every contact point, rows in :attr:`points` order [m]."""
+        data = self._kin_data
+        pin.forwardKinematics(self.model, data, q)
+        return np.array(
+            [data.oMi[p.joint_id].act(p.placement.translation)[_XZ] for p in self.points]
+        )
+
+    def foot_state(self, q: np.ndarray, v: np.ndarray, side: str) -> tuple[np.ndarray, np.ndarray]:
+        """World (x, z) position [m] and velocity [m/s] of the foot frame on ``side``."""
+        pin.forwardKinematics(self.model, self._kin_data, q, v)
+        frame = self._foot_ids[side]
+        position = pin.updateFramePlacement(self.model, self._kin_data, frame).translation
+        velocity = pin.getFrameVelocity(self.model, self._kin_data, frame, _LWA).linear
+        return position[_XZ].copy(), velocity[_XZ].copy()
+
+    def landmarks_m(self, q: np.ndarray) -> np.ndarray:
+        """World (x, z) of the left foot, the right foot and the hip point, rows in that order [m].
+
+        One kinematics pass: the simulator's touchdown guard and its log share it.
+        The hip point is shared by both hip joints in the sagittal plane; it is the
+        torso origin only for URDFs drawn that way (the seed robot, not Bolt).
+        """
+        model, data = self.model, self._kin_data
+        pin.forwardKinematics(model, data, q)
+        left, right, hip = self._landmark_frames
+        return np.concatenate(
+            (
+                pin.updateFramePlacement(model, data, left).translation,
+                pin.updateFramePlacement(model, data, right).translation,
+                pin.updateFramePlacement(model, data, hip).translation,
+            )
+        )[_LANDMARK_XZ].reshape(3, 2)
+
+    def feet_positions_m(self, q: np.ndarray) -> np.ndarray:
+        """World (x, z) of both foot frames, rows (left, right) [m]."""
+        return self.landmarks_m(q)[:2]
+
+    def energy(self, q: np.ndarray, v: np.ndarray) -> tuple[float, float]:
+        """Kinetic and potential energy [J] (potential zero at z = 0)."""
+        kinetic = pin.computeKineticEnergy(self.model, self._kin_data, q, v)
+        potential = pin.computePotentialEnergy(self.model, self._kin_data, q)
+        return float(kinetic), float(potential)
+
+    def link_torque(self, link: str, torque_Nm: float) -> np.ndarray:
+        """Generalized force of an external torque about +y on ``link`` [N·m].
+
+        Raises:
+            URDFError: ``link`` is not a link of the robot ("torso" names its torso).
+        """
+        frame = self.model.getFrameId(self.robot.resolve_link(link))
+        q = self.robot.neutral_configuration()
+        pin.computeJointJacobians(self.model, self._kin_data, q)
+        pin.updateFramePlacements(self.model, self._kin_data)
+        angular_y = pin.getFrameJacobian(self.model, self._kin_data, frame, _LWA)[4]
+        return np.asarray(angular_y) * torque_Nm
