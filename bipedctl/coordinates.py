@@ -43,7 +43,7 @@ from typing import NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from bipedctl.errors import ActuationError, ConfigurationError
+from bipedctl.errors import ConfigurationError
 from bipedctl.robot import Robot, check_side, other_side
 from bipedctl.robot.robot import ROOT_PITCH, ROOT_X, ROOT_Z
 
@@ -135,15 +135,6 @@ class StanceCoordinates:
         # B = Φᵀ S: no actuator has a base-translation component, so only the
         # constant joint rows of Φ enter.
         self._actuation = self._phi_joint_rows.T @ self._selection
-        self._ssp_columns = self._ssp_actuator_columns()
-        self._stance_ankle = 4 if self.stance == "left" else 5
-        # u = U Tθ in single support: the inverse over hips, knees and the stance ankle,
-        # with a zero row for the swing ankle.
-        self._ssp_torque_map = np.zeros((6, 5))
-        self._ssp_torque_map[self._ssp_columns] = np.linalg.inv(
-            self._actuation[:, self._ssp_columns]
-        )
-        self._ankle_actuated = robot.spec.ankle_actuated
         self._rooted, self._rooted_swing_foot = _stance_rooted_model(robot, stance)
         self._rooted_data = self._rooted.createData()
         # q_r = L (θ − c): differences of successive absolute pitches ψ = σ (θ − c).
@@ -239,25 +230,12 @@ class StanceCoordinates:
     def joint_torques(self, T_theta: np.ndarray) -> np.ndarray:
         """Joint torques u (6) producing Tθ in single support: swing ankle torque zero.
 
-        Solves the 5×5 system over hips, knees and the stance ankle (u1 = Σ σ_i Tθ_i
-        for the seed robot). The swing foot is off the ground and takes no torque.
+        The single-support map of :func:`bipedctl.plant.actuation.single_support_torques`
+        (hips, knees and the stance ankle), which it calls.
         """
-        T_theta = np.asarray(T_theta, dtype=float)
-        if T_theta.shape != (5,):
-            raise ConfigurationError(f"Tθ has shape {T_theta.shape}, expected (5,)")
-        u = self._ssp_torque_map.dot(T_theta)
-        if self._ankle_actuated:
-            return u
-        ankle = u[self._stance_ankle]
-        if abs(ankle) > 1e-9 * max(1.0, abs(T_theta).max()):
-            raise ActuationError(
-                f"robot '{self.robot.name}' has no ankle motor (spec ankle_actuated = false) but"
-                f" this Tθ needs {ankle:.4g} N·m at the {self.stance} ankle in single support",
-                "a fully actuated control law cannot run on it as is: set"
-                " virtual_ankle_torque = true under [plant] in the scenario to accept a virtual"
-                " ankle torque (docs/robots.md), or use an underactuated controller",
-            )
-        return u
+        from bipedctl.plant.actuation import single_support_torques
+
+        return single_support_torques(self, T_theta)
 
     @property
     def actuator_selection(self) -> np.ndarray:
@@ -337,10 +315,6 @@ class StanceCoordinates:
                 column[leg.ankle_v] = -leg.ankle_axis_sign
             columns.append(column)
         return np.column_stack(columns)
-
-    def _ssp_actuator_columns(self) -> np.ndarray:
-        swing_ankle = 4 if self.swing == "left" else 5
-        return np.array([i for i in range(6) if i != swing_ankle])
 
 
 def _stance_rooted_model(robot: Robot, stance: str) -> tuple[pin.Model, int]:

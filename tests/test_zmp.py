@@ -17,7 +17,6 @@ import pinocchio as pin
 import pytest
 from conftest import THETA_PAPER_0
 
-from bipedctl.controllers.allocation import allocate_double_support
 from bipedctl.coordinates import T_SWITCH, StanceCoordinates
 from bipedctl.errors import GaitInfeasible
 from bipedctl.gait import PaperGait
@@ -25,6 +24,7 @@ from bipedctl.gait.gait_cli import add_gait_parser
 from bipedctl.gait.reference_analysis import ReferenceAnalysis, analyze_reference
 from bipedctl.gait.zmp import ground_reaction, whole_body_zmp_x, zmp_x
 from bipedctl.plant import IdealPlant
+from bipedctl.plant.actuation import allocate_double_support
 from bipedctl.robot import SIDES, Robot, other_side
 
 #: Double-support posture (pre-swap labels): the end of DSP is T_SWITCH θ(0).

@@ -1,4 +1,4 @@
-"""Controllers: the plug-in contract, the registry, DSP allocation and the shipped laws.
+"""Controllers: the plug-in contract, the registry and the shipped laws.
 
 Importing this package registers the shipped controllers (``anftsm``, ``nftsm``,
 ``smc``, ``ctc``, ``pd``). Third-party controllers load by ``"package.module:Class"``
@@ -6,7 +6,6 @@ in :func:`make_controller`, or from the ``bipedctl.controllers`` entry-point gro
 by an explicit :func:`load_entry_point_controllers` call.
 """
 
-from bipedctl.controllers.allocation import allocate_double_support
 from bipedctl.controllers.anftsm import ANFTSM
 from bipedctl.controllers.base import Controller
 from bipedctl.controllers.contract import check_controller, joint_gains
@@ -23,6 +22,7 @@ from bipedctl.controllers.registry import (
 )
 from bipedctl.controllers.sliding import SurfaceParameterWarning, TerminalSurface
 from bipedctl.controllers.smc import SMC
+from bipedctl.plant.actuation import allocate_double_support
 
 __all__ = [
     "ANFTSM",

@@ -10,7 +10,7 @@ reduced model D θ̈ + h = Tθ (:class:`~bipedctl.coordinates.StanceCoordinates`
 * **DSP**: with the front-foot Jacobian J, L₁ = Jᵀ(J D⁻¹ Jᵀ)⁻¹ and
   :math:`\bar h = P h + L_1 \dot J \dot θ` (P = I − L₁ J D⁻¹),
   :math:`T_θ = D\,\ddot θ_d + \bar h` and u =
-  :func:`~bipedctl.controllers.allocation.allocate_double_support` (θ_d, Tθ): the
+  :func:`~bipedctl.plant.actuation.allocate_double_support` (θ_d, Tθ): the
   minimum-norm joint torques with the rear ankle free (docs/errata.md §4).
   This is right because the DSP reference keeps the front foot still,
   J θ̈_d + J̇ θ̇_d = 0. (Using h instead of h̄ gives the same u: they differ by
@@ -47,13 +47,13 @@ from typing import Literal
 import numpy as np
 import pinocchio as pin
 
-from bipedctl.controllers.allocation import allocate_double_support
 from bipedctl.controllers.observation import NominalModel
 from bipedctl.coordinates import StanceCoordinates
 from bipedctl.gait.feasibility import FeasibilityReport, check_gait, evaluate_gait
 from bipedctl.gait.paper_gait import PaperGait
 from bipedctl.gait.zmp import support_interval_m, whole_body_zmp_x, zmp_margin_m, zmp_x
 from bipedctl.plant import IdealPlant
+from bipedctl.plant.actuation import allocate_double_support
 from bipedctl.robot import SIDES, Robot
 from bipedctl.robot.robot import ROOT_X, ROOT_Z
 from bipedctl.robot.spec import SoleSpec

@@ -27,7 +27,6 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from bipedctl.controllers import Controller, NominalModel, Observation, make_controller
-from bipedctl.controllers.allocation import allocate_double_support
 from bipedctl.coordinates import StanceCoordinates
 from bipedctl.gait import PaperGait
 from bipedctl.gait.paper_gait import StepKinematics
@@ -35,6 +34,7 @@ from bipedctl.gait.scaling import gait_parameters_for
 from bipedctl.hybrid.phase import Phase
 from bipedctl.hybrid.trajectory import PHASE_CODES, SIDE_CODES, Trajectory
 from bipedctl.plant import BaumgarteGains, IdealPlant
+from bipedctl.plant.actuation import allocate_double_support
 from bipedctl.robot import SIDES, Robot, load_robot, other_side
 from bipedctl.scenario import Scenario
 

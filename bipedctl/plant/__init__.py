@@ -13,6 +13,7 @@ joint torques u; τ = S u plus external loads drives one contact model:
 Both report the ground force on every contact point and its status.
 """
 
+from bipedctl.plant.frictional import CoulombContacts, FrictionalPlant, FrictionalSettings
 from bipedctl.plant.ideal import BaumgarteGains, IdealPlant
 from bipedctl.plant.interface import (
     DEFAULT_PLANT_DT_S,
@@ -27,6 +28,9 @@ __all__ = [
     "BaumgarteGains",
     "ContactPoint",
     "ContactStatus",
+    "CoulombContacts",
+    "FrictionalPlant",
+    "FrictionalSettings",
     "IdealPlant",
     "Plant",
     "contact_points",

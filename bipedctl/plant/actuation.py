@@ -1,0 +1,296 @@
+r"""Actuation: the controller's Tθ → joint torques u the motors apply.
+
+Controllers command the generalized torque Tθ (paper coordinates); the motors
+apply u (``robot.actuator_names``: hips, knees, ankles; an ankle torque is the
+torque about +y on the shank, from the ground for a point foot, from the foot for
+a foot body), with Tθ = B u (``StanceCoordinates.actuation_matrix``). This module
+is the paper-literal path from one to the other:
+
+* **Single support** (:func:`single_support_torques`): hips, knees and the
+  stance ankle are five actuators for five degrees of freedom, so u is B's
+  5×5 restriction inverted (errata §2: u_ankle = Σ σ_i Tθ_i for the seed robot).
+  The swing ankle is not the controller's: a swing foot body is held level by
+  :func:`foot_servo_torques`, a point swing foot takes no torque.
+* **Double support** (:func:`allocate_double_support`): the minimum-norm split
+  below, with the rear ankle free.
+* **Motors** (:func:`saturate`): every torque clipped to its limit.
+
+Double support. The rear foot roots the chain (pre-swap labels) and the front
+foot is held by the ground, with Jacobian J = ∂p_front/∂θ (2×5). The plant moves
+under P Tθ (paper (43), P = I − L₁L₂), and P Jᵀ = 0: adding a generalized force
+Jᵀν (ν ∈ R², a force at the front foot) to Tθ changes only how the ground
+reaction splits between the feet, not the constrained motion. Five actuators for
+three degrees of freedom leave that split free; the paper-literal allocation
+picks the joint torques of least norm, with the rear ankle free (zero torque, as
+in the paper, errata §4):
+
+.. math::
+
+    u^\star = \arg\min_u \|u\| \quad \text{s.t.} \quad
+    B u = T_θ + J^T ν \ \text{for some } ν, \quad u_{\text{rear ankle}} = 0 .
+
+Over the free actuators F (|F| = 5, or 4 if the robot's ankles are not actuated,
+``spec.ankle_actuated``) this is min ½‖u_F‖² subject to B_F u_F + Jᵀν = Tθ with ν
+free. Its optimality conditions give u_F = B_Fᵀ λ and one 7×7 linear system,
+
+.. math::
+
+    \begin{bmatrix} B_F B_F^T & J^T \\ J & 0 \end{bmatrix}
+    \begin{bmatrix} λ \\ ν \end{bmatrix} =
+    \begin{bmatrix} T_θ \\ 0 \end{bmatrix},
+
+which is regular exactly when the free actuators and the front-foot force span the
+five generalized directions (B_F B_Fᵀ is constant per stance). Nothing here asks
+whether the ground can deliver the split: the feasibility layer does.
+"""
+
+from __future__ import annotations
+
+import math
+import weakref
+from typing import TYPE_CHECKING, NamedTuple
+
+import numpy as np
+
+from bipedctl.errors import ActuationError, ConfigurationError, ControllerError
+from bipedctl.linalg import solve
+from bipedctl.robot import SIDES, Robot
+from bipedctl.robot.robot import ROOT_PITCH
+
+if TYPE_CHECKING:
+    from bipedctl.coordinates import StanceCoordinates
+
+#: Relative residual above which Tθ is declared not realizable by the actuators.
+_RESIDUAL_TOLERANCE = 1e-9
+
+
+def single_support_torques(coords: StanceCoordinates, T_theta: np.ndarray) -> np.ndarray:
+    """Joint torques u (6) producing Tθ in single support; the swing ankle's entry is 0.
+
+    Solves the 5×5 system B_F u_F = Tθ over hips, knees and the stance ankle
+    (u1 = Σ σ_i Tθ_i for the seed robot).
+
+    Raises:
+        ConfigurationError: Tθ is not 5 numbers.
+        ActuationError: The robot has no ankle motor and Tθ needs a stance-ankle torque.
+    """
+    T_theta = np.asarray(T_theta, dtype=float)
+    if T_theta.shape != (5,):
+        raise ConfigurationError(f"Tθ has shape {T_theta.shape}, expected (5,)")
+    plan = _ssp_plan(coords)
+    u = plan.torque_map.dot(T_theta)
+    if plan.ankle_actuated:
+        return u
+    ankle = u[plan.stance_ankle]
+    if abs(ankle) > 1e-9 * max(1.0, abs(T_theta).max()):
+        robot = coords.robot
+        raise ActuationError(
+            f"robot '{robot.name}' has no ankle motor (spec ankle_actuated = false) but"
+            f" this Tθ needs {ankle:.4g} N·m at the {coords.stance} ankle in single support",
+            "a fully actuated control law cannot run on it as is: set"
+            " virtual_ankle_torque = true under [plant] in the scenario to accept a virtual"
+            " ankle torque (docs/robots.md), or use an underactuated controller",
+        )
+    return u
+
+
+class _SSPPlan(NamedTuple):
+    torque_map: np.ndarray  # 6×5: u = U Tθ, zero row for the swing ankle
+    stance_ankle: int
+    ankle_actuated: bool
+
+
+_SSP_PLANS: weakref.WeakKeyDictionary[StanceCoordinates, _SSPPlan] = weakref.WeakKeyDictionary()
+
+
+def _ssp_plan(coords: StanceCoordinates) -> _SSPPlan:
+    plan = _SSP_PLANS.get(coords)
+    if plan is None:
+        names = coords.robot.actuator_names
+        columns = [i for i, name in enumerate(names) if name != f"{coords.swing}_ankle"]
+        torque_map = np.zeros((len(names), 5))
+        torque_map[columns] = np.linalg.inv(coords.actuation_matrix[:, columns])
+        plan = _SSP_PLANS[coords] = _SSPPlan(
+            torque_map, names.index(f"{coords.stance}_ankle"), coords.robot.spec.ankle_actuated
+        )
+    return plan
+
+
+def allocate_double_support(
+    coords: StanceCoordinates,
+    theta: np.ndarray,
+    T_theta: np.ndarray,
+    *,
+    jacobian: np.ndarray | None = None,
+) -> np.ndarray:
+    """Minimum-norm joint torques u (6, actuator order) with P B u = P Tθ.
+
+    Args:
+        coords: Stance coordinates rooted at the REAR foot (nominal or plant
+            robot: B and J are kinematic, equal for both).
+        theta: Paper coordinates [rad] (J depends on them).
+        T_theta: Commanded generalized torque Tθ (5) [N·m].
+        jacobian: Front-foot Jacobian J (2×5) [m/rad] if already evaluated at θ.
+
+    Returns:
+        u [N·m] in ``robot.actuator_names`` order; the rear ankle's entry is 0,
+        and the front ankle's too if the robot's ankles are not actuated.
+
+    Raises:
+        ControllerError: Tθ has the wrong shape, or the free actuators cannot
+            realize P Tθ (a robot whose legs are not two actuated segments).
+    """
+    T_theta = np.asarray(T_theta, dtype=float)
+    if T_theta.shape != (5,):
+        raise ControllerError(f"Tθ has shape {T_theta.shape}, expected (5,)")
+    if jacobian is None:
+        jacobian = coords.swing_foot(theta, np.zeros(5))[1]
+    plan = _plan(coords)
+    if _full_row_rank(jacobian):
+        kkt = plan.kkt.copy()
+        kkt[:5, 5:] = jacobian.T
+        kkt[5:, :5] = jacobian
+        try:
+            return plan.torque_map.dot(solve(kkt, np.concatenate((T_theta, _ZERO_2)))[:5])
+        except np.linalg.LinAlgError:
+            pass  # singular: the free actuators do not span; the fallback says by how much
+    return _least_norm_in_null_space(plan, jacobian, T_theta)
+
+
+def _full_row_rank(jacobian: np.ndarray) -> bool:
+    """Whether the two rows of J are independent (sin² of their angle above 1e-12)."""
+    (xx, xz), (_, zz) = jacobian.dot(jacobian.T).tolist()
+    return xx * zz - xz * xz > 1e-12 * xx * zz > 0.0
+
+
+def _least_norm_in_null_space(plan: _Plan, jacobian: np.ndarray, T_theta: np.ndarray) -> np.ndarray:
+    """The same allocation through ker J, for a degenerate J (straight legs) or actuators.
+
+    With Z an orthonormal basis of ker J (rank-revealing SVD), the constraint is
+    Zᵀ(B_F u_F − Tθ) = 0 and u_F its least-norm solution; raises if it has none.
+    """
+    _, singular, vt = np.linalg.svd(jacobian)
+    rank = int(np.sum(singular > 1e-10 * max(1.0, float(singular.max()))))
+    null_basis = vt[rank:].T
+    reduced = null_basis.T @ plan.actuation
+    target = null_basis.T @ T_theta
+    u_free = np.linalg.lstsq(reduced, target, rcond=None)[0]
+    residual = float(np.linalg.norm(reduced @ u_free - target))
+    if not residual <= _RESIDUAL_TOLERANCE * max(1.0, float(np.abs(T_theta).max())):
+        raise ControllerError(
+            f"double-support torque cannot be realized (residual {residual:.3g} N·m)",
+            "the free actuators must span the closed chain's three degrees of freedom",
+        )
+    u = np.zeros(plan.torque_map.shape[0])
+    u[plan.free] = u_free
+    return u
+
+
+class _Plan(NamedTuple):
+    """What the allocation needs of one StanceCoordinates, fixed per stance."""
+
+    free: np.ndarray  # indices of the free actuators F
+    actuation: np.ndarray  # B_F, 5×|F|
+    kkt: np.ndarray  # 7×7 with B_F B_Fᵀ in the top-left block, zeros elsewhere
+    torque_map: np.ndarray  # 6×5: u = (B_Fᵀ on the free rows, zero rows elsewhere) λ
+
+
+_PLANS: weakref.WeakKeyDictionary[StanceCoordinates, _Plan] = weakref.WeakKeyDictionary()
+_ZERO_2 = np.zeros(2)
+
+
+def _plan(coords: StanceCoordinates) -> _Plan:
+    plan = _PLANS.get(coords)
+    if plan is None:
+        free = free_actuators(coords)
+        actuation = coords.actuation_matrix[:, free]
+        kkt = np.zeros((7, 7))
+        kkt[:5, :5] = actuation @ actuation.T
+        torque_map = np.zeros((len(coords.robot.actuator_names), 5))
+        torque_map[free] = actuation.T
+        plan = _PLANS[coords] = _Plan(free, actuation, kkt, torque_map)
+    return plan
+
+
+def free_actuators(coords: StanceCoordinates) -> np.ndarray:
+    """Actuators used in double support: all but the rear ankle (and the front one if unactuated).
+
+    The front ankle is used only if ``robot.spec.ankle_actuated``.
+    """
+    names = coords.robot.actuator_names
+    excluded = {f"{coords.stance}_ankle"}
+    if not coords.robot.spec.ankle_actuated:
+        excluded.add(f"{coords.swing}_ankle")
+    return np.array([i for i, name in enumerate(names) if name not in excluded])
+
+
+# -- the foot servo and the motors ------------------------------------------------------
+
+
+class FootServo:
+    r"""Holds a foot body level: a PD on the foot's world pitch, with its weight fed forward.
+
+    The paper's controllers know nothing of feet (its feet are points). A foot body
+    (``robot.with_feet()``) in the air is held parallel to the ground by its ankle,
+    so that the design touchdown is flat:
+
+    .. math:: u_{ankle} = K_p ψ_f + K_d \dot ψ_f + m_f g\, c_x ,
+
+    u being the torque on the shank (the foot gets −u), ψ_f the foot's pitch about
+    +y (positive: toe down), m_f g c_x the foot's weight moment about the ankle. The
+    gains make the foot about the ankle a critically damped oscillator at
+    ``bandwidth_hz``: K_p = I ω², K_d = 2 I ω with I = I_c + m_f |c|².
+
+    Args:
+        robot: The robot the controller knows (nominal), with foot bodies.
+        bandwidth_hz: Natural frequency of the held foot [Hz].
+    """
+
+    def __init__(self, robot: Robot, bandwidth_hz: float = 20.0) -> None:
+        """Gains from the spec's [foot]; the pitch of each foot as one row over q."""
+        foot = robot.spec.foot
+        if foot is None or not robot.has_soles:
+            raise ConfigurationError(
+                f"robot '{robot.name}' has no foot bodies to hold level",
+                "use robot.with_feet() (spec [foot]) for the foot servo",
+            )
+        if not (math.isfinite(bandwidth_hz) and bandwidth_hz > 0):
+            raise ConfigurationError(
+                f"foot servo bandwidth {bandwidth_hz} Hz is not a positive number",
+                "set actuation.foot_servo_hz to e.g. 20",
+            )
+        omega = 2.0 * math.pi * bandwidth_hz
+        inertia = foot.inertia_kgm2 + foot.mass_kg * (foot.com_m[0] ** 2 + foot.com_m[1] ** 2)
+        self.kp_Nm_per_rad = inertia * omega**2
+        self.kd_Nms_per_rad = 2.0 * inertia * omega
+        self.weight_moment_Nm = foot.mass_kg * 9.81 * foot.com_m[0]
+        self._pitch_rows = np.zeros((2, robot.model.nv))
+        for row, side in enumerate(SIDES):
+            leg = robot.leg(side)
+            assert leg.ankle_v is not None
+            self._pitch_rows[row, ROOT_PITCH] = 1.0
+            for index, sign in ((leg.hip_v, leg.hip_axis_sign), (leg.knee_v, leg.knee_axis_sign),
+                                (leg.ankle_v, leg.ankle_axis_sign)):  # fmt: skip
+                self._pitch_rows[row, index] = sign
+        self._ankles = [robot.actuator_names.index(f"{side}_ankle") for side in SIDES]
+
+    def foot_pitch_rad(self, q: np.ndarray) -> np.ndarray:
+        """World pitch of each foot (left, right) [rad]; 0 is level."""
+        return self._pitch_rows.dot(q)
+
+    def torque_Nm(self, q: np.ndarray, v: np.ndarray, side: str) -> float:
+        """Ankle torque (on the shank) holding the foot on ``side`` level and up [N·m]."""
+        row = SIDES.index(side)
+        pitch, rate = self._pitch_rows[row].dot(q), self._pitch_rows[row].dot(v)
+        return self.kp_Nm_per_rad * pitch + self.kd_Nms_per_rad * rate + self.weight_moment_Nm
+
+    def add_to(self, u: np.ndarray, q: np.ndarray, v: np.ndarray, side: str) -> np.ndarray:
+        """U with the servo's torque on the ankle of ``side`` (a foot in the air)."""
+        u = u.copy()
+        u[self._ankles[SIDES.index(side)]] += self.torque_Nm(q, v, side)
+        return u
+
+
+def saturate(u: np.ndarray, limits_Nm: np.ndarray) -> np.ndarray:
+    """U clipped to ±limit per actuator: what the motors deliver [N·m]."""
+    return np.clip(u, -limits_Nm, limits_Nm)

@@ -1,0 +1,245 @@
+r"""The frictional plant: unilateral contact points with Coulomb friction, time-stepped.
+
+A real floor. Every contact point (a point foot, or the heel and toe of a sole)
+may touch the flat ground z = 0; none is ever held. One step of length dt is
+the semi-implicit (Moreau–Jean) scheme at the velocity level:
+
+.. math::
+
+    v^* = v + dt\, M^{-1}(τ - n), \qquad
+    v^+ = v^* + M^{-1} J^T λ, \qquad q^+ = q + dt\, v^+,
+
+with λ the contact impulses [N·s] of all points, J their stacked 3-row Jacobians
+(x, y, z in world axes; y is zero in the plane) and, for each point i with
+normal velocity σ_n = J_n v⁺ + φ_i/dt (φ_i its height) and tangential velocity
+σ_t = J_t v⁺, the Coulomb conditions
+
+.. math::
+
+    0 \le λ_n \perp σ_n \ge 0, \qquad |λ_t| \le μ λ_n, \qquad
+    σ_t \ne 0 \Rightarrow λ_t = -μ λ_n\, σ_t/|σ_t| .
+
+The φ/dt term asks only that the point be above the ground at the end of the
+step, so a point in the air takes no force (whatever its height, all points are
+always in the problem) and a point that penetrated is pushed back within one
+step. Impacts are plastic (σ_n = 0 after a landing), and lift-off, slip, stick
+and foot roll all come out of these conditions. Pinocchio solves the nonlinear
+complementarity problem (``ADMMConstraintSolver`` with ``solve_ncp``, De Saxcé's
+correction) on the Delassus operator J M⁻¹ Jᵀ of ``ConstraintCholeskyDecomposition``,
+warm-started from the previous step's impulses.
+
+What it cannot do: compliance (contacts are rigid), rolling resistance, a ground
+other than the plane z = 0, friction anisotropy, or restitution.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from bipedctl.errors import ConfigurationError
+from bipedctl.plant.interface import ContactPoint, ContactStatus, Plant
+from bipedctl.robot import Robot
+
+_XZ = slice(0, 3, 2)
+
+
+@dataclass(frozen=True)
+class FrictionalSettings:
+    """The contact model's constants.
+
+    Attributes:
+        friction_coefficient: Coulomb μ, the same for every point.
+        tolerance_Ns: Absolute feasibility and complementarity tolerance of the
+            solver [N·s] (1e-12 N·s is 1 nN over a 1 ms step).
+        max_iterations: Solver iteration limit per step.
+        damping: Regularisation added to M and to the Delassus operator's diagonal.
+        slip_speed_mps: A loaded point moving faster than this along the ground is
+            SLIP, else STICK [m/s].
+    """
+
+    friction_coefficient: float = 0.7
+    tolerance_Ns: float = 1e-12
+    max_iterations: int = 500
+    damping: float = 1e-10
+    slip_speed_mps: float = 1e-4
+
+
+class CoulombContacts:
+    """The time-stepper of the module docstring, for any Pinocchio model and contact points.
+
+    After each :meth:`step`: :attr:`impulses_Ns` (x, y, z per point, world axes),
+    :attr:`point_forces_N` (x, z per point: λ/dt, the mean force over the step),
+    :attr:`point_status` (:class:`ContactStatus` codes), :attr:`heights_m` (each
+    point's height at the step's start), :attr:`point_velocities_mps` (J v⁺, x, y, z
+    per point), :attr:`free_velocity` (v*), :attr:`iterations` and :attr:`converged`.
+
+    Args:
+        model: The Pinocchio model (its own workspace is created here).
+        points: Contact points (joint and placement of each).
+        settings: Friction coefficient and solver settings.
+
+    Raises:
+        ConfigurationError: A friction coefficient that is not a finite number >= 0.
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        points: Sequence[ContactPoint],
+        settings: FrictionalSettings | None = None,
+    ) -> None:
+        """Build one point-contact constraint per point, the Delassus factorisation and solver."""
+        self.settings = settings or FrictionalSettings()
+        mu = self.settings.friction_coefficient
+        if not (np.isfinite(mu) and mu >= 0):
+            raise ConfigurationError(
+                f"friction coefficient {mu} is not a number >= 0",
+                "set plant.friction_coefficient to e.g. 0.7 (rubber on concrete ~0.6-0.9)",
+            )
+        self.model = model
+        self.points = tuple(points)
+        self._data = model.createData()
+        self._models = pin.StdVec_ConstraintModel()
+        self._datas = pin.StdVec_ConstraintData()
+        for point in self.points:
+            # Ground first: the constraint frame is the world's, its z axis the normal.
+            contact = pin.PointContactConstraintModel(
+                model, 0, pin.SE3.Identity(), point.joint_id, point.placement
+            )
+            contact.setFriction(mu)
+            constraint = pin.ConstraintModel(contact)
+            self._models.append(constraint)
+            self._datas.append(constraint.createData())
+        size = 3 * len(self.points)
+        self._cholesky = pin.ConstraintCholeskyDecomposition(
+            model, self._data, self._models, self._datas
+        )
+        self._solver = pin.ADMMConstraintSolver(size)
+        self._solver_settings = pin.ADMMSolverSettings()
+        self._solver_settings.solve_ncp = True
+        # The default OSQP rule of ρ stalls on sliding contacts (a quarter of the steps
+        # of a sliding point ran out of iterations); the spectral rule converges in ~10.
+        self._solver_settings.admm_update_rule = pin.ADMMUpdateRule.SPECTRAL
+        self._solver_settings.max_iterations = self.settings.max_iterations
+        for name in ("absolute_feasibility_tol", "absolute_complementarity_tol"):
+            setattr(self._solver_settings, name, self.settings.tolerance_Ns)
+        for name in ("relative_feasibility_tol", "relative_complementarity_tol"):
+            setattr(self._solver_settings, name, 0.0)
+        self._result = pin.ADMMSolverResult()
+        self._normal_rows = np.arange(2, size, 3)
+        self._tangent_rows = np.arange(0, size, 3)
+        # Heights from one placement per joint: z = (R p + t)_z for the joint's points.
+        joints = sorted({point.joint_id for point in self.points})
+        self._height_groups = [
+            (joint, np.array([k for k, p in enumerate(self.points) if p.joint_id == joint]),
+             np.array([p.placement.translation for p in self.points if p.joint_id == joint]).T)
+            for joint in joints
+        ]  # fmt: skip
+        self.heights_m = np.zeros(len(self.points))
+        self.impulses_Ns = np.zeros(size)
+        self.point_forces_N = np.zeros((len(self.points), 2))
+        self.point_status = np.zeros(len(self.points), dtype=np.int8)
+        self.point_velocities_mps = np.zeros(size)
+        self.free_velocity = np.zeros(model.nv)
+        self.iterations = 0
+        self.converged = True
+
+    def step(
+        self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, dt_s: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(q⁺, v⁺) after one time step of dt_s with the generalized force τ held."""
+        model, data = self.model, self._data
+        models, datas = self._models, self._datas
+        data.q_in, data.v_in, data.tau_in = q, v, tau
+        pin.crba(model, data, q, pin.Convention.WORLD)  # also the kinematics the constraints read
+        v_free = v + dt_s * pin.aba(model, data, q, v, tau)
+        for constraint, constraint_data in zip(models, datas, strict=True):
+            constraint.calc(model, data, constraint_data)
+        heights = self.heights_m
+        for joint, indices, local in self._height_groups:
+            placement = data.oMi[joint]
+            heights[indices] = placement.rotation[2].dot(local) + placement.translation[2]
+        self._cholesky.compute(model, data, models, datas, self.settings.damping)
+        jacobian = pin.getConstraintsJacobian(model, data, models, datas)
+        drift = jacobian.dot(v_free)
+        drift[self._normal_rows] += heights / dt_s
+        self._result.setConstraintImpulseGuess(self.impulses_Ns)
+        delassus = self._cholesky.getDelassusOperatorCholeskyExpression()
+        self.converged = bool(
+            self._solver.solve(delassus, drift, models, datas, self._solver_settings, self._result)
+        )
+        self.iterations = int(self._result.iterations)
+        impulses = np.asarray(self._result.retrieveConstraintImpulses()).copy()
+        v_next = v + dt_s * pin.aba(model, data, q, v, tau + jacobian.T.dot(impulses) / dt_s)
+        self.impulses_Ns, self.free_velocity = impulses, v_free
+        self.point_velocities_mps = jacobian.dot(v_next)
+        self._record(impulses, dt_s)
+        return q + dt_s * v_next, v_next
+
+    def _record(self, impulses: np.ndarray, dt_s: float) -> None:
+        """Point forces (x, z) [N] and each point's status from its impulse and velocity.
+
+        A point is loaded when its normal impulse exceeds ten times the solver tolerance.
+        """
+        per_point = impulses.reshape(-1, 3)
+        self.point_forces_N = per_point[:, _XZ] / dt_s
+        loaded = per_point[:, 2] > 10.0 * self.settings.tolerance_Ns
+        sliding = (
+            np.abs(self.point_velocities_mps[self._tangent_rows]) > self.settings.slip_speed_mps
+        )
+        status = np.where(sliding, ContactStatus.SLIP.value, ContactStatus.STICK.value)
+        self.point_status = np.where(loaded, status, ContactStatus.OPEN.value).astype(np.int8)
+
+
+class FrictionalPlant(Plant):
+    """The robot on a real floor: :class:`CoulombContacts` at every contact point.
+
+    After each :meth:`step`, :attr:`point_forces_N` is λ/dt (the mean force over
+    the step) and :attr:`point_status` each point's state; :attr:`contacts` has the
+    solver's details.
+
+    Args:
+        robot: The plant robot (true parameters).
+        settings: Friction coefficient and solver settings.
+
+    Raises:
+        ConfigurationError: A friction coefficient that is not a finite number >= 0.
+    """
+
+    contact_model = "frictional"
+
+    def __init__(self, robot: Robot, settings: FrictionalSettings | None = None) -> None:
+        """Contact points of ``robot`` on the ground z = 0."""
+        super().__init__(robot)
+        self.contacts = CoulombContacts(self.model, self.points, settings)
+        self.settings = self.contacts.settings
+
+    def with_robot(self, robot: Robot) -> FrictionalPlant:
+        """The same contact model on a changed robot, warm-started from this one."""
+        plant = FrictionalPlant(robot, self.settings)
+        plant.contacts.impulses_Ns = self.contacts.impulses_Ns.copy()
+        return plant
+
+    # -- the phase machine's view: contacts are not its to decide ---------------------
+
+    def touch_down(
+        self, q: np.ndarray, v: np.ndarray, sides: Iterable[str]
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Nothing: the impact already happened inside :meth:`step` (zero impulses here)."""
+        return v, np.zeros((2, 2))
+
+    def lift(self, side: str) -> None:
+        """Nothing: a foot leaves the ground when the contact model lets it."""
+
+    def step(
+        self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, dt_s: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """One time step of the contact model; forces and status of it in the point arrays."""
+        q_next, v_next = self.contacts.step(q, v, tau, dt_s)
+        self.point_forces_N = self.contacts.point_forces_N
+        self.point_status = self.contacts.point_status
+        return q_next, v_next
