@@ -11,6 +11,7 @@ Every key and its default: ``docs/scenarios.md``.
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -28,23 +29,54 @@ class ScenarioError(BipedctlError):
 
 @dataclass(frozen=True)
 class PlantConfig:
-    """The plant's true parameters relative to the nominal robot.
+    """The plant: contact model, feet, motors and true parameters vs the nominal robot.
 
     Attributes:
+        contact: "ideal" (bilateral feet, the paper's assumption, exact) or
+            "frictional" (unilateral contact points with Coulomb friction).
+        friction_coefficient: Coulomb μ of the floor; the frictional plant's, and the
+            bound the ideal plant's forces are judged against.
+        feet: "point" (the URDF's point feet), "sole" (the spec's [foot] bodies with
+            heel and toe) or "auto" (soles for the frictional plant, point feet for the
+            ideal one).
+        torque_limits: Clip every joint torque to the robot's limits (off only for
+            the paper's replica: the paper states no limits).
         mass_scale: Every body mass is multiplied by this.
         inertia_scale: Every rotational inertia (about the COM) is multiplied by this.
-        baumgarte_kp_per_s2: Contact stabilisation position gain [1/s²].
-        baumgarte_kd_per_s: Contact stabilisation velocity gain [1/s].
+        baumgarte_kp_per_s2: Ideal plant: contact stabilisation position gain [1/s²].
+        baumgarte_kd_per_s: Ideal plant: contact stabilisation velocity gain [1/s].
         virtual_ankle_torque: Let a robot without ankle motors (spec
             ``ankle_actuated = false``) take stance-ankle torque: the virtual-foot
-            assumption that fully actuated control laws need (docs/robots.md).
+            assumption that fully actuated control laws need (docs/robots.md). Ideal
+            plant only: a real floor gives no moment at a point.
     """
 
+    contact: Literal["ideal", "frictional"] = "ideal"
+    friction_coefficient: float = 0.7
+    feet: Literal["auto", "point", "sole"] = "auto"
+    torque_limits: bool = True
     mass_scale: float = 1.0
     inertia_scale: float = 1.0
     baumgarte_kp_per_s2: float = 400.0
     baumgarte_kd_per_s: float = 40.0
     virtual_ankle_torque: bool = False
+
+    @property
+    def soles(self) -> bool:
+        """Whether the plant's feet are the spec's foot bodies (``feet`` resolved)."""
+        return self.feet == "sole" or (self.feet == "auto" and self.contact == "frictional")
+
+
+@dataclass(frozen=True)
+class ActuationConfig:
+    """What stands between the controller's Tθ and the motors.
+
+    Attributes:
+        foot_servo_hz: Bandwidth of the ankle servo holding a foot body level in the
+            air (:class:`~bipedctl.plant.actuation.FootServo`) [Hz].
+    """
+
+    foot_servo_hz: float = 20.0
 
 
 @dataclass(frozen=True)
@@ -125,6 +157,9 @@ class SimulationConfig:
         touchdown_arm_height_m: The touchdown guard arms once the swing foot has been
             this high (so the lift-off at step start is not a touchdown) [m].
         touchdown_time_tolerance_s: Touchdown time localisation tolerance [s].
+        touchdown_force_fraction: Frictional plant: a swing foot whose normal force
+            exceeds this fraction of the robot's weight has touched down (sensed at
+            control samples, as a foot force sensor would).
         late_touchdown_limit_s: SSP may overrun its reference this long before the
             run is declared fallen (no touchdown) [s].
         fall_hip_height_m: Hip below this height above the stance foot is a fall [m];
@@ -140,6 +175,7 @@ class SimulationConfig:
     touchdown_tolerance_m: float = 0.005
     touchdown_arm_height_m: float = 0.01
     touchdown_time_tolerance_s: float = 1e-9
+    touchdown_force_fraction: float = 0.05
     late_touchdown_limit_s: float = 0.2
     fall_hip_height_m: float | None = None
     fall_torso_pitch_rad: float = 1.2
@@ -170,7 +206,8 @@ class Scenario:
         description: One line.
         seed: Seed of every random draw (sensor noise).
         robot: Robot name or spec path (``bc.load_robot``).
-        plant: Plant perturbation.
+        plant: Contact model, feet, torque limits, perturbation.
+        actuation: The foot servo (and, with issue 12, the feasibility layer).
         gait: Gait parameters (:class:`~bipedctl.gait.GaitParameters`).
         gait_rule: "as_given" uses ``gait``; "leg_length" derives every gait
             parameter from the robot's legs (:mod:`bipedctl.gait.scaling`) and
@@ -186,6 +223,7 @@ class Scenario:
     description: str = ""
     robot: str = "five_link"
     plant: PlantConfig = field(default_factory=PlantConfig)
+    actuation: ActuationConfig = field(default_factory=ActuationConfig)
     gait: GaitParameters = field(default_factory=GaitParameters)
     gait_rule: Literal["as_given", "leg_length"] = "as_given"
     controller: ControllerConfig = field(default_factory=ControllerConfig)
@@ -253,6 +291,17 @@ def check_scenario(scenario: Scenario, source: str = "scenario") -> None:
             f"{source}: gait_rule = 'leg_length' derives every gait parameter, but [gait] sets"
             " some",
             "remove the [gait] table, or use gait_rule = 'as_given'",
+        )
+    mu = scenario.plant.friction_coefficient
+    if not (math.isfinite(mu) and mu >= 0):
+        raise ScenarioError(
+            f"{source}: plant.friction_coefficient = {mu} is not a number >= 0",
+            "give the floor's Coulomb coefficient, e.g. 0.7 (rubber on concrete 0.6-0.9)",
+        )
+    if not 0.0 < sim.touchdown_force_fraction < 1.0:
+        raise ScenarioError(
+            f"{source}: simulation.touchdown_force_fraction = {sim.touchdown_force_fraction}",
+            "give a fraction of the robot's weight in (0, 1), e.g. 0.05",
         )
     for index, torque in enumerate(scenario.events.torques):
         if torque.duration_s <= 0:

@@ -168,8 +168,8 @@ class FootUp(Controller):
 
 
 def _nominal_one_step(paper, **simulation):
-    """The paper's step on the nominal plant without events, started on the reference."""
-    return replace(paper, plant=PlantConfig(), events=EventsConfig(),
+    """The paper's step on the nominal plant (no torque limits) without events, on the reference."""
+    return replace(paper, plant=PlantConfig(torque_limits=False), events=EventsConfig(),
                    simulation=replace(paper.simulation, initial_velocity="reference",
                                       **simulation))  # fmt: skip
 

@@ -2,28 +2,49 @@
 
 ::
 
-          swing-foot height ↓ 0 (or SSP reference ended with the foot within tolerance)
-     ┌─────┐   reset: plastic double impact     ┌─────┐
-     │ SSP │ ─────────────────────────────────► │ DSP │
-     └─────┘ ◄───────────────────────────────── └─────┘
-        │        DSP time remaining ↓ 0            │
-        │        reset: rear foot leaves, swap     │
-        └───────────────┬──────────────────────────┘
-                        │ hip height or torso pitch out of bounds, non-finite state
-                        ▼
-                    ┌────────┐
-                    │ FALLEN │  (terminal; the run stops with the reason)
-                    └────────┘
+     ideal:      swing-foot height ↓ 0, localised in the plant step
+     frictional: swing-foot normal force ↑ threshold, sensed at a control sample
+     both:       SSP reference ended with the swing foot within tolerance (fallback)
+     ┌─────┐   reset: touchdown (ideal: plastic double impact)   ┌─────┐
+     │ SSP │ ──────────────────────────────────────────────────► │ DSP │
+     └─────┘ ◄────────────────────────────────────────────────── └─────┘
+        │        DSP time remaining ↓ 0 (timed, exact)              │
+        │        reset: swap legs (ideal: the rear foot is let go)  │
+        └──────────────────────┬────────────────────────────────────┘
+                               │ hip height or torso pitch out of bounds, non-finite
+                               │ state, or no touchdown within the late limit
+                               ▼
+                           ┌────────┐
+                           │ FALLEN │  (terminal: outcome "fell", with the reason)
+                           └────────┘
 
-A guard is a signed scalar of the state; the transition fires when it crosses
-zero in the stated direction. The simulator localises state guards inside the
-integration step; timed guards fire at their exact time.
+A run that reaches its time limit first ends "truncated"; one that walks its
+steps ends "walked" (:class:`Outcome`).
+
+A guard is a signed scalar of the state; its transition fires when it crosses
+zero in the stated direction. How the simulator watches it is its ``kind``:
+
+* ``state``: evaluated after every plant step and localised inside the step by
+  bisection (the ideal plant's touchdown, where the impact time matters);
+* ``timed``: a known instant, hit exactly by splitting the plant step;
+* ``sampled``: read at control samples, as a robot's sensors would be (the
+  frictional plant's touchdown from the foot's normal force: the impact itself
+  already happened inside the contact model);
+* ``step``: checked at the end of every plant step (falls).
+
+:data:`TRANSITIONS` is what :class:`~bipedctl.hybrid.simulator.Simulator` runs:
+it evaluates the guards of the transitions leaving the current phase for its
+contact model by name, and applies the named reset.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import StrEnum
+from typing import Literal
+
+GuardKind = Literal["state", "timed", "sampled", "step"]
+CONTACT_MODELS = ("ideal", "frictional")
 
 
 class Phase(StrEnum):
@@ -34,39 +55,82 @@ class Phase(StrEnum):
     FALLEN = "fallen"
 
 
+class Outcome(StrEnum):
+    """How a run ended."""
+
+    WALKED = "walked"  #: every requested step completed
+    FELL = "fell"  #: the FALLEN phase was entered (the reason is logged)
+    TRUNCATED = "truncated"  #: the time limit came first, without a fall
+
+
 @dataclass(frozen=True)
 class Transition:
     """One edge of the phase machine.
 
     Attributes:
-        source: Phase it leaves ("any" phase for falls).
+        source: Phase it leaves (None: any phase, for falls).
         target: Phase it enters.
         guard: Name of the signed scalar that triggers it.
+        kind: How the guard is watched (module docstring).
         direction: -1: fires when the guard crosses zero downward.
         reset: Name of the reset map applied to the state.
+        contact_models: The plants ("ideal", "frictional") that use this edge.
         description: One line for docs and logs.
     """
 
     source: Phase | None
     target: Phase
     guard: str
+    kind: GuardKind
     direction: int
     reset: str
+    contact_models: tuple[str, ...]
     description: str
 
 
 TRANSITIONS: tuple[Transition, ...] = (
     Transition(
-        Phase.SSP, Phase.DSP, "swing_foot_height_m", -1, "double_impact",
-        "touchdown: the swing foot reaches the ground (crossing localised in the step), or "
-        "the SSP reference has ended with the foot within the height tolerance",
+        Phase.SSP, Phase.DSP, "swing_foot_height_m", "state", -1, "touchdown", ("ideal",),
+        "touchdown: the armed swing foot reaches the ground, localised in the plant step; "
+        "reset: plastic double impact, both feet held",
     ),
     Transition(
-        Phase.DSP, Phase.SSP, "dsp_time_remaining_s", -1, "swap_legs",
-        "end of the DSP reference: the rear foot leaves, the front leg becomes the stance leg",
+        Phase.SSP, Phase.DSP, "swing_foot_force_margin_N", "sampled", -1, "touchdown",
+        ("frictional",),
+        "touchdown: the armed swing foot's normal force rises above the threshold "
+        "(touchdown_force_fraction of the robot's weight), sensed at a control sample; "
+        "reset: none on the state (the contact model made the impact), DSP reference from "
+        "where the foot is",
     ),
     Transition(
-        None, Phase.FALLEN, "fall_margin", -1, "stop",
+        Phase.SSP, Phase.DSP, "late_foot_height_margin_m", "sampled", -1, "touchdown",
+        CONTACT_MODELS,
+        "touchdown fallback: the SSP reference has ended and the armed swing foot is within "
+        "touchdown_tolerance_m of the ground",
+    ),
+    Transition(
+        Phase.DSP, Phase.SSP, "dsp_time_remaining_s", "timed", -1, "swap", CONTACT_MODELS,
+        "end of the DSP reference: the legs swap roles (ideal: the rear foot is let go; "
+        "frictional: it lifts when the contact model lets it)",
+    ),
+    Transition(
+        Phase.SSP, Phase.FALLEN, "touchdown_overrun_margin_s", "sampled", -1, "fall",
+        CONTACT_MODELS,
+        "no touchdown within late_touchdown_limit_s after the SSP reference ended",
+    ),
+    Transition(
+        None, Phase.FALLEN, "fall_margin", "step", -1, "fall", CONTACT_MODELS,
         "hip below the fall height, torso pitch beyond its bound, or a non-finite state",
     ),
 )  # fmt: skip
+
+
+def transitions_from(phase: Phase, kind: GuardKind, contact_model: str) -> tuple[Transition, ...]:
+    """The transitions leaving ``phase`` (or any phase) watched as ``kind`` by ``contact_model``."""
+    return tuple(
+        transition
+        for transition in TRANSITIONS
+        if transition.source in (phase, None)
+        and transition.kind == kind
+        and contact_model in transition.contact_models
+    )

@@ -1,19 +1,24 @@
-"""The hybrid simulator: controller at the control rate, plant integrated between samples.
+"""The hybrid simulator: controller at the control rate, plant stepped between samples.
 
 Per control sample (zero-order hold):
 
-1. timed guards and scheduled events (payload, torque start/end, the SSP timed
-   touchdown fallback) are applied;
+1. scheduled events (payload, torque start/end) and the phase machine's sampled
+   guards (the frictional plant's sensed touchdown, the touchdown fallback, the
+   late-touchdown fall) are applied;
 2. the plant state (q, v) is mapped to paper coordinates of the current stance,
    the reference of the current phase is read, and the controller returns Tθ;
-3. Tθ is mapped to joint torques u (single support: the 5×5 actuator map;
-   double support: the shared minimum-norm allocation with the rear ankle free);
-4. the plant is integrated over the control period by RK4 substeps with the
-   contact set fixed; the touchdown guard (swing-foot height) is localised inside
-   a substep, the DSP end at its exact time; after an event the rest of the
-   period is integrated in the new phase with the held torque.
+3. the actuation layer maps Tθ to joint torques (single support: the 5×5
+   actuator map, the swing foot held level by its servo; double support: the
+   minimum-norm allocation with the rear ankle free), which the motors saturate
+   at the robot's torque limits;
+4. the plant is stepped over the control period (ideal: RK4 substeps with the
+   held feet fixed; frictional: contact time steps); the ideal touchdown guard
+   (swing-foot height) is localised inside a substep, the DSP end hit at its
+   exact time; after an event the rest of the period runs in the new phase with
+   the held torque.
 
-Phase transitions are those of :data:`bipedctl.hybrid.phase.TRANSITIONS`.
+The phase machine is :data:`bipedctl.hybrid.phase.TRANSITIONS`: every guard and
+reset this module applies is looked up there by name.
 """
 
 from __future__ import annotations
@@ -31,12 +36,17 @@ from bipedctl.coordinates import StanceCoordinates
 from bipedctl.gait import PaperGait
 from bipedctl.gait.paper_gait import StepKinematics
 from bipedctl.gait.scaling import gait_parameters_for
-from bipedctl.hybrid.phase import Phase
+from bipedctl.hybrid.phase import GuardKind, Outcome, Phase, Transition, transitions_from
 from bipedctl.hybrid.trajectory import PHASE_CODES, SIDE_CODES, Trajectory
-from bipedctl.plant import BaumgarteGains, IdealPlant
-from bipedctl.plant.actuation import allocate_double_support
+from bipedctl.plant import BaumgarteGains, FrictionalPlant, FrictionalSettings, IdealPlant, Plant
+from bipedctl.plant.actuation import (
+    FootServo,
+    allocate_double_support,
+    saturate,
+    single_support_torques,
+)
 from bipedctl.robot import SIDES, Robot, load_robot, other_side
-from bipedctl.scenario import Scenario
+from bipedctl.scenario import Scenario, ScenarioError
 
 #: A function of (q, v) whose downward zero crossing is the event.
 Guard = Callable[[np.ndarray, np.ndarray], float]
@@ -120,6 +130,11 @@ class Simulator:
         initial_state: (θ, θ̇) to start from instead of the reference at t = 0.
         progress: Called as ``progress(t_s, t_end_s)`` about every 0.1 s of
             simulated time.
+
+    Raises:
+        ScenarioError: The plant the scenario asks for does not fit the robot (a
+            frictional floor under point feet with ankle motors, soles without a
+            ``[foot]``).
     """
 
     def __init__(
@@ -132,10 +147,9 @@ class Simulator:
     ) -> None:
         """Load the robots, plan and check the gait, build the controller."""
         self.scenario = scenario
-        sim = scenario.simulation
-        self.nominal = load_robot(scenario.robot)
-        if scenario.plant.virtual_ankle_torque:
-            self.nominal = self.nominal.with_virtual_ankles()
+        sim, plant = scenario.simulation, scenario.plant
+        self.contact_model = plant.contact
+        self.nominal = nominal_robot(scenario)
         self.gait = PaperGait(self.nominal, **_given_gait_parameters(scenario, self.nominal))
         self.gait.check(self.nominal)
         self.controller = controller or make_controller(
@@ -148,11 +162,26 @@ class Simulator:
         self.substeps = round(self.dt_control_s / sim.plant_dt_s)
         self.dt_plant_s = self.dt_control_s / self.substeps
         self.t_end_s = sim.max_time_s or sim.steps * self.gait.step_duration_s + 1.0
-        self._gains = BaumgarteGains(scenario.plant.baumgarte_kp_per_s2,
-                                     scenario.plant.baumgarte_kd_per_s)  # fmt: skip
+        self._gains = BaumgarteGains(plant.baumgarte_kp_per_s2, plant.baumgarte_kd_per_s)
         self.plant_robot = self.nominal.perturbed(
-            mass_scale=scenario.plant.mass_scale, inertia_scale=scenario.plant.inertia_scale
+            mass_scale=plant.mass_scale, inertia_scale=plant.inertia_scale
         )
+        #: The motors' limits: the real robot's, which the controller's model shares.
+        self.torque_limits_Nm = self.nominal.torque_limits_Nm()
+        self.foot_servo = (
+            FootServo(self.nominal, scenario.actuation.foot_servo_hz)
+            if self.nominal.has_soles
+            else None
+        )
+        #: A foot force sensor's touchdown threshold [N].
+        self.touchdown_force_N = sim.touchdown_force_fraction * self.nominal.total_mass_kg * 9.81
+
+    def make_plant(self, robot: Robot) -> Plant:
+        """The scenario's contact model on ``robot``."""
+        if self.contact_model == "frictional":
+            mu = self.scenario.plant.friction_coefficient
+            return FrictionalPlant(robot, FrictionalSettings(friction_coefficient=mu))
+        return IdealPlant(robot, self._gains)
 
     # -- public --------------------------------------------------------------------
 
@@ -175,8 +204,50 @@ def simulate(
     return Simulator(scenario, controller=controller, progress=progress).run()
 
 
-def _contact_mask(sides: tuple[str, ...]) -> np.ndarray:
-    """(left, right) booleans of the feet held on the ground."""
+def nominal_robot(scenario: Scenario) -> Robot:
+    """The robot the controller knows, with the feet the scenario's plant walks on.
+
+    Point feet (the URDF's) unless the plant uses soles: ``feet = "sole"``, or
+    ``"auto"`` on the frictional plant for a robot whose spec has a ``[foot]``
+    (``robot.with_feet()``). A point foot can take an ankle torque only on the
+    ideal plant: a real floor gives no moment at a point.
+
+    Raises:
+        ScenarioError: The combination is not physical or the robot lacks a [foot].
+    """
+    plant = scenario.plant
+    robot = load_robot(scenario.robot)
+    frictional = plant.contact == "frictional"
+    has_foot = robot.spec.foot is not None
+    where = f"scenario '{scenario.name}' on robot '{robot.name}'"
+    if plant.virtual_ankle_torque:
+        if frictional:
+            raise ScenarioError(
+                f"{where}: plant.virtual_ankle_torque = true with plant.contact = 'frictional':"
+                " a real floor gives no moment at a point foot",
+                "keep the virtual-foot assumption on plant.contact = 'ideal', or use a robot"
+                " whose spec has a [foot] (docs/model.md)",
+            )
+        robot = robot.with_virtual_ankles()
+    soles = plant.feet == "sole" or (plant.feet == "auto" and frictional and has_foot)
+    if soles and not has_foot:
+        raise ScenarioError(
+            f"{where}: plant.feet = 'sole' but the robot's spec has no [foot] table",
+            "add a [foot] table (mass_kg, inertia_kgm2, com_m) to the spec (docs/model.md),"
+            " or set plant.feet = 'point'",
+        )
+    if frictional and not soles and robot.spec.ankle_actuated:
+        raise ScenarioError(
+            f"{where}: plant.contact = 'frictional' with point feet, but the robot has ankle"
+            " motors (ankle_actuated = true): a point contact cannot take an ankle torque",
+            "give the robot's spec a [foot] table (docs/model.md) so that the frictional"
+            " plant walks on soles, or use plant.contact = 'ideal'",
+        )
+    return robot.with_feet() if soles else robot
+
+
+def _feet_mask(sides: tuple[str, ...]) -> np.ndarray:
+    """(left, right) booleans of the feet the phase has on the ground."""
     return np.array([side in sides for side in SIDES])
 
 
@@ -207,7 +278,7 @@ class _Run:
         self.cfg = scenario.simulation
         self.gait = sim.gait
         self.params = sim.gait.parameters.resolved()
-        self.plant = IdealPlant(sim.plant_robot, sim._gains)
+        self.plant = sim.make_plant(sim.plant_robot)
         self.pending_payloads = sorted(scenario.events.payloads, key=lambda e: e.t_s)
         self.plant_robot: Robot = sim.plant_robot
         self.torque_links = [(e, self.plant.link_torque(e.link, e.torque_Nm))
@@ -218,9 +289,16 @@ class _Run:
         self.rng = np.random.default_rng(scenario.seed)  # per run: every run repeats
         self.events: list[dict[str, Any]] = []
         self.selection = sim.coords["left"].actuator_selection
+        self.limits = sim.torque_limits_Nm if scenario.plant.torque_limits else None
+        names = sim.nominal.actuator_names
+        self.ankles = np.array([names.index(f"{side}_ankle") for side in SIDES])
+        #: Point feet whose ankle torque the ground takes (the virtual ankle): it is
+        #: their ground moment while they are down.
+        self.point_ankles = np.array([not sim.nominal.leg(side).has_sole for side in SIDES])
         n_max = int(math.ceil(sim.t_end_s / sim.dt_control_s)) + 1
-        self.log = _Log(n_max, self.plant.model.nq, self.plant.model.nv)
+        self.log = _Log(n_max, self.plant.model.nq, self.plant.model.nv, len(self.plant.points))
         self.fall_reason: str | None = None
+        self.outcome = Outcome.FELL
         leg = sim.nominal.leg("left")
         self.fall_hip_height_m = (
             0.5 * (leg.thigh_length_m + leg.shank_length_m)
@@ -228,8 +306,25 @@ class _Run:
             else self.cfg.fall_hip_height_m
         )
         self.done = False
-        self.quiet_until_s = -math.inf  # see _next_sample_event_s
+        self.quiet_until_s = -math.inf  # see _next_scheduled_event_s
         self.reference: _PhaseReference  # set by _start_ssp and _start_dsp
+        #: The phase machine for this plant: transitions by (phase, kind), guards and
+        #: resets by the names TRANSITIONS gives them.
+        self.machine: dict[tuple[Phase, GuardKind], tuple[Transition, ...]] = {
+            (phase, kind): transitions_from(phase, kind, sim.contact_model)
+            for phase in (Phase.SSP, Phase.DSP)
+            for kind in ("state", "timed", "sampled", "step")
+        }
+        self.guards: dict[str, Callable[..., float]] = {
+            "swing_foot_height_m": self._swing_height,
+            "swing_foot_force_margin_N": self._swing_force_margin,
+            "late_foot_height_margin_m": self._late_height_margin,
+            "dsp_time_remaining_s": self._dsp_time_remaining,
+            "touchdown_overrun_margin_s": self._touchdown_overrun_margin,
+            "fall_margin": self._fall_margin,
+        }
+        #: Foot forces of the last plant step: what a foot force sensor reads [N].
+        self.sensed_forces_N = np.zeros((2, 2))
 
     # -- setup ---------------------------------------------------------------------
 
@@ -243,7 +338,9 @@ class _Run:
             theta = reference.theta[0]
             zero_start = self.cfg.initial_velocity == "zero"
             dtheta = np.zeros(5) if zero_start else reference.dtheta[0]
-        return sim.coords[stance].to_generalized(theta, dtheta)
+        # The stance sole on the ground z = 0: a foot body's ankle is above its sole.
+        ankle_height = -sim.nominal.spec.sole.height_m if sim.nominal.has_soles else 0.0
+        return sim.coords[stance].to_generalized(theta, dtheta, (0.0, ankle_height))
 
     # -- main loop -----------------------------------------------------------------
 
@@ -256,7 +353,7 @@ class _Run:
         self.phase = Phase.SSP
         self.step_index = 0
         self.plant.hold(q, [self.stance])
-        self.contact_mask = _contact_mask(self.plant.held_sides)
+        self.feet_down = _feet_mask((self.stance,))
         self.stance_anchor = self.plant.foot_state(q, v, self.stance)[0]
         self.stance_anchor_z = float(self.stance_anchor[1])
         self.armed = False
@@ -267,7 +364,7 @@ class _Run:
         while not self.done:
             t = n * sim.dt_control_s
             if t > sim.t_end_s + 1e-12:
-                self._fall(t, f"time limit {sim.t_end_s:.3f} s reached before the last step ended")
+                self._truncate(t)
                 break
             q, v = self._sample_events(n, t, q, v)
             if self.done:
@@ -288,15 +385,17 @@ class _Run:
                 model=NominalModel(coords, measured[0], measured[1]),
             )
             T_theta = np.asarray(sim.controller.compute(observation), dtype=float)
-            u = self._joint_torques(observation, T_theta)
+            u_command = self._joint_torques(observation, T_theta, q, v)
+            u = u_command if self.limits is None else saturate(u_command, self.limits)
+            self.u_applied = u
             tau = self.selection.dot(u)
             if self.active_torques:
                 tau += self.external_torque
             header = [t, PHASE_CODES[self.phase.value], SIDE_CODES[self.stance], self.step_index]
             row = [
                 np.array(header), q, v, theta, dtheta,
-                reference.theta, reference.dtheta, reference.ddtheta, T_theta, u,
-                self.contact_mask, self.landmarks.ravel(),  # feet, then hip
+                reference.theta, reference.dtheta, reference.ddtheta, T_theta, u, u_command,
+                self.feet_down, self.landmarks.ravel(),  # feet, then hip
                 reference.hip_m, reference.foot_m,
             ]  # fmt: skip
             q, v = self._integrate(n, q, v, tau, row)
@@ -315,13 +414,18 @@ class _Run:
             dtheta + self.rng.normal(0.0, noise.dtheta_rad_s, 5),
         )
 
-    def _joint_torques(self, observation: Observation, T_theta: np.ndarray) -> np.ndarray:
+    def _joint_torques(
+        self, observation: Observation, T_theta: np.ndarray, q: np.ndarray, v: np.ndarray
+    ) -> np.ndarray:
+        """The actuation layer: the phase's torque map, the swing foot's servo."""
         coords = self.sim.coords[self.stance]
         if self.phase is Phase.DSP:
             # J is kinematic: the nominal model's, at the measured θ, is the plant's too.
             jacobian = observation.model.swing_foot_jacobian
             return allocate_double_support(coords, observation.theta, T_theta, jacobian=jacobian)
-        return coords.joint_torques(T_theta)
+        u = single_support_torques(coords, T_theta)
+        servo = self.sim.foot_servo
+        return u if servo is None else servo.add_to(u, q, v, self.swing)
 
     def _update_external_torque(self) -> None:
         """Sum of the active external torques' generalized forces (changes only at events)."""
@@ -335,8 +439,15 @@ class _Run:
     def _sample_events(
         self, n: int, t: float, q: np.ndarray, v: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
-        if t < self.quiet_until_s:  # nothing can fire before then (most samples)
-            return q, v
+        """Scheduled events, then the phase machine's sampled guards."""
+        if t >= self.quiet_until_s:  # nothing scheduled can fire before then (most samples)
+            self._scheduled_events(t)
+        for transition in self.machine[(self.phase, "sampled")]:
+            if self.guards[transition.guard](t, q, v) <= 0.0:
+                return self._apply(transition, t, q, v)
+        return q, v
+
+    def _scheduled_events(self, t: float) -> None:
         eps = _EVENT_EPS_S
         while self.pending_payloads and self.pending_payloads[0].t_s <= t + eps:
             event = self.pending_payloads.pop(0)
@@ -361,23 +472,10 @@ class _Run:
             else:
                 continue
             self._update_external_torque()
-        if self.phase is Phase.SSP:
-            time_in_phase = t - self.phase_start_s
-            if time_in_phase >= self.params.ssp_duration_s - eps:
-                height = self._swing_height(q, v)
-                if self.armed and height <= self.cfg.touchdown_tolerance_m:
-                    q, v = self._touchdown(t, q, v, "fallback")
-                elif time_in_phase > self.params.ssp_duration_s + self.cfg.late_touchdown_limit_s:
-                    self._fall(
-                        t,
-                        f"no touchdown {self.cfg.late_touchdown_limit_s} s after the"
-                        f" SSP reference ended (swing foot {height * 1e3:.1f} mm up)",
-                    )
-        self.quiet_until_s = self._next_sample_event_s(t)
-        return q, v
+        self.quiet_until_s = self._next_scheduled_event_s(t)
 
-    def _next_sample_event_s(self, t: float) -> float:
-        """A time before which :meth:`_sample_events` cannot change anything (after t)."""
+    def _next_scheduled_event_s(self, t: float) -> float:
+        """A time before which :meth:`_scheduled_events` cannot change anything (after t)."""
         eps = _EVENT_EPS_S
         times = [math.inf]
         if self.pending_payloads:
@@ -388,51 +486,140 @@ class _Run:
                 times.append(end)
             elif t < end:  # starts later
                 times.append(torque.t_s - eps)
-        if self.phase is Phase.SSP:
-            times.append(self.phase_start_s + self.params.ssp_duration_s - eps)
         return min(times) - eps
+
+    def _apply(
+        self, transition: Transition, t: float, q: np.ndarray, v: np.ndarray, timing: str = ""
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The reset of ``transition`` at time t: the state after it."""
+        if transition.reset == "touchdown":
+            if not timing:
+                timing = "fallback" if transition.guard == "late_foot_height_margin_m" else ""
+            return self._touchdown(t, q, v, timing or None, transition.guard)
+        if transition.reset == "swap":
+            self._swap(t, q, v)
+            return q, v
+        if transition.reset == "fall":
+            self._fall(t, self._fall_reason(t, q, v, transition.guard))
+            return q, v
+        raise RuntimeError(f"no reset named {transition.reset!r}")  # pragma: no cover - a bug
+
+    # -- guards (TRANSITIONS names them) ---------------------------------------------
+
+    def _swing_height(
+        self, q: np.ndarray, v: np.ndarray, landmarks: np.ndarray | None = None
+    ) -> float:
+        """Swing-foot height above the stance foot [m] (ideal touchdown, once armed).
+
+        From ``landmarks`` (:meth:`Plant.landmarks_m` of q) when the caller has them.
+        """
+        if landmarks is not None:
+            return float(landmarks[_SIDE_ROW[self.swing], 1]) - self.stance_anchor_z
+        return self.plant.foot_height_m(q, self.swing) - self.stance_anchor_z
+
+    def _swing_force_margin(self, t: float, q: np.ndarray, v: np.ndarray) -> float:
+        """Threshold minus the swing foot's sensed normal force [N] (+inf until armed)."""
+        if not self.armed:
+            return math.inf
+        return self.sim.touchdown_force_N - float(self.sensed_forces_N[_SIDE_ROW[self.swing], 1])
+
+    def _late_height_margin(self, t: float, q: np.ndarray, v: np.ndarray) -> float:
+        """≤ 0 once the SSP reference has ended with the armed swing foot within tolerance."""
+        if not self.armed:
+            return math.inf
+        ended = self.params.ssp_duration_s - _EVENT_EPS_S - (t - self.phase_start_s)
+        height = self.landmarks[_SIDE_ROW[self.swing], 1] - self.stance_anchor_z
+        return max(ended, height - self.cfg.touchdown_tolerance_m)
+
+    def _dsp_time_remaining(self, t: float) -> float:
+        """DSP reference time left at t [s]."""
+        return self.phase_start_s + self.params.dsp_duration_s - t
+
+    def _touchdown_overrun_margin(self, t: float, q: np.ndarray, v: np.ndarray) -> float:
+        """Time left before an SSP without touchdown is a fall [s]."""
+        overrun = t - self.phase_start_s - self.params.ssp_duration_s
+        return self.cfg.late_touchdown_limit_s - overrun
+
+    def _fall_margin(self, q: np.ndarray, v: np.ndarray) -> float:
+        """min(hip height − fall height, pitch bound − |pitch|); −inf for a non-finite state."""
+        # A NaN or inf anywhere reaches the base within one step of the dynamics.
+        hip_height, pitch = q.item(1) - self.stance_anchor_z, q.item(2)
+        if not (math.isfinite(hip_height) and math.isfinite(pitch + v.item(1) + v.item(2))):
+            return -math.inf
+        return min(hip_height - self.fall_hip_height_m, self.cfg.fall_torso_pitch_rad - abs(pitch))
+
+    def _fall_reason(self, t: float, q: np.ndarray, v: np.ndarray, guard: str) -> str:
+        if guard == "touchdown_overrun_margin_s":
+            height = self.landmarks[_SIDE_ROW[self.swing], 1] - self.stance_anchor_z
+            return (
+                f"no touchdown {self.cfg.late_touchdown_limit_s} s after the SSP reference"
+                f" ended (swing foot {height * 1e3:.1f} mm up)"
+            )
+        hip_height, pitch = q.item(1) - self.stance_anchor_z, q.item(2)
+        if not (math.isfinite(hip_height) and math.isfinite(pitch + v.item(1) + v.item(2))):
+            return "non-finite state"
+        if hip_height < self.fall_hip_height_m:
+            return f"hip height {hip_height:.3f} m below {self.fall_hip_height_m:.3f} m"
+        return f"torso pitch {pitch:.3f} rad beyond ±{self.cfg.fall_torso_pitch_rad} rad"
+
+    def _arm(self) -> None:
+        """Arm the touchdown guards once the swing foot has lifted: risen and unloaded.
+
+        Until then the lift-off at the start of SSP is not a touchdown (and the foot
+        still on the ground does not count as landing).
+        """
+        row = _SIDE_ROW[self.swing]
+        height = self.landmarks[row, 1] - self.stance_anchor_z
+        unloaded = self.sensed_forces_N[row, 1] < self.sim.touchdown_force_N
+        self.armed = bool(height >= self.cfg.touchdown_arm_height_m and unloaded)
 
     # -- integration with guards ---------------------------------------------------
 
     def _integrate(
         self, n: int, q: np.ndarray, v: np.ndarray, tau: np.ndarray, row: list[np.ndarray]
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Integrate sample n's control period; ``row`` is its log row without the forces."""
-        sim, plant = self.sim, self.plant
+        """Step sample n's control period; ``row`` is its log row without the contact data."""
+        sim = self.sim
         dt = sim.dt_plant_s
         t_sub = n * sim.dt_control_s
         logged = False
         for _ in range(sim.substeps):
+            plant = self.plant
             q_next, v_next = plant.step(q, v, tau, dt)
-            if not logged:  # the forces at the sample are those of the step's first stage
-                self._log_sample(n, row, plant.foot_forces_N())
+            if not logged:  # the forces at the sample: the first stage's, or the first step's
+                self._log_sample(n, row, q)
                 logged = True
             self.landmarks = plant.landmarks_m(q_next)
             if self.phase is Phase.SSP:
-                height = self.landmarks[_SIDE_ROW[self.swing], 1] - self.stance_anchor_z
-                if self.armed and height <= 0.0:
-                    h, q_hit, v_hit = self._localise(q, v, tau, dt)
-                    q, v = self._touchdown(t_sub + h, q_hit, v_hit, None)
-                    q_next, v_next = self._advance(q, v, tau, dt - h)
-                    self.landmarks = plant.landmarks_m(q_next)
-                elif not self.armed and height >= self.cfg.touchdown_arm_height_m:
-                    self.armed = True
-            elif self.phase is Phase.DSP:
-                t_swap = self.phase_start_s + self.params.dsp_duration_s
-                if t_sub + dt >= t_swap - 1e-12:
-                    h = min(max(t_swap - t_sub, 0.0), dt)
-                    q, v = self._advance(q, v, tau, h)
-                    self._swap(t_sub + h, q, v, n + 1)
-                    if self.done:
-                        return q, v
-                    q_next, v_next = self._advance(q, v, tau, dt - h)
-                    self.landmarks = plant.landmarks_m(q_next)
+                for transition in self.machine[(Phase.SSP, "state")]:
+                    guard = self.guards[transition.guard]
+                    if self.armed and guard(q_next, v_next, self.landmarks) <= 0.0:
+                        h, q_hit, v_hit = self._localise(q, v, tau, dt, guard)
+                        q, v = self._apply(transition, t_sub + h, q_hit, v_hit)
+                        q_next, v_next = self._advance(q, v, tau, dt - h)
+                        self.landmarks = plant.landmarks_m(q_next)
+                        break
+            else:
+                for transition in self.machine[(self.phase, "timed")]:
+                    remaining = self.guards[transition.guard](t_sub)
+                    if remaining <= dt + 1e-12:
+                        h = min(max(remaining, 0.0), dt)
+                        q, v = self._advance(q, v, tau, h)
+                        self._apply(transition, t_sub + h, q, v)
+                        if self.done:
+                            return q, v
+                        q_next, v_next = self._advance(q, v, tau, dt - h)
+                        self.landmarks = plant.landmarks_m(q_next)
+                        break
             q, v = q_next, v_next
             t_sub += dt
-            reason = self._fall_check(q, v)
-            if reason is not None:
-                self._fall(t_sub, reason)
-                return q, v
+            self.sensed_forces_N = self.plant.foot_forces_N()
+            if self.phase is Phase.SSP and not self.armed:
+                self._arm()
+            for transition in self.machine[(self.phase, "step")]:
+                if self.guards[transition.guard](q, v) <= 0.0:
+                    self._apply(transition, t_sub, q, v)
+                    return q, v
         return q, v
 
     def _advance(
@@ -443,33 +630,24 @@ class _Run:
         return self.plant.step(q, v, tau, h)
 
     def _localise(
-        self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, dt: float
+        self,
+        q: np.ndarray,
+        v: np.ndarray,
+        tau: np.ndarray,
+        dt: float,
+        guard: Callable[[np.ndarray, np.ndarray], float],
     ) -> tuple[float, np.ndarray, np.ndarray]:
         def advance(h: float) -> tuple[np.ndarray, np.ndarray]:
             return self.plant.step(q, v, tau, h)
 
-        return locate_crossing(advance, self._swing_height, dt, self.cfg.touchdown_time_tolerance_s)
-
-    def _swing_height(self, q: np.ndarray, v: np.ndarray) -> float:
-        return self.plant.foot_height_m(q, self.swing) - self.stance_anchor_z
-
-    def _fall_check(self, q: np.ndarray, v: np.ndarray) -> str | None:
-        # A NaN or inf anywhere reaches the base within one step of the dynamics.
-        hip_height, pitch = q.item(1) - self.stance_anchor_z, q.item(2)
-        if not (math.isfinite(hip_height) and math.isfinite(pitch + v.item(1) + v.item(2))):
-            return "non-finite state"
-        if hip_height < self.fall_hip_height_m:
-            return f"hip height {hip_height:.3f} m below {self.fall_hip_height_m:.3f} m"
-        if abs(pitch) > self.cfg.fall_torso_pitch_rad:
-            return f"torso pitch {pitch:.3f} rad beyond ±{self.cfg.fall_torso_pitch_rad} rad"
-        return None
+        return locate_crossing(advance, guard, dt, self.cfg.touchdown_time_tolerance_s)
 
     # -- resets --------------------------------------------------------------------
 
     def _touchdown(
-        self, t: float, q: np.ndarray, v: np.ndarray, timing: str | None
+        self, t: float, q: np.ndarray, v: np.ndarray, timing: str | None, guard: str
     ) -> tuple[np.ndarray, np.ndarray]:
-        swing = other_side(self.stance)
+        swing = self.swing
         position, velocity = self.plant.foot_state(q, v, swing)
         kinetic_before = self.plant.energy(q, v)[0]
         v_plus, impulses = self.plant.touch_down(q, v, SIDES)
@@ -478,35 +656,38 @@ class _Run:
             late = time_in_phase - self.params.ssp_duration_s
             window = self.sim.dt_control_s
             timing = "early" if late < -window else "late" if late > window else "on_time"
-        self.contact_mask = _contact_mask(self.plant.held_sides)
+        self.feet_down = _feet_mask(SIDES)
         self.front_anchor = position
-        self.events.append(
-            {
-                "kind": "touchdown",
-                "t_s": t,
-                "step": self.step_index,
-                "side": swing,
-                "timing": timing,
-                "time_in_ssp_s": time_in_phase,
-                "foot_height_m": float(position[1] - self.stance_anchor[1]),
-                "foot_velocity_mps": velocity.tolist(),
-                "impulses_Ns": {side: impulses[i].tolist() for i, side in enumerate(SIDES)},
-                "kinetic_energy_before_J": kinetic_before,
-                "kinetic_energy_after_J": self.plant.energy(q, v_plus)[0],
-            }
-        )
+        event: dict[str, Any] = {
+            "kind": "touchdown",
+            "t_s": t,
+            "step": self.step_index,
+            "side": swing,
+            "timing": timing,
+            "guard": guard,
+            "time_in_ssp_s": time_in_phase,
+            "foot_height_m": float(position[1] - self.stance_anchor[1]),
+            "foot_velocity_mps": velocity.tolist(),
+            "kinetic_energy_before_J": kinetic_before,
+            "kinetic_energy_after_J": self.plant.energy(q, v_plus)[0],
+        }
+        if self.sim.contact_model == "ideal":
+            event["impulses_Ns"] = {side: impulses[i].tolist() for i, side in enumerate(SIDES)}
+        else:
+            event["sensed_normal_force_N"] = float(self.sensed_forces_N[_SIDE_ROW[swing], 1])
+        self.events.append(event)
         self.phase = Phase.DSP
         self.touchdown_time_in_ssp_s = time_in_phase
         # The first sample at or after the touchdown: the next one for a crossing inside
-        # a step, this one for the timed fallback (which fires at a sample instant).
+        # a step, this one for a sampled guard (which fires at a sample instant).
         first_sample = int(math.ceil(t / self.sim.dt_control_s - 1e-9))
         self._start_dsp(t, first_sample)
         return q, v_plus
 
-    def _swap(self, t: float, q: np.ndarray, v: np.ndarray, next_sample: int) -> None:
+    def _swap(self, t: float, q: np.ndarray, v: np.ndarray) -> None:
         new_stance = other_side(self.stance)
         self.plant.lift(self.stance)
-        self.contact_mask = _contact_mask(self.plant.held_sides)
+        self.feet_down = _feet_mask((new_stance,))
         theta_before, dtheta_before = self.sim.coords[self.stance].from_generalized(q, v)
         theta_after, dtheta_after = self.sim.coords[new_stance].from_generalized(q, v)
         self.events.append(
@@ -527,21 +708,29 @@ class _Run:
         self.stance_anchor_z = float(self.stance_anchor[1])
         if self.step_index >= self.cfg.steps:
             self.done = True
+            self.outcome = Outcome.WALKED
             self.end_time_s = t
             return
         self.phase = Phase.SSP
         self.armed = False
-        self._start_ssp(t, next_sample)
+        self._start_ssp(t, int(math.ceil(t / self.sim.dt_control_s - 1e-9)))
 
     def _fall(self, t: float, reason: str) -> None:
         self.phase = Phase.FALLEN
         self.fall_reason = reason
+        self.outcome = Outcome.FELL
         self.events.append({"kind": "fallen", "t_s": t, "reason": reason})
         self.done = True
 
+    def _truncate(self, t: float) -> None:
+        self.outcome = Outcome.TRUNCATED
+        reason = (f"time limit {self.sim.t_end_s:.3f} s reached after {self.step_index} of"
+                  f" {self.cfg.steps} steps")  # fmt: skip
+        self.events.append({"kind": "truncated", "t_s": t, "reason": reason})
+        self.end_time_s = t
+
     def _start_ssp(self, t: float, first_sample: int) -> None:
         self.phase_start_s = t
-        self.quiet_until_s = -math.inf  # the new phase's timed touchdown: check from now
         times = self._sample_times(first_sample, self.params.ssp_duration_s) - t
         times = np.clip(times, 0.0, self.params.ssp_duration_s * (1 - 1e-12))
         kinematics = self.gait.kinematics(times)
@@ -564,9 +753,13 @@ class _Run:
 
     # -- logging -------------------------------------------------------------------
 
-    def _log_sample(self, n: int, row: list[np.ndarray], forces: np.ndarray) -> None:
-        """Write sample n: ``row`` holds the :class:`_Log` fields up to the forces."""
-        row.append(forces.ravel())
+    def _log_sample(self, n: int, row: list[np.ndarray], q: np.ndarray) -> None:
+        """Write sample n: ``row`` holds the :class:`_Log` fields up to the contact data."""
+        plant = self.plant
+        moments = plant.foot_moments_Nm(q) if self.sim.nominal.has_soles else np.zeros(2)
+        moments = moments + self.u_applied[self.ankles] * (self.point_ankles & self.feet_down)
+        row += [plant.foot_forces_N().ravel(), moments, plant.point_forces_N.ravel(),
+                plant.point_status]  # fmt: skip
         self.log.record(n, row, self.sim.controller.internals())
 
     def _trajectory(self, wall_time_s: float) -> Trajectory:
@@ -579,15 +772,22 @@ class _Run:
             "robot": sim.nominal.name,
             "robot_source": scenario.robot,
             "plant_robot": self.plant_robot.name,
+            "contact_model": sim.contact_model,
+            "friction_coefficient": scenario.plant.friction_coefficient,
+            "soles": sim.nominal.has_soles,
+            "contact_points": [point.name for point in self.plant.points],
             "actuator_names": list(sim.nominal.actuator_names),
-            "torque_limits_Nm": sim.nominal.torque_limits_Nm().tolist(),
+            "torque_limits_Nm": sim.torque_limits_Nm.tolist(),
+            "torque_limits_applied": self.limits is not None,
+            "touchdown_force_N": sim.touchdown_force_N,
             "controller": sim.controller.name or type(sim.controller).__name__,
             "controller_parameters": sim.controller.parameters(),
             "control_rate_hz": scenario.simulation.control_rate_hz,
             "plant_dt_s": sim.dt_plant_s,
             "steps_requested": scenario.simulation.steps,
             "steps_completed": self.step_index,
-            "fell": self.fall_reason is not None,
+            "outcome": self.outcome.value,
+            "fell": self.outcome is Outcome.FELL,
             "fall_reason": self.fall_reason,
             "sim_time_s": getattr(self, "end_time_s", float(header[-1, 0]) if len(header) else 0.0),
             "wall_time_s": wall_time_s,
@@ -615,8 +815,12 @@ class _Run:
             ddtheta_d=columns["ddtheta_d"],
             T_theta=columns["T_theta"],
             u=columns["u"],
+            u_command=columns["u_command"],
             actuator_velocity=columns["v"] @ self.selection,  # φ̇ = Sᵀ v, all samples at once
             contact_forces_N=columns["forces"],
+            contact_moments_Nm=columns["moments"],
+            contact_point_forces_N=columns["point_forces"],
+            contact_point_status=columns["point_status"].astype(np.int8),
             in_contact=columns["in_contact"] > 0.5,
             feet_position_m=columns["feet"],
             hip_position_m=columns["hip"],
@@ -638,14 +842,15 @@ class _Log:
     columns are unpacked once at the end (:meth:`columns`).
     """
 
-    def __init__(self, n_max: int, nq: int, nv: int) -> None:
+    def __init__(self, n_max: int, nq: int, nv: int, points: int) -> None:
         self.n_max = n_max
         self.count = 0
         self.fields: list[tuple[str, tuple[int, ...]]] = [
             ("header", (4,)), ("q", (nq,)), ("v", (nv,)), ("theta", (5,)), ("dtheta", (5,)),
             ("theta_d", (5,)), ("dtheta_d", (5,)), ("ddtheta_d", (5,)), ("T_theta", (5,)),
-            ("u", (6,)), ("in_contact", (2,)), ("feet", (2, 2)), ("hip", (2,)),
-            ("hip_ref", (2,)), ("foot_ref", (2,)), ("forces", (2, 2)),
+            ("u", (6,)), ("u_command", (6,)), ("in_contact", (2,)), ("feet", (2, 2)),
+            ("hip", (2,)), ("hip_ref", (2,)), ("foot_ref", (2,)), ("forces", (2, 2)),
+            ("moments", (2,)), ("point_forces", (points, 2)), ("point_status", (points,)),
         ]  # fmt: skip
         self.internal_fields: list[tuple[str, tuple[int, ...]]] = []
         self.rows: np.ndarray | None = None

@@ -1,9 +1,11 @@
 """Trajectory: everything a run logged, one row per control sample, plus events.
 
 Arrays are sampled at the control rate (the value at the sample instant; torques
-are the values held over the following interval). Feet and contact forces are in
-world axes; rows of per-foot arrays are (left, right). Save/load as ``.npz`` with
-the metadata and the event list stored as JSON.
+are the values held over the following interval; contact forces are the ideal
+plant's at the instant, the frictional plant's mean over the following plant
+step). Feet and contact forces are in world axes; rows of per-foot arrays are
+(left, right); per-point arrays follow ``meta["contact_points"]``. Save/load as
+``.npz`` with the metadata and the event list stored as JSON.
 """
 
 from __future__ import annotations
@@ -37,10 +39,18 @@ class Trajectory:
         theta, dtheta: Paper coordinates of the current stance (N, 5) [rad, rad/s].
         theta_d, dtheta_d, ddtheta_d: Reference (N, 5).
         T_theta: Commanded generalized torque (N, 5) [N·m].
-        u: Joint torques (N, 6) [N·m], actuator order ``actuator_names``.
+        u: Joint torques the motors apply (N, 6) [N·m], actuator order
+            ``actuator_names``: ``u_command`` saturated at the torque limits.
+        u_command: Joint torques asked of the motors (N, 6) [N·m].
         actuator_velocity: φ̇ conjugate to u (N, 6) [rad/s].
         contact_forces_N: Ground force on each foot (N, 2, 2): [sample, foot, (x, z)].
-        in_contact: Whether each foot is held (N, 2).
+        contact_moments_Nm: Ground moment about +y on each foot about its foot frame
+            origin (N, 2) [N·m]: a sole's contact forces, or a point foot's ankle
+            torque (the virtual ankle) while it is on the ground.
+        contact_point_forces_N: Ground force on each contact point (N, P, 2) [N].
+        contact_point_status: Each point's :class:`~bipedctl.plant.ContactStatus`
+            code (N, P): 0 open, 1 stick, 2 slip.
+        in_contact: Whether the phase has each foot on the ground (N, 2).
         feet_position_m: World (x, z) of each foot (N, 2, 2).
         hip_position_m: World (x, z) of the hip point (N, 2).
         hip_reference_m: World (x, z) hip reference (N, 2).
@@ -63,8 +73,12 @@ class Trajectory:
     ddtheta_d: np.ndarray
     T_theta: np.ndarray
     u: np.ndarray
+    u_command: np.ndarray
     actuator_velocity: np.ndarray
     contact_forces_N: np.ndarray
+    contact_moments_Nm: np.ndarray
+    contact_point_forces_N: np.ndarray
+    contact_point_status: np.ndarray
     in_contact: np.ndarray
     feet_position_m: np.ndarray
     hip_position_m: np.ndarray
@@ -90,6 +104,11 @@ class Trajectory:
     def fell(self) -> bool:
         """Whether the run ended FALLEN."""
         return bool(self.meta.get("fell", False))
+
+    @property
+    def outcome(self) -> str:
+        """How the run ended: "walked", "fell" or "truncated" (time limit)."""
+        return str(self.meta.get("outcome", "fell" if self.fell else "walked"))
 
     def events_of(self, kind: str) -> list[dict[str, Any]]:
         """Events whose ``kind`` is ``kind``, in time order."""

@@ -226,6 +226,9 @@ class FrictionalPlant(Plant):
 
     # -- the phase machine's view: contacts are not its to decide ---------------------
 
+    def hold(self, q: np.ndarray, sides: Iterable[str]) -> None:
+        """Nothing: a foot on the ground stays there as long as the contact model says."""
+
     def touch_down(
         self, q: np.ndarray, v: np.ndarray, sides: Iterable[str]
     ) -> tuple[np.ndarray, np.ndarray]:

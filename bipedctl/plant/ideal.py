@@ -295,9 +295,3 @@ class IdealPlant(Plant):
             jac = pin.getFrameJacobian(self.model, self._kin_data, self._held_frames[side], _LWA)
             rows.append(jac[list(rows_of)])
         return np.vstack(rows)
-
-    def foot_height_m(self, q: np.ndarray, side: str) -> float:
-        """World z of the foot frame on ``side`` [m] (the touchdown guard's cheap path)."""
-        pin.forwardKinematics(self.model, self._kin_data, q)
-        frame = self._foot_ids[side]
-        return float(pin.updateFramePlacement(self.model, self._kin_data, frame).translation[2])

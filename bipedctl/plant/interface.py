@@ -123,6 +123,13 @@ class Plant(ABC):
         """(q, v) after dt_s with the generalized force τ held [N, N·m]."""
 
     @abstractmethod
+    def hold(self, q: np.ndarray, sides: Iterable[str]) -> None:
+        """The feet on ``sides`` are on the ground at q, at rest (a run's start).
+
+        The ideal plant holds them there; the frictional plant needs no telling.
+        """
+
+    @abstractmethod
     def touch_down(
         self, q: np.ndarray, v: np.ndarray, sides: Iterable[str]
     ) -> tuple[np.ndarray, np.ndarray]:
@@ -181,6 +188,12 @@ class Plant(ABC):
         position = pin.updateFramePlacement(self.model, self._kin_data, frame).translation
         velocity = pin.getFrameVelocity(self.model, self._kin_data, frame, _LWA).linear
         return position[_XZ].copy(), velocity[_XZ].copy()
+
+    def foot_height_m(self, q: np.ndarray, side: str) -> float:
+        """World z of the foot frame on ``side`` [m] (the touchdown guard's cheap path)."""
+        pin.forwardKinematics(self.model, self._kin_data, q)
+        frame = self._foot_ids[side]
+        return float(pin.updateFramePlacement(self.model, self._kin_data, frame).translation[2])
 
     def landmarks_m(self, q: np.ndarray) -> np.ndarray:
         """World (x, z) of the left foot, the right foot and the hip point, rows in that order [m].
