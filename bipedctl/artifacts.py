@@ -15,13 +15,7 @@ from typing import Any
 import numpy as np
 
 from bipedctl import metrics, report
-from bipedctl.hybrid.trajectory import Trajectory
-from bipedctl.robot import Robot, load_robot
-
-
-def run_robot(traj: Trajectory) -> Robot:
-    """The nominal robot of a logged run (for kinematics in plots and animations)."""
-    return load_robot(traj.meta.get("robot_source", "five_link"))
+from bipedctl.hybrid.trajectory import Trajectory, run_robot
 
 
 def write_run(

@@ -13,7 +13,7 @@ import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, Literal
 
 from bipedctl.errors import BipedctlError
 
@@ -51,6 +51,9 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--controller", help="override the scenario's controller (name or mod:Class)")
     run.add_argument("--robot", help="override the scenario's robot (name or spec path)")
     run.add_argument("--steps", type=int, help="override the number of steps")
+    run.add_argument("--plant", choices=("ideal", "frictional"),
+                     help="contact model: ideal (bilateral feet, the paper's) or frictional (a"
+                     " real floor: soles, Coulomb friction, torque limits)")  # fmt: skip
     run.add_argument("--no-figures", action="store_true", help="skip figures/*.png")
     run.add_argument("--no-animation", action="store_true", help="skip animation.html")
     run.set_defaults(func=run_command)
@@ -60,6 +63,8 @@ def _parser() -> argparse.ArgumentParser:
     compare.add_argument("--controllers", default="anftsm,nftsm,smc,ctc,pd",
                          help="comma-separated names (default: %(default)s)")  # fmt: skip
     compare.add_argument("--out", type=Path, help="output folder (default: runs/compare-...)")
+    compare.add_argument("--plant", choices=("ideal", "frictional"),
+                         help="contact model for every run (default: the scenario's)")  # fmt: skip
     compare.set_defaults(func=compare_command)
 
     controllers = sub.add_parser("controllers", help="list registered controllers")
@@ -109,6 +114,8 @@ def _load_with_overrides(args: argparse.Namespace) -> Scenario:
         scenario = _on_robot(scenario, args.robot)
     if getattr(args, "steps", None) is not None:
         scenario = replace(scenario, simulation=replace(scenario.simulation, steps=args.steps))
+    if getattr(args, "plant", None):
+        scenario = on_plant(scenario, args.plant)
     check_scenario(scenario, f"scenario '{scenario.name}' with the command-line options")
     return scenario
 
@@ -130,6 +137,21 @@ def _on_robot(scenario: Scenario, robot_name: str) -> Scenario:
         plant = replace(plant, virtual_ankle_torque=True)
     return replace(scenario, robot=robot_name, gait=GaitParameters(), gait_rule="leg_length",
                    plant=plant)  # fmt: skip
+
+
+def on_plant(scenario: Scenario, contact: Literal["ideal", "frictional"]) -> Scenario:
+    """The scenario on the ``contact`` plant; a real floor comes with real motors.
+
+    The frictional plant turns the torque limits on (a scenario that wants it
+    without them says so in its TOML); the ideal plant keeps the scenario's choice.
+    """
+    from dataclasses import replace
+
+    plant = replace(scenario.plant, contact=contact)
+    if contact == "frictional" and not plant.torque_limits:
+        print("note: frictional plant: torque limits on (the robot's motors, docs/robots.md)")
+        plant = replace(plant, torque_limits=True)
+    return replace(scenario, plant=plant)
 
 
 def _default_out(label: str) -> Path:
@@ -169,7 +191,7 @@ def run_command(args: argparse.Namespace) -> int:
     summary = json.loads((out / "metrics.json").read_text())
     print(_summary_table(summary))
     print("wrote: " + ", ".join(str(p.relative_to(out)) for p in written))
-    return 1 if summary["fell"] else 0
+    return 0 if summary["outcome"] == "walked" else 1
 
 
 def _summary_table(summary: dict[str, Any]) -> str:
@@ -177,7 +199,8 @@ def _summary_table(summary: dict[str, Any]) -> str:
         return " ".join(f"{v:9.3g}" for v in values)
 
     lines = [
-        f"  fell              {summary['fell']}"
+        physics_verdict(summary),
+        f"  outcome           {summary['outcome']}"
         + (f" ({summary['fall_reason']})" if summary["fell"] else ""),
         f"  steps completed   {summary['steps_completed']}",
         f"  sim / wall time   {summary['sim_time']:.3f} s / {summary['wall_time']:.3f} s",
@@ -187,10 +210,23 @@ def _summary_table(summary: dict[str, Any]) -> str:
         f"  max hip z error   {summary['max_hip_height_error_m'] * 100:.2f} cm",
         f"  peak |u| [N·m]    {vec(summary['peak_joint_torque'])}",
         f"  chattering [N·m/s]{vec(summary['chattering'])}",
-        f"  min normal force  {summary['min_normal_force']:.1f} N,"
-        f" max friction ratio {summary['max_friction_ratio']:.3g}",
+        f"  min normal force  {_number(summary['min_normal_force'], '.1f')} N,"
+        f" max friction ratio {_number(summary['max_friction_ratio'], '.3g')}",
+        f"  saturated [%]     {vec([100 * f for f in summary['saturation_fraction']])}",
     ]
     return "\n".join(lines)
+
+
+def physics_verdict(summary: dict[str, Any]) -> str:
+    """One line: physically valid or not on this contact model, and why not."""
+    model = summary["contact_model"]
+    if summary["physically_valid"]:
+        return f"physically valid: yes ({model} plant)"
+    return f"physically valid: NO ({model} plant): " + "; ".join(summary["validity_reasons"])
+
+
+def _number(value: float | None, spec: str) -> str:
+    return "—" if value is None else format(value, spec)
 
 
 # -- compare --------------------------------------------------------------------------
@@ -206,6 +242,8 @@ def compare_command(args: argparse.Namespace) -> int:
     from bipedctl.scenario import ControllerConfig, load_scenario
 
     scenario = load_scenario(args.scenario)
+    if args.plant:
+        scenario = on_plant(scenario, args.plant)
     names = [name.strip() for name in args.controllers.split(",") if name.strip()]
     for name in names:  # every name checked before any run starts
         controller_class(name)

@@ -4,6 +4,22 @@ Integrals over the run use the control samples with the zero-order-hold weight o
 each sample (its interval to the next one, the last one up to the end of the run):
 :math:`\mathrm{ISE}(x) = \sum_n x_n^2 Δt_n`. :func:`summarize` gives the dict
 written to ``metrics.json``.
+
+**Physical validity** (:func:`validity_reasons`): whether the run would have
+happened on a real floor with real motors. Each reason names what failed, by how
+much and when first:
+
+* *tension*: a foot the phase has on the ground carries a normal force ≤ 0 (the
+  ideal plant's ground pulling; on the frictional plant, a foot counted on that
+  has left the ground);
+* *friction*: |F_x|/F_z of a foot beyond the floor's μ;
+* *torque over limit*: an applied joint torque beyond its limit (runs without
+  torque limits);
+* *CoP outside the sole*: the ZMP outside the support interval of the soles down
+  (ideal plant: its feet take any moment; on the frictional plant each foot's
+  CoP lies between its loaded contact points by construction);
+* *slip*: a foot the phase has down slides more than :data:`SLIP_TOLERANCE_M`
+  during one contact interval.
 """
 
 from __future__ import annotations
@@ -14,7 +30,13 @@ import numpy as np
 
 from bipedctl.gait.zmp import support_interval_m, zmp_margin_m, zmp_x
 from bipedctl.hybrid.trajectory import PHASE_CODES, Trajectory
+from bipedctl.plant.interface import ContactStatus
 from bipedctl.robot.spec import SoleSpec
+
+#: Largest slide of a foot over one contact interval a physical run allows [m].
+SLIP_TOLERANCE_M = 0.005
+#: Slack on the force and torque comparisons (solver tolerances) [N, N·m].
+_FORCE_SLACK = 1e-6
 
 
 def sample_weights_s(traj: Trajectory) -> np.ndarray:
@@ -76,8 +98,10 @@ def tensile_contact_fraction(traj: Trajectory) -> float:
 
 
 def zmp(traj: Trajectory) -> np.ndarray:
-    """ZMP x [m] of each sample (ankle torques are u[:, 4:6])."""
-    return zmp_x(traj.feet_position_m, traj.contact_forces_N, traj.u[:, 4:6], traj.in_contact)
+    """ZMP x [m] of each sample, from the feet's ground forces and moments."""
+    return zmp_x(
+        traj.feet_position_m, traj.contact_forces_N, traj.contact_moments_Nm, traj.in_contact
+    )
 
 
 def zmp_margins_m(traj: Trajectory, sole: SoleSpec) -> np.ndarray:
@@ -107,6 +131,125 @@ def paper_limit_violation_rad(traj: Trajectory) -> list[float] | None:
     lower, upper = np.asarray(limits[0]), np.asarray(limits[1])
     excess = np.maximum(lower - traj.theta, traj.theta - upper).max(axis=0)
     return np.maximum(excess, 0.0).tolist()
+
+
+def saturation_fraction(traj: Trajectory) -> np.ndarray:
+    """Per actuator, the fraction of samples whose commanded torque exceeds its limit."""
+    limits = np.asarray(traj.meta.get("torque_limits_Nm") or np.full(traj.u.shape[1], np.inf))
+    if len(traj) == 0:
+        return np.zeros(traj.u.shape[1])
+    return (np.abs(traj.u_command) > limits + _FORCE_SLACK).mean(axis=0)
+
+
+def _intervals(mask: np.ndarray) -> list[tuple[int, int]]:
+    """[start, stop) of the runs of True in a boolean vector."""
+    edges = np.diff(np.concatenate(([0], mask.astype(int), [0])))
+    return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True))
+
+
+def slip_distances_m(traj: Trajectory) -> list[float]:
+    """Per foot (left, right): the largest slide during one interval the phase has it down [m].
+
+    The slide is the foot frame's horizontal travel over the samples where one of
+    its contact points slips (status SLIP); a held ideal foot never slips.
+    """
+    points = traj.meta.get("contact_points", [])
+    result = []
+    for side_index, side in enumerate(("left", "right")):
+        columns = [k for k, name in enumerate(points) if name.startswith(f"{side}_")]
+        slipping = (traj.contact_point_status[:, columns] == ContactStatus.SLIP).any(axis=1)
+        x = traj.feet_position_m[:, side_index, 0]
+        travel = np.abs(np.diff(x, append=x[-1:] if len(x) else x))
+        worst = 0.0
+        for start, stop in _intervals(traj.in_contact[:, side_index]):
+            worst = max(worst, float((travel[start:stop] * slipping[start:stop]).sum()))
+        result.append(worst)
+    return result
+
+
+def validity_reasons(traj: Trajectory, summary: dict[str, Any] | None = None) -> list[str]:
+    """Why the run would not happen on a real floor with real motors (empty: it would).
+
+    Args:
+        traj: The run.
+        summary: Its :func:`summarize` dict if already computed (to reuse its numbers).
+    """
+    s = summary if summary is not None else summarize(traj)
+    reasons = []
+    t = traj.t_s
+    normals = np.where(traj.in_contact, traj.contact_forces_N[..., 1], np.inf)
+    if normals.size and normals.min() <= 0.0:
+        n, foot = np.unravel_index(int(np.argmin(normals)), normals.shape)
+        first = int(np.argmax((normals <= 0.0).any(axis=1)))
+        side = ("left", "right")[foot]
+        kind = "the ground would have to pull" if normals.min() < 0 else "it left the ground"
+        reasons.append(
+            f"tension: a foot the phase has down carries no load ({kind}); min normal force"
+            f" {normals.min():.1f} N ({side} foot, t = {t[n]:.3f} s), first at t = {t[first]:.3f}"
+            f" s, on {s['tensile_contact_fraction'] * 100:.0f} % of the foot-down samples"
+        )
+    mu = float(traj.meta.get("friction_coefficient", 0.7))
+    ratio = s["max_friction_ratio"]
+    if ratio is not None and ratio > mu + 1e-9:
+        reasons.append(f"friction: max |F_x|/F_z = {ratio:.3g} > μ = {mu:g}")
+    limits = np.asarray(traj.meta.get("torque_limits_Nm") or [], dtype=float)
+    if limits.size:
+        peaks = np.asarray(s["peak_joint_torque"])
+        over = [f"{name} {peak:.0f} > {limit:.0f} N·m"
+                for name, peak, limit in zip(s["actuator_names"], peaks, limits, strict=True)
+                if peak > limit + _FORCE_SLACK]  # fmt: skip
+        if over:
+            reasons.append("torque over limit: " + "; ".join(over))
+    if s["contact_model"] == "ideal" and s["zmp_outside_fraction"]:
+        reasons.append(
+            f"CoP outside the sole: ZMP up to {-s['zmp_min_margin_m'] * 100:.1f} cm outside the"
+            f" support interval, on {s['zmp_outside_fraction'] * 100:.0f} % of the samples"
+        )
+    for side, slide in zip(("left", "right"), s["max_slip_distance_m"], strict=True):
+        if slide > SLIP_TOLERANCE_M:
+            reasons.append(
+                f"slip: the {side} foot slid {slide * 100:.1f} cm while down"
+                f" (tolerance {SLIP_TOLERANCE_M * 100:g} cm)"
+            )
+    return reasons
+
+
+def contact_timeline(traj: Trajectory) -> list[tuple[float, str]]:
+    """(t, what) of the first contact and motor events a run had: what happened, when.
+
+    The first time a foot the phase has down rolls (some of its contact points open),
+    leaves the ground (all open), slips, and the first saturation of each actuator.
+    """
+    events = []
+    points = traj.meta.get("contact_points", [])
+    status = traj.contact_point_status
+    for side_index, side in enumerate(("left", "right")):
+        columns = [k for k, name in enumerate(points) if name.startswith(f"{side}_")]
+        down = traj.in_contact[:, side_index]
+        opened = status[:, columns] == ContactStatus.OPEN
+        checks = [("leaves the ground", opened.all(axis=1)),
+                  ("slips", (status[:, columns] == ContactStatus.SLIP).any(axis=1))]  # fmt: skip
+        if len(columns) > 1:
+            checks.insert(
+                0, ("rolls (a sole point lifts)", opened.any(axis=1) & ~opened.all(axis=1))
+            )
+        for what, mask in checks:
+            hits = np.flatnonzero(down & mask)
+            if hits.size:
+                events.append(
+                    (float(traj.t_s[hits[0]]), f"the {side} foot, which the phase has down, {what}")
+                )
+    limits = np.asarray(traj.meta.get("torque_limits_Nm") or [], dtype=float)
+    names = traj.meta.get("actuator_names") or []
+    if limits.size and traj.meta.get("torque_limits_applied"):
+        over = np.abs(traj.u_command) > limits + _FORCE_SLACK
+        for k, name in enumerate(names):
+            hits = np.flatnonzero(over[:, k])
+            if hits.size:
+                n = hits[0]
+                asked = f"{traj.u_command[n, k]:.0f} N·m asked, {limits[k]:.0f} N·m given"
+                events.append((float(traj.t_s[n]), f"{name} saturates: {asked}"))
+    return sorted(events)
 
 
 def hip_height_error_m(traj: Trajectory) -> np.ndarray:
@@ -139,10 +282,13 @@ def summarize(traj: Trajectory) -> dict[str, Any]:
     in_dsp = traj.phase == PHASE_CODES["dsp"]
     touchdowns = traj.events_of("touchdown")
     hip_error = hip_height_error_m(traj)
-    return {
+    summary = {
         "scenario": traj.meta.get("scenario"),
         "controller": traj.meta.get("controller"),
         "robot": traj.meta.get("robot"),
+        "contact_model": traj.meta.get("contact_model", "ideal"),
+        "friction_coefficient": traj.meta.get("friction_coefficient"),
+        "outcome": traj.outcome,
         "fell": traj.fell,
         "fall_reason": traj.meta.get("fall_reason"),
         "steps_completed": int(traj.meta.get("steps_completed", 0)),
@@ -160,6 +306,9 @@ def summarize(traj: Trajectory) -> dict[str, Any]:
         "max_abs_error_dsp": max_abs(traj.error[in_dsp]).tolist(),
         "max_hip_height_error_m": float(np.abs(hip_error).max()) if len(traj) else 0.0,
         "peak_joint_torque": max_abs(traj.u).tolist(),
+        "peak_joint_torque_command": max_abs(traj.u_command).tolist(),
+        "saturation_fraction": saturation_fraction(traj).tolist(),
+        "torque_limits_applied": bool(traj.meta.get("torque_limits_applied", False)),
         "rms_joint_torque": rms(traj.u, weights).tolist(),
         "peak_torque": max_abs(traj.T_theta).tolist(),
         "torque_limits": traj.meta.get("torque_limits_Nm"),
@@ -168,6 +317,7 @@ def summarize(traj: Trajectory) -> dict[str, Any]:
         "min_normal_force": float(normals.min()) if normals.size else None,
         "max_friction_ratio": float(ratios.max()) if ratios.size else None,
         "tensile_contact_fraction": tensile_contact_fraction(traj),
+        "max_slip_distance_m": slip_distances_m(traj),
         "joint_limit_violation_rad": joint_limit_violation_rad(traj),
         "paper_limit_violation_rad": paper_limit_violation_rad(traj),
         "zmp_min_margin_m": float(np.nanmin(margins)) if np.isfinite(margins).any() else None,
@@ -175,8 +325,12 @@ def summarize(traj: Trajectory) -> dict[str, Any]:
         if np.isfinite(margins).any()
         else None,
         "touchdowns": [
-            {key: event[key] for key in ("t_s", "timing", "foot_height_m", "impulses_Ns")}
+            {key: event.get(key) for key in ("t_s", "timing", "foot_height_m", "impulses_Ns")}
             for event in touchdowns
         ],
         "actuator_names": traj.meta.get("actuator_names"),
     }
+    reasons = validity_reasons(traj, summary)
+    summary["physically_valid"] = not reasons
+    summary["validity_reasons"] = reasons
+    return summary

@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from bipedctl.hybrid.trajectory import PHASE_CODES, Trajectory
+from bipedctl.metrics import SLIP_TOLERANCE_M, contact_timeline
 
 #: Table 3 of the paper. τ3's exponent is illegible in the source ("5.33 × 10^∘").
 PAPER_TABLE_3_ISE_ERROR = (0.0834, 0.0053, 6.7e-4, 2.9821, 0.375)
@@ -152,16 +153,61 @@ def claims(summary: dict[str, Any], traj: Trajectory) -> list[tuple[str, str, st
         )
     normal = summary["min_normal_force"]
     friction = summary["max_friction_ratio"]
+    mu = summary["friction_coefficient"]
+    pulls = ("the ground would have to pull" if summary["contact_model"] == "ideal"
+             else "the foot was off the ground")  # fmt: skip
+    slips = max(summary["max_slip_distance_m"])
+    held = normal is not None and normal > 0 and (friction or 0.0) <= (mu or np.inf)
     rows.append(
         (
             "no slip, no lift-off (assumed, sec. 2)",
-            "held" if normal is not None and normal > 0 else "not held",
+            "held" if held and slips <= SLIP_TOLERANCE_M else "not held",
             f"min normal force {_fmt(normal)} N (≤ 0 on "
             f"{summary['tensile_contact_fraction'] * 100:.0f} % of the foot-on-ground samples: "
-            f"the ground would have to pull); max |F_x|/F_z {_fmt(friction)} where F_z > 0",
+            f"{pulls}); max |F_x|/F_z {_fmt(friction)} where F_z > 0 (μ = {_fmt(mu)}); largest"
+            f" slide of a foot while down {slips * 100:.1f} cm",
         )
     )
     return rows
+
+
+def physics_section(summary: dict[str, Any], traj: Trajectory) -> list[str]:
+    """Markdown lines: the plant, whether the run is physically valid and why, what happened."""
+    meta = traj.meta
+    model = summary["contact_model"]
+    feet = "soles (heel and toe)" if meta.get("soles") else "point feet"
+    plant = (
+        "ideal: bilateral feet held by the phase machine, plastic impacts (the paper's model)"
+        if model == "ideal"
+        else "frictional: unilateral contact points with Coulomb friction"
+    )
+    limits = "on" if summary["torque_limits_applied"] else "off (the paper states none)"
+    lines = [
+        "## Physics",
+        "",
+        f"Plant {plant}; {feet}; μ = {_fmt(summary['friction_coefficient'])};"
+        f" torque limits {limits}.",
+        "",
+        "**Physically valid: " + ("yes**" if summary["physically_valid"] else "no**"),
+    ]
+    lines += [f"* {_cell(reason)}" for reason in summary["validity_reasons"]]
+    names = summary["actuator_names"] or []
+    lines += ["", "| actuator | peak asked [N·m] | peak applied [N·m] | limit [N·m] | saturated |",
+              "|---|---|---|---|---|"]  # fmt: skip
+    for k, name in enumerate(names):
+        limit = (summary["torque_limits"] or [None] * len(names))[k]
+        lines.append(
+            f"| {name} | {summary['peak_joint_torque_command'][k]:.1f} |"
+            f" {summary['peak_joint_torque'][k]:.1f} | {_fmt(limit)} |"
+            f" {summary['saturation_fraction'][k] * 100:.0f} % |"
+        )
+    timeline = contact_timeline(traj)
+    if timeline or traj.fell:
+        lines += ["", "What happened, in order (first occurrences):", ""]
+        lines += [f"* t = {t_s:.3f} s: {_cell(what)}" for t_s, what in timeline]
+        if traj.fell:
+            lines.append(f"* t = {summary['sim_time']:.3f} s: fell ({summary['fall_reason']})")
+    return lines + [""]
 
 
 def _phase_ends(traj: Trajectory) -> list[tuple[str, int]]:
@@ -176,22 +222,26 @@ def _phase_ends(traj: Trajectory) -> list[tuple[str, int]]:
 def render(summary: dict[str, Any], traj: Trajectory, figures: list[str] | None = None) -> str:
     """The report as Markdown."""
     meta = traj.meta
+    integrator = "RK4" if summary["contact_model"] == "ideal" else "contact time step"
     lines = [
         f"# {meta.get('scenario')}: {meta.get('controller')} on {meta.get('robot')}",
         "",
-        f"Plant: {meta.get('plant_robot')}. Control {meta.get('control_rate_hz'):g} Hz "
-        f"(zero-order hold), plant RK4 {meta.get('plant_dt_s', 0) * 1e3:g} ms.",
+        f"Plant: {meta.get('plant_robot')}, {summary['contact_model']} contacts. Control"
+        f" {meta.get('control_rate_hz'):g} Hz (zero-order hold), plant {integrator}"
+        f" {meta.get('plant_dt_s', 0) * 1e3:g} ms.",
         "",
         "| outcome | value |",
         "|---|---|",
-        f"| fell | {summary['fell']}"
+        f"| outcome | {summary['outcome']}"
         + (f" ({summary['fall_reason']})" if summary["fell"] else "")
         + " |",
+        "| physically valid | " + ("yes" if summary["physically_valid"] else "no") + " |",
         f"| steps completed | {summary['steps_completed']} of {meta.get('steps_requested')} |",
         f"| simulated time | {summary['sim_time']:.3f} s |",
         f"| wall time | {summary['wall_time']:.3f} s |",
         f"| mean hip speed | {summary['mean_speed']:.3f} m/s |",
         "",
+        *physics_section(summary, traj),
         "## Table 3: integral square errors and torques",
         "",
         "ISE = ∫ x² dt over the run. The paper does not say which torque its τ_i are; we give "

@@ -1,7 +1,9 @@
 """A minimal fixed-phase closed loop for controller tests (no phase transitions).
 
-SSP: the stance foot is pinned where it starts, u = plant_coords.joint_torques(Tθ).
-DSP: both feet are pinned where they start, u = allocate_double_support(...).
+SSP: the stance foot is pinned where it starts, u = plant_coords.joint_torques(Tθ)
+(plus the foot servo on a swing foot body). DSP: both feet are pinned where they
+start, u = allocate_double_support(...). On the frictional plant nothing is pinned:
+the feet stay or not as the contact model says.
 The controller sees the NOMINAL robot's model; the plant integrates the plant
 robot with RK4 at ``plant_dt_s``; the controller runs every ``control_dt_s`` and
 its output is held in between (zero-order hold).
@@ -16,7 +18,8 @@ import numpy as np
 
 import bipedctl as bc
 from bipedctl.controllers import Controller, NominalModel, Observation, allocate_double_support
-from bipedctl.plant import IdealPlant
+from bipedctl.plant import FrictionalPlant, IdealPlant, Plant
+from bipedctl.plant.actuation import FootServo
 
 Reference = Callable[[float], tuple[np.ndarray, np.ndarray, np.ndarray]]
 
@@ -28,7 +31,8 @@ class FixedPhaseRun:
     Attributes:
         t_s: (N,) [s]; theta, dtheta, theta_d, dtheta_d: (N, 5); T_theta: (N, 5) [N·m];
         u: (N, 6) [N·m]; forces_N: (N, 2, 2) contact forces (left, right) × (x, z);
-        internals: each key stacked to (N, ...).
+        moments_Nm: (N, 2) ground moment on each foot about its ankle;
+        q: (N, nq) plant configurations; internals: each key stacked to (N, ...).
     """
 
     t_s: np.ndarray
@@ -39,6 +43,8 @@ class FixedPhaseRun:
     T_theta: np.ndarray
     u: np.ndarray
     forces_N: np.ndarray
+    moments_Nm: np.ndarray
+    q: np.ndarray
     internals: dict[str, np.ndarray]
 
     @property
@@ -76,19 +82,23 @@ def run_fixed_phase(
     stance: str = "left",
     control_dt_s: float = 1e-3,
     plant_dt_s: float = 5e-4,
+    contact: str = "ideal",
 ) -> FixedPhaseRun:
     """Run ``controller`` on ``plant_robot`` in a fixed contact set for ``duration_s``."""
-    plant = IdealPlant(plant_robot)
+    plant: Plant = IdealPlant(plant_robot) if contact == "ideal" else FrictionalPlant(plant_robot)
+    servo = FootServo(nominal) if nominal.has_soles else None
     plant_coords = bc.StanceCoordinates(plant_robot, stance)
     nominal_coords = bc.StanceCoordinates(nominal, stance)
     selection = plant_coords.actuator_selection
-    q, v = plant_coords.to_generalized(theta_0, dtheta_0)
+    ankle_height = -plant_robot.spec.sole.height_m if plant_robot.has_soles else 0.0
+    q, v = plant_coords.to_generalized(theta_0, dtheta_0, (0.0, ankle_height))
     sides = [stance] if phase == "ssp" else ["left", "right"]
     plant.hold(q, sides)
     substeps = round(control_dt_s / plant_dt_s)
     assert abs(substeps * plant_dt_s - control_dt_s) < 1e-12
     n = round(duration_s / control_dt_s)
-    log: dict[str, list[np.ndarray]] = {k: [] for k in ("th", "dth", "thd", "dthd", "T", "u", "f")}
+    keys = ("th", "dth", "thd", "dthd", "T", "u", "f", "m", "q")
+    log: dict[str, list[np.ndarray]] = {k: [] for k in keys}
     internals: dict[str, list[np.ndarray]] = {}
     controller.reset()
     for k in range(n):
@@ -102,15 +112,18 @@ def run_fixed_phase(
         T_theta = controller.compute(obs)
         if phase == "ssp":
             u = plant_coords.joint_torques(T_theta)
+            if servo is not None:
+                u = servo.add_to(u, q, v, plant_coords.swing)
         else:
             u = allocate_double_support(plant_coords, theta, T_theta)
         tau = selection @ u
+        q_sample = q
         for i in range(substeps):
             q, v = plant.step(q, v, tau, plant_dt_s)
             if i == 0:  # forces at the start of the first step: at the control instant
-                forces = plant.foot_forces_N()
-        for key, value in zip(log, (theta, dtheta, theta_d, dtheta_d, T_theta, u, forces),
-                              strict=True):  # fmt: skip
+                forces, moments = plant.foot_forces_N(), plant.foot_moments_Nm(q_sample)
+        values = (theta, dtheta, theta_d, dtheta_d, T_theta, u, forces, moments, q_sample)
+        for key, value in zip(log, values, strict=True):
             log[key].append(np.array(value))
         for key, value in controller.internals().items():
             internals.setdefault(key, []).append(value)
@@ -123,5 +136,7 @@ def run_fixed_phase(
         T_theta=np.array(log["T"]),
         u=np.array(log["u"]),
         forces_N=np.array(log["f"]),
+        moments_Nm=np.array(log["m"]),
+        q=np.array(log["q"]),
         internals={key: np.array(values) for key, values in internals.items()},
     )

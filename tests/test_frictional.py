@@ -2,7 +2,8 @@
 
 A planar block (x, z, pitch) stands in for a foot: its closed-form answers are
 textbook (a = (F − μmg)/m, tan α ≤ μ), and the same :class:`CoulombContacts` runs
-under the biped's frictional plant.
+under the biped's frictional plant, which is then checked on the seed robot with
+feet: statics at rest, heel lift, and agreement with the ideal plant.
 """
 
 from __future__ import annotations
@@ -10,8 +11,17 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
+from fixed_phase import run_fixed_phase, sinusoidal_reference
 
-from bipedctl.plant import ContactPoint, ContactStatus, CoulombContacts, FrictionalSettings
+import bipedctl as bc
+from bipedctl.plant import (
+    ContactPoint,
+    ContactStatus,
+    CoulombContacts,
+    FrictionalPlant,
+    FrictionalSettings,
+)
+from bipedctl.robot import SIDES
 from bipedctl.robot.robot import planar_root_joint
 
 G = 9.81
@@ -187,3 +197,112 @@ def test_every_step_satisfies_the_coulomb_conditions_at_every_point(seed):
         _check_coulomb(solver, DT, 10 * settings.tolerance_Ns)
         statuses |= set(solver.point_status.tolist())
     assert statuses == {ContactStatus.OPEN, ContactStatus.STICK, ContactStatus.SLIP}
+
+
+# -- the biped on a real floor ------------------------------------------------------------
+
+#: A double-support posture (feet 0.3 m apart) and a single-support one whose CoP
+#: stays inside the sole under the motion below.
+THETA_STANDING = np.array([0.4390, 0.1291, 0.0, 0.4755, -0.055])
+THETA_ONE_FOOT = np.array([0.12, -0.05, 0.0, 0.10, -0.10])
+
+
+@pytest.fixture(scope="module")
+def footed() -> bc.Robot:
+    return bc.load_robot("five_link").with_feet()
+
+
+def _posture_torques(robot, q, v, q_hold, joints):
+    """PD on every joint toward q_hold, plus the joints' share of gravity (torque on joints)."""
+    gravity = pin.computeGeneralizedGravity(robot.model, robot.model.createData(), q)
+    tau = np.zeros(robot.model.nv)
+    tau[joints] = -400.0 * (q[joints] - q_hold[joints]) - 40.0 * v[joints] + gravity[joints]
+    return tau
+
+
+def _joints(robot):
+    legs = [robot.leg(side) for side in ("left", "right")]
+    return [i for leg in legs for i in (leg.hip_v, leg.knee_v, leg.ankle_v)]
+
+
+def test_standing_robot_carries_its_weight_with_the_cop_under_the_com(footed):
+    coords = bc.StanceCoordinates(footed, "left")
+    q, v = coords.to_generalized(THETA_STANDING, np.zeros(5))
+    q_hold, joints = q.copy(), _joints(footed)
+    plant = FrictionalPlant(footed)
+    for _ in range(3000):
+        q, v = plant.step(q, v, _posture_torques(footed, q, v, q_hold, joints), DT)
+    assert np.abs(v).max() < 1e-6  # at rest
+    forces = plant.point_forces_N
+    weight = footed.total_mass_kg * G
+    assert forces[:, 1].sum() == pytest.approx(weight, rel=1e-6)
+    assert abs(forces[:, 0].sum()) < 1e-6 * weight
+    points = plant.point_positions_m(q)
+    cop = (points[:, 0] * forces[:, 1]).sum() / forces[:, 1].sum()
+    com = pin.centerOfMass(footed.model, footed.model.createData(), q)
+    assert abs(cop - com[0]) < 1e-3
+    assert set(plant.point_status.tolist()) == {ContactStatus.STICK}
+
+
+def test_an_ankle_torque_beyond_toe_times_load_lifts_the_heel(footed):
+    """The heel lifts when the foot's moment balance puts the CoP at the toe.
+
+    That is u = m_f g c_x − x_toe F_z (u the ankle torque on the shank, F_z the
+    foot's load at that instant).
+    """
+    coords = bc.StanceCoordinates(footed, "left")
+    q, v = coords.to_generalized(THETA_STANDING, np.zeros(5))
+    q_hold, joints = q.copy(), _joints(footed)
+    plant = FrictionalPlant(footed)
+    for _ in range(2000):
+        q, v = plant.step(q, v, _posture_torques(footed, q, v, q_hold, joints), DT)
+    left = footed.leg("left")
+    foot, sole = footed.spec.foot, footed.spec.sole
+    ramp_Nm_per_s = 20.0
+    for k in range(1, 4000):
+        tau = _posture_torques(footed, q, v, q_hold, joints)
+        tau[left.ankle_v] += left.ankle_axis_sign * ramp_Nm_per_s * k * DT  # u = −that
+        u_ankle = -tau[left.ankle_v] / left.ankle_axis_sign
+        q, v = plant.step(q, v, tau, DT)
+        if plant.point_status[0] == ContactStatus.OPEN:
+            break
+    else:
+        pytest.fail("the heel never lifted")
+    heel, toe = plant.point_status[:2]
+    assert heel == ContactStatus.OPEN and toe != ContactStatus.OPEN
+    load = plant.foot_forces_N()[0, 1]
+    predicted = foot.mass_kg * G * foot.com_m[0] - sole.toe_m[0] * load
+    assert u_ankle == pytest.approx(predicted, rel=0.02)
+    assert u_ankle < -10.0  # a real threshold, not a foot that was already loose
+
+
+def test_ideal_and_frictional_plants_agree_where_the_ideal_forces_are_feasible(footed):
+    """One foot down, a slow sway under computed torque: CoP inside the sole, cone respected."""
+    amplitude = np.array([0.0, 0.02, 0.03, 0.08, 0.08])
+    reference = sinusoidal_reference(THETA_ONE_FOOT, amplitude, 1.0)
+    runs = {
+        contact: run_fixed_phase(
+            bc.make_controller("ctc"), nominal=footed, plant_robot=footed, phase="ssp",
+            theta_0=THETA_ONE_FOOT, dtheta_0=reference(0.0)[1], reference=reference,
+            duration_s=0.6, plant_dt_s=1e-3, contact=contact,
+        )
+        for contact in ("ideal", "frictional")
+    }  # fmt: skip
+    ideal, frictional = runs["ideal"], runs["frictional"]
+    stance = ideal.forces_N[:, 0]
+    cop_m = -ideal.moments_Nm[:, 0] / stance[:, 1]  # relative to the ankle (sole at its height)
+    sole = footed.spec.sole
+    # The premise: the ideal (bilateral) forces are feasible on a real floor everywhere.
+    assert stance[:, 1].min() > 0.0
+    assert (np.abs(stance[:, 0]) / stance[:, 1]).max() < 0.7
+    assert sole.heel_m[0] + 0.02 < cop_m.min() and cop_m.max() < sole.toe_m[0] - 0.02
+    np.testing.assert_allclose(frictional.theta, ideal.theta, atol=0.01, rtol=0)
+    data = footed.model.createData()
+
+    def feet(q):
+        pin.framesForwardKinematics(footed.model, data, q)
+        return np.array([data.oMf[footed.leg(s).foot_frame_id].translation for s in SIDES])
+
+    gap = max(np.abs(feet(a) - feet(b)).max() for a, b in zip(ideal.q, frictional.q, strict=True))
+    assert gap <= 1e-3
+    assert np.abs(ideal.q[:, :2] - frictional.q[:, :2]).max() <= 1e-3

@@ -75,7 +75,7 @@ def test_zmp_of_one_foot_with_ankle_torque_and_of_two_feet():
     traj.feet_position_m[:, 1, 0] = 0.4
     traj.contact_forces_N[:, 0, 1] = [100.0, 100.0]
     traj.contact_forces_N[:, 1, 1] = [0.0, 300.0]
-    traj.u[:, 4] = 5.0  # left ankle: ZMP moves 5/100 m behind the foot
+    traj.contact_moments_Nm[:, 0] = 5.0  # left ankle torque: ZMP 5/100 m behind the foot
     zmp = metrics.zmp(traj)
     assert zmp[0] == pytest.approx(0.05)
     assert zmp[1] == pytest.approx((0.1 * 100 + 0.4 * 300 - 5.0) / 400)
@@ -89,9 +89,55 @@ def test_summary_has_the_contract_keys():
     summary = metrics.summarize(_trajectory())
     for key in ("ise_error", "ise_torque", "ise_joint_torque", "max_abs_error", "fell",
                 "steps_completed", "sim_time", "wall_time", "mean_speed", "min_normal_force",
-                "max_friction_ratio", "chattering"):  # fmt: skip
+                "max_friction_ratio", "chattering", "contact_model", "physically_valid",
+                "peak_joint_torque", "saturation_fraction"):  # fmt: skip
         assert key in summary
     assert len(summary["ise_error"]) == 5 and len(summary["chattering"]) == 6
+
+
+def _standing(n: int = 10, **meta) -> Trajectory:
+    """Both feet down, 100 N each, no friction demand: a physically valid run."""
+    traj = _trajectory(n=n)
+    traj.in_contact[:] = True
+    traj.contact_forces_N[..., 1] = 100.0
+    traj.feet_position_m[:, 1, 0] = 0.3
+    traj.contact_point_status[:] = 1  # stick
+    traj.meta.update({"contact_points": ["left_foot", "right_foot"], "friction_coefficient": 0.5,
+                      "torque_limits_Nm": [10.0] * 6, "actuator_names": list("abcdef"),
+                      "sole": {"heel_m": [-0.05, 0.0], "toe_m": [0.15, 0.0]}, **meta})  # fmt: skip
+    return traj
+
+
+def test_a_run_within_every_bound_is_physically_valid():
+    summary = metrics.summarize(_standing())
+    assert summary["physically_valid"] and summary["validity_reasons"] == []
+
+
+def test_each_physical_bound_gives_its_reason_with_the_number():
+    traj = _standing()
+    traj.contact_forces_N[3, 0, 1] = -20.0  # the ground pulls the left foot
+    traj.contact_forces_N[5, 1, 0] = 60.0  # 60/100 > μ = 0.5
+    traj.u[7, 2] = 12.0  # over its 10 N·m limit
+    traj.u_command[7, 2] = 12.0
+    reasons = metrics.validity_reasons(traj)
+    assert len(reasons) == 3
+    assert "tension" in reasons[0] and "-20.0 N" in reasons[0] and "t = 0.030 s" in reasons[0]
+    assert "friction" in reasons[1] and "0.6 > μ = 0.5" in reasons[1]
+    assert "torque over limit" in reasons[2] and "c 12 > 10" in reasons[2]
+    assert metrics.saturation_fraction(traj)[2] == pytest.approx(0.1)
+    assert not metrics.summarize(traj)["physically_valid"]
+
+
+def test_slip_is_the_foot_travel_while_a_point_slides_during_one_contact_interval():
+    traj = _standing(n=10)
+    traj.feet_position_m[:, 0, 0] = 0.001 * np.arange(10)  # the left foot moves 1 mm per sample
+    traj.contact_point_status[2:6, 0] = 2  # slipping over four samples: 4 mm
+    assert metrics.slip_distances_m(traj) == pytest.approx([0.004, 0.0])
+    assert metrics.validity_reasons(traj) == []  # below the 5 mm tolerance
+    traj.contact_point_status[2:8, 0] = 2  # 6 mm
+    assert "slip: the left foot slid 0.6 cm" in metrics.validity_reasons(traj)[0]
+    traj.in_contact[5, 0] = False  # lifted in between: two intervals of 3 and 2 mm
+    assert metrics.slip_distances_m(traj) == pytest.approx([0.003, 0.0])
 
 
 def test_limit_violations_measure_the_excursion_beyond_the_bounds():

@@ -1,13 +1,14 @@
 r"""Zero-moment point (ZMP) of a planar biped: contact-force and whole-body forms.
 
 **Contact-force form.** With ground forces F_i = (F_x, F_z) at feet (x_i, z_i)
-and ankle torques u_i (about +y, applied by the ground to the shank), the
-moment about +y of the ground reaction about the ground point (p, 0),
+and ground moments u_i about +y about those points (a point foot's ankle torque,
+applied by the ground to the shank; a sole's contact forces' moment about the
+ankle), the moment about +y of the ground reaction about the ground point (p, 0),
 :math:`\sum_i [z_i F_{x,i} - (x_i - p) F_{z,i} + u_i]`, vanishes at
 
 .. math:: p = \frac{\sum_i (x_i F_{z,i} - z_i F_{x,i} - u_i)}{\sum_i F_{z,i}},
 
-which for one foot on the ground (z = 0) is the ankle-torque form
+which for one point foot on the ground (z = 0) is the ankle-torque form
 p = x_foot − u_ankle / F_z. The feet of the paper are massless points; the
 sole used to judge the ZMP is the spec's (``[sole]``), an assumption stated there.
 
@@ -48,20 +49,21 @@ _NO_SUPPORT_FRACTION = 1e-9
 def zmp_x(
     feet_position_m: np.ndarray,
     forces_N: np.ndarray,
-    ankle_torques_Nm: np.ndarray,
+    moments_Nm: np.ndarray,
     in_contact: np.ndarray,
 ) -> np.ndarray:
     """ZMP x [m] of each sample (NaN where no normal force acts).
 
     Args:
-        feet_position_m: (N, 2, 2) world (x, z) of each foot.
+        feet_position_m: (N, 2, 2) world (x, z) of each foot frame (ankle).
         forces_N: (N, 2, 2) ground force (x, z) on each foot.
-        ankle_torques_Nm: (N, 2) ankle torque of each foot.
+        moments_Nm: (N, 2) ground moment about +y on each foot about its foot frame
+            (a point foot: its ankle torque).
         in_contact: (N, 2) whether each foot is on the ground.
     """
     fx, fz = forces_N[..., 0] * in_contact, forces_N[..., 1] * in_contact
     x, z = feet_position_m[..., 0], feet_position_m[..., 1]
-    moment = (x * fz - z * fx - ankle_torques_Nm * in_contact).sum(axis=1)
+    moment = (x * fz - z * fx - moments_Nm * in_contact).sum(axis=1)
     total = fz.sum(axis=1)
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.where(total > 0, moment / total, np.nan)

@@ -13,11 +13,14 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from bipedctl.errors import BipedctlError
+
+if TYPE_CHECKING:
+    from bipedctl.robot import Robot
 
 #: Integer codes of the ``phase`` array.
 PHASE_CODES = {"ssp": 0, "dsp": 1, "fallen": 2}
@@ -154,6 +157,18 @@ class Trajectory:
             events = json.loads(str(data["events_json"]))
             meta = json.loads(str(data["meta_json"]))
         return cls(**arrays, internals=internals, events=events, meta=meta)
+
+
+def run_robot(traj: Trajectory) -> Robot:
+    """The nominal robot of a logged run, with the feet it walked on (plots, animations).
+
+    ``bc.load_robot(traj.meta["robot_source"])`` ("five_link" when the trajectory
+    does not say), with its foot bodies if the run used soles (``meta["soles"]``).
+    """
+    from bipedctl.robot import load_robot
+
+    robot = load_robot(traj.meta.get("robot_source", "five_link"))
+    return robot.with_feet() if traj.meta.get("soles") else robot
 
 
 def _is_array_field(name: str) -> bool:

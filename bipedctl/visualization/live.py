@@ -26,8 +26,8 @@ from pathlib import Path
 from types import FrameType
 from typing import Any
 
-from bipedctl.hybrid.trajectory import Trajectory, TrajectoryFileError
-from bipedctl.robot import Robot, load_robot
+from bipedctl.hybrid.trajectory import Trajectory, TrajectoryFileError, run_robot
+from bipedctl.robot import Robot
 from bipedctl.visualization._deps import ViewerError, require
 from bipedctl.visualization.scene import Scene, build_scene, compute_frames, show_frame
 
@@ -204,8 +204,8 @@ def load_run(target: str | Path) -> tuple[Robot, Trajectory]:
             TOML path, which is simulated first.
 
     Returns:
-        The nominal robot, ``bc.load_robot(traj.meta["robot_source"])`` ("five_link"
-        when the trajectory does not say), and the trajectory.
+        The nominal robot (:func:`~bipedctl.hybrid.trajectory.run_robot`: with the
+        feet the run walked on), and the trajectory.
 
     Raises:
         TrajectoryFileError: A folder without ``trajectory.npz``, or a bad file.
@@ -227,7 +227,7 @@ def load_run(target: str | Path) -> tuple[Robot, Trajectory]:
         from bipedctl.scenario import load_scenario
 
         traj = simulate(load_scenario(target))
-    return load_robot(traj.meta.get("robot_source", "five_link")), traj
+    return run_robot(traj), traj
 
 
 class _Stopped(BaseException):
