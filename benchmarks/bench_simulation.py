@@ -3,9 +3,12 @@
 Run on demand (not part of the test suite)::
 
     python benchmarks/bench_simulation.py [--repeat 5] [--scenarios paper,paper-walk]
+                                          [--plants ideal,frictional]
 
 Real-time factor = simulated time / wall time of ``Simulator.run()`` (setup, i.e.
-loading the robot, planning and checking the gait, is reported separately). The
+loading the robot, planning and checking the gait, is reported separately); each
+scenario runs on each plant (``Scenario.on_plant``), and the last table gives the
+frictional plant's RTF as a fraction of the ideal one's, measured side by side. The
 split per control step times the plant integration (RK4 substeps, guards and
 event localisation), the controller's ``compute`` and the logging, with
 ``time.perf_counter`` wrappers in a separate instrumented run; "other" is the rest
@@ -63,12 +66,15 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=15)
     parser.add_argument("--scenarios", default="paper,paper-walk")
+    parser.add_argument("--plants", default="ideal,frictional")
     args = parser.parse_args()
-    print(f"{'scenario':12s} {'sim [s]':>8s} {'setup [ms]':>10s} {'run [ms]':>9s} "
-          f"{'RTF':>6s} {'RTF+setup':>9s} {'median RTF':>10s}")  # fmt: skip
-    splits = {}
-    for name in args.scenarios.split(","):
-        scenario = bc.load_scenario(name)
+    print(f"{'scenario':24s} {'sim [s]':>8s} {'setup [ms]':>10s} {'run [ms]':>9s} "
+          f"{'RTF':>6s} {'RTF+setup':>9s} {'median RTF':>10s} {'µs/sample':>9s}")  # fmt: skip
+    splits, factors = {}, {}
+    cases = [(s, p) for s in args.scenarios.split(",") for p in args.plants.split(",")]
+    for scenario_name, plant in cases:
+        name = f"{scenario_name}/{plant}"
+        scenario = bc.load_scenario(scenario_name).on_plant(plant)  # type: ignore[arg-type]
         setups, runs, sim_time = [], [], 0.0
         for _ in range(args.repeat):
             start = time.perf_counter()
@@ -79,24 +85,30 @@ def main() -> None:
             runs.append(time.perf_counter() - start)
             sim_time = float(traj.meta["sim_time_s"])
         setup, run = min(setups), min(runs)
-        print(f"{name:12s} {sim_time:8.3f} {setup * 1e3:10.1f} {run * 1e3:9.1f} "
+        factors[(scenario_name, plant)] = sim_time / run
+        print(f"{name:24s} {sim_time:8.3f} {setup * 1e3:10.1f} {run * 1e3:9.1f} "
               f"{sim_time / run:6.1f} {sim_time / (run + setup):9.1f} "
-              f"{sim_time / statistics.median(runs):10.1f}")  # fmt: skip
+              f"{sim_time / statistics.median(runs):10.1f} {run / len(traj) * 1e6:9.1f}"
+              f"  ({traj.meta['outcome']})")  # fmt: skip
         splits[name] = instrumented_split(scenario)
     print()
-    print(f"{'per control step [µs]':22s} {'integration':>11s} {'controller':>10s} "
+    print(f"{'per control step [µs]':24s} {'integration':>11s} {'controller':>10s} "
           f"{'logging':>8s} {'other':>6s} {'total':>6s}")  # fmt: skip
     for name, (totals, samples) in splits.items():
         other = totals["loop"] - totals["integration"] - totals["controller"] - totals["logging"]
         cells = [totals["integration"], totals["controller"], totals["logging"], other,
                  totals["loop"]]  # fmt: skip
         print(
-            f"{name:22s} "
+            f"{name:24s} "
             + " ".join(
                 f"{1e6 * c / samples:>{w}.1f}"
                 for c, w in zip(cells, (11, 10, 8, 6, 6), strict=True)
             )
         )
+    for scenario_name in args.scenarios.split(","):
+        if (scenario_name, "ideal") in factors and (scenario_name, "frictional") in factors:
+            ratio = factors[(scenario_name, "frictional")] / factors[(scenario_name, "ideal")]
+            print(f"\n{scenario_name}: frictional RTF / ideal RTF = {ratio:.2f}")
     print(
         f"\n(setup and run: minimum of {args.repeat} runs, the machine's speed without the"
         " noise of a shared host; median RTF: the median run; the split: one instrumented"

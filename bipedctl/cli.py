@@ -140,18 +140,11 @@ def _on_robot(scenario: Scenario, robot_name: str) -> Scenario:
 
 
 def on_plant(scenario: Scenario, contact: Literal["ideal", "frictional"]) -> Scenario:
-    """The scenario on the ``contact`` plant; a real floor comes with real motors.
-
-    The frictional plant turns the torque limits on (a scenario that wants it
-    without them says so in its TOML); the ideal plant keeps the scenario's choice.
-    """
-    from dataclasses import replace
-
-    plant = replace(scenario.plant, contact=contact)
-    if contact == "frictional" and not plant.torque_limits:
+    """``scenario.on_plant(contact)``, saying so when that turns the torque limits on."""
+    moved = scenario.on_plant(contact)
+    if moved.plant.torque_limits and not scenario.plant.torque_limits:
         print("note: frictional plant: torque limits on (the robot's motors, docs/robots.md)")
-        plant = replace(plant, torque_limits=True)
-    return replace(scenario, plant=plant)
+    return moved
 
 
 def _default_out(label: str) -> Path:

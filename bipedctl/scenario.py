@@ -236,6 +236,17 @@ class Scenario:
         """1 / control rate [s]."""
         return 1.0 / self.simulation.control_rate_hz
 
+    def on_plant(self, contact: Literal["ideal", "frictional"]) -> Scenario:
+        """A copy on the ``contact`` plant; a real floor comes with real motors.
+
+        The frictional plant turns the torque limits on (a scenario that wants it
+        without them says so in its TOML); the ideal plant keeps the scenario's choice.
+        """
+        plant = dataclasses.replace(self.plant, contact=contact)
+        if contact == "frictional":
+            plant = dataclasses.replace(plant, torque_limits=True)
+        return dataclasses.replace(self, plant=plant)
+
     def with_changes(self, **changes: Any) -> Scenario:
         """A copy with top-level fields replaced (e.g. controller=ControllerConfig(...))."""
         return dataclasses.replace(self, **changes)

@@ -121,7 +121,7 @@ def run_fixed_phase(
         for i in range(substeps):
             q, v = plant.step(q, v, tau, plant_dt_s)
             if i == 0:  # forces at the start of the first step: at the control instant
-                forces, moments = plant.foot_forces_N(), plant.foot_moments_Nm(q_sample)
+                forces, moments = plant.foot_forces_N(), plant.foot_moments_Nm()
         values = (theta, dtheta, theta_d, dtheta_d, T_theta, u, forces, moments, q_sample)
         for key, value in zip(log, values, strict=True):
             log[key].append(np.array(value))

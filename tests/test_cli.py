@@ -64,6 +64,24 @@ def test_run_writes_metrics_report_and_figures(tmp_path, capsys):
     assert loaded.meta["controller"] == "ctc"
 
 
+def test_paper_on_a_frictional_floor_ends_honestly_and_says_what_happened(tmp_path, capsys):
+    out = tmp_path / "physical"
+    code = main(["run", "paper", "--plant", "frictional", "--out", str(out), "--no-animation",
+                 "--no-figures"])  # fmt: skip
+    printed = capsys.readouterr().out.splitlines()
+    summary = json.loads((out / "metrics.json").read_text())
+    assert summary["contact_model"] == "frictional" and summary["torque_limits_applied"]
+    assert code == (0 if summary["outcome"] == "walked" else 1)
+    verdict = next(line for line in printed if line.startswith("physically valid"))
+    assert printed.index(verdict) == printed.index(verdict.strip()) and "frictional" in verdict
+    assert printed[printed.index(verdict) + 1].strip().startswith("outcome")
+    report = (out / "report.md").read_text()
+    assert "## Physics" in report and "frictional" in report
+    if summary["fell"]:
+        assert f"fell ({summary['fall_reason']})" in report
+        assert "What happened, in order" in report
+
+
 def test_zero_torque_run_returns_1(tmp_path):
     code = main(["run", "paper", "--out", str(tmp_path / "r"), "--no-animation", "--no-figures",
                  "--controller", "plugin_controller:MyController"])  # fmt: skip

@@ -46,9 +46,14 @@ def test_shipped_scenarios_state_the_paper_setup():
         ('name = "t"\n', "seed"),
         (BASE + "[simulation]\nplant_dt_s = 0.0003\n", "plant_dt_s"),
         (BASE + "steps = [\n", "not valid TOML"),
+        (BASE + "[plant]\nfriction_coefficient = -0.1\n", "plant.friction_coefficient"),
+        (BASE + "[plant]\nfriction_coefficient = nan\n", "plant.friction_coefficient"),
+        (BASE + "[plant]\ncontact = 'icy'\n", "plant.contact"),
+        (BASE + "[simulation]\ntouchdown_force_fraction = 1.5\n", "touchdown_force_fraction"),
     ],
     ids=["top", "nested", "type", "int", "literal", "gait", "missing-in-array",
-         "unknown-in-array", "no-seed", "dt-ratio", "syntax"],
+         "unknown-in-array", "no-seed", "dt-ratio", "syntax", "friction-negative", "friction-nan",
+         "contact-unknown", "touchdown-force"],
 )  # fmt: skip
 def test_malformed_scenarios_name_the_key(tmp_path, text, named):
     with pytest.raises(bc.ScenarioError) as info:
@@ -67,3 +72,42 @@ def test_minimal_scenario_takes_stated_defaults(tmp_path):
     assert scenario.simulation.control_rate_hz == 1000.0
     assert scenario.simulation.plant_dt_s == 1e-3
     assert scenario.controller.name == "anftsm"
+
+
+def _seed_spec_without_foot(tmp_path) -> str:
+    """The seed robot's spec with its [foot] table removed (point feet, ankle motors)."""
+    shipped = bc.shipped_robot_specs()["five_link"]
+    text = shipped.read_text()
+    start = text.index("\n[foot]\n")
+    end = text.index("\n[", start + 1)
+    text = text[:start] + text[end:]
+    text = text.replace(
+        'urdf = "five_link_biped.urdf"', f'urdf = "{shipped.parent}/five_link_biped.urdf"'
+    )
+    path = tmp_path / "pointy.toml"
+    path.write_text(text.replace('name = "five_link"', 'name = "pointy"'))
+    return str(path)
+
+
+@pytest.mark.parametrize(
+    ("plant", "robot", "named"),
+    [
+        ({"contact": "frictional"}, "pointy", "[foot]"),
+        ({"contact": "frictional", "feet": "point"}, "five_link", "cannot take an ankle torque"),
+        ({"feet": "sole"}, "rabbit", "[foot]"),
+        ({"contact": "frictional", "virtual_ankle_torque": True}, "rabbit",
+         "plant.virtual_ankle_torque"),
+    ],
+    ids=["frictional-without-feet", "frictional-point-feet", "soles-without-foot",
+         "virtual-ankles-on-a-real-floor"],
+)  # fmt: skip
+def test_a_plant_the_robot_cannot_have_is_refused_naming_the_key(tmp_path, plant, robot, named):
+    from dataclasses import replace
+
+    from bipedctl.scenario import PlantConfig
+
+    robot = _seed_spec_without_foot(tmp_path) if robot == "pointy" else robot
+    scenario = replace(bc.load_scenario("paper"), robot=robot, plant=PlantConfig(**plant))
+    with pytest.raises(bc.ScenarioError) as info:
+        bc.Simulator(scenario)
+    assert named in str(info.value) and "fix:" in str(info.value)

@@ -291,10 +291,15 @@ class _Run:
         self.selection = sim.coords["left"].actuator_selection
         self.limits = sim.torque_limits_Nm if scenario.plant.torque_limits else None
         names = sim.nominal.actuator_names
-        self.ankles = np.array([names.index(f"{side}_ankle") for side in SIDES])
-        #: Point feet whose ankle torque the ground takes (the virtual ankle): it is
-        #: their ground moment while they are down.
-        self.point_ankles = np.array([not sim.nominal.leg(side).has_sole for side in SIDES])
+        #: Point feet whose ankle torque the ground takes (the virtual ankle): while
+        #: they are down it is their ground moment, ground_moments = this map · u.
+        self.point_ankle_map = np.zeros((2, len(names)))
+        for row, side in enumerate(SIDES):
+            if not sim.nominal.leg(side).has_sole:
+                self.point_ankle_map[row, names.index(f"{side}_ankle")] = 1.0
+        #: The frictional plant's touchdown is sensed (a foot force sensor); the ideal
+        #: plant's is its state guard, and its free swing foot carries no force.
+        self.senses_forces = sim.contact_model == "frictional"
         n_max = int(math.ceil(sim.t_end_s / sim.dt_control_s)) + 1
         self.log = _Log(n_max, self.plant.model.nq, self.plant.model.nv, len(self.plant.points))
         self.fall_reason: str | None = None
@@ -353,7 +358,7 @@ class _Run:
         self.phase = Phase.SSP
         self.step_index = 0
         self.plant.hold(q, [self.stance])
-        self.feet_down = _feet_mask((self.stance,))
+        self._set_feet_down((self.stance,))
         self.stance_anchor = self.plant.foot_state(q, v, self.stance)[0]
         self.stance_anchor_z = float(self.stance_anchor[1])
         self.armed = False
@@ -587,7 +592,7 @@ class _Run:
             plant = self.plant
             q_next, v_next = plant.step(q, v, tau, dt)
             if not logged:  # the forces at the sample: the first stage's, or the first step's
-                self._log_sample(n, row, q)
+                self._log_sample(n, row)
                 logged = True
             self.landmarks = plant.landmarks_m(q_next)
             if self.phase is Phase.SSP:
@@ -613,7 +618,8 @@ class _Run:
                         break
             q, v = q_next, v_next
             t_sub += dt
-            self.sensed_forces_N = self.plant.foot_forces_N()
+            if self.senses_forces:
+                self.sensed_forces_N = self.plant.foot_forces_N()
             if self.phase is Phase.SSP and not self.armed:
                 self._arm()
             for transition in self.machine[(self.phase, "step")]:
@@ -656,7 +662,7 @@ class _Run:
             late = time_in_phase - self.params.ssp_duration_s
             window = self.sim.dt_control_s
             timing = "early" if late < -window else "late" if late > window else "on_time"
-        self.feet_down = _feet_mask(SIDES)
+        self._set_feet_down(SIDES)
         self.front_anchor = position
         event: dict[str, Any] = {
             "kind": "touchdown",
@@ -687,7 +693,7 @@ class _Run:
     def _swap(self, t: float, q: np.ndarray, v: np.ndarray) -> None:
         new_stance = other_side(self.stance)
         self.plant.lift(self.stance)
-        self.feet_down = _feet_mask((new_stance,))
+        self._set_feet_down((new_stance,))
         theta_before, dtheta_before = self.sim.coords[self.stance].from_generalized(q, v)
         theta_after, dtheta_after = self.sim.coords[new_stance].from_generalized(q, v)
         self.events.append(
@@ -714,6 +720,11 @@ class _Run:
         self.phase = Phase.SSP
         self.armed = False
         self._start_ssp(t, int(math.ceil(t / self.sim.dt_control_s - 1e-9)))
+
+    def _set_feet_down(self, sides: tuple[str, ...]) -> None:
+        """The feet the phase has on the ground, and the virtual-ankle moments they take."""
+        self.feet_down = _feet_mask(sides)
+        self.ground_moment_map = self.point_ankle_map * self.feet_down[:, None]
 
     def _fall(self, t: float, reason: str) -> None:
         self.phase = Phase.FALLEN
@@ -753,11 +764,10 @@ class _Run:
 
     # -- logging -------------------------------------------------------------------
 
-    def _log_sample(self, n: int, row: list[np.ndarray], q: np.ndarray) -> None:
+    def _log_sample(self, n: int, row: list[np.ndarray]) -> None:
         """Write sample n: ``row`` holds the :class:`_Log` fields up to the contact data."""
         plant = self.plant
-        moments = plant.foot_moments_Nm(q) if self.sim.nominal.has_soles else np.zeros(2)
-        moments = moments + self.u_applied[self.ankles] * (self.point_ankles & self.feet_down)
+        moments = plant.foot_moments_Nm() + self.ground_moment_map.dot(self.u_applied)
         row += [plant.foot_forces_N().ravel(), moments, plant.point_forces_N.ravel(),
                 plant.point_status]  # fmt: skip
         self.log.record(n, row, self.sim.controller.internals())

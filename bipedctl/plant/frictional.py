@@ -42,9 +42,10 @@ import pinocchio as pin
 
 from bipedctl.errors import ConfigurationError
 from bipedctl.plant.interface import ContactPoint, ContactStatus, Plant
-from bipedctl.robot import Robot
+from bipedctl.robot import SIDES, Robot
 
 _XZ = slice(0, 3, 2)
+_STICK = int(ContactStatus.STICK)
 
 
 @dataclass(frozen=True)
@@ -54,7 +55,8 @@ class FrictionalSettings:
     Attributes:
         friction_coefficient: Coulomb μ, the same for every point.
         tolerance_Ns: Absolute feasibility and complementarity tolerance of the
-            solver [N·s] (1e-12 N·s is 1 nN over a 1 ms step).
+            solver [N·s] (1e-12 N·s is 1 nN over a 1 ms step; at 1e-10 a resting
+            body's normal forces were off by 1e-6 of its weight, at 1e-12 by 1e-8).
         max_iterations: Solver iteration limit per step.
         damping: Regularisation added to M and to the Delassus operator's diagonal.
         slip_speed_mps: A loaded point moving faster than this along the ground is
@@ -75,7 +77,8 @@ class CoulombContacts:
     :attr:`point_forces_N` (x, z per point: λ/dt, the mean force over the step),
     :attr:`point_status` (:class:`ContactStatus` codes), :attr:`heights_m` (each
     point's height at the step's start), :attr:`point_velocities_mps` (J v⁺, x, y, z
-    per point), :attr:`free_velocity` (v*), :attr:`iterations` and :attr:`converged`.
+    per point), :meth:`point_positions_m` (world, at the step's start), :attr:`free_velocity`
+    (v*), :attr:`iterations` and :attr:`converged`.
 
     Args:
         model: The Pinocchio model (its own workspace is created here).
@@ -114,6 +117,10 @@ class CoulombContacts:
             constraint = pin.ConstraintModel(contact)
             self._models.append(constraint)
             self._datas.append(constraint.createData())
+        # The variant wrapper's calc costs 5× the typed one (it throws and catches inside);
+        # extract() gives the typed objects stored in the vectors, updated in place.
+        pairs = zip(self._models, self._datas, strict=True)
+        self._typed = [(model.extract(), data.extract()) for model, data in pairs]
         size = 3 * len(self.points)
         self._cholesky = pin.ConstraintCholeskyDecomposition(
             model, self._data, self._models, self._datas
@@ -132,14 +139,19 @@ class CoulombContacts:
         self._result = pin.ADMMSolverResult()
         self._normal_rows = np.arange(2, size, 3)
         self._tangent_rows = np.arange(0, size, 3)
-        # Heights from one placement per joint: z = (R p + t)_z for the joint's points.
-        joints = sorted({point.joint_id for point in self.points})
-        self._height_groups = [
-            (joint, np.array([k for k, p in enumerate(self.points) if p.joint_id == joint]),
-             np.array([p.placement.translation for p in self.points if p.joint_id == joint]).T)
-            for joint in joints
-        ]  # fmt: skip
+        # Positions from one placement per joint: the joint's points are contiguous rows
+        # (contact_points lists them so), each (x, y, z, 1) mapped by the joint's 4×4.
+        joints = [point.joint_id for point in self.points]
+        self._point_groups = []
+        for joint in dict.fromkeys(joints):
+            rows = [k for k, j in enumerate(joints) if j == joint]
+            if rows != list(range(rows[0], rows[-1] + 1)):
+                raise ConfigurationError("contact points of one joint must be listed together")
+            local = np.array([[*self.points[k].placement.translation, 1.0] for k in rows]).T
+            self._point_groups.append((joint, slice(rows[0], rows[-1] + 1), local))
         self.heights_m = np.zeros(len(self.points))
+        self._positions = np.zeros((len(self.points), 4))
+        self._placements = [np.eye(4) for _ in self._point_groups]
         self.impulses_Ns = np.zeros(size)
         self.point_forces_N = np.zeros((len(self.points), 2))
         self.point_status = np.zeros(len(self.points), dtype=np.int8)
@@ -154,15 +166,16 @@ class CoulombContacts:
         """(q⁺, v⁺) after one time step of dt_s with the generalized force τ held."""
         model, data = self.model, self._data
         models, datas = self._models, self._datas
-        data.q_in, data.v_in, data.tau_in = q, v, tau
-        pin.crba(model, data, q, pin.Convention.WORLD)  # also the kinematics the constraints read
+        # The WORLD convention: the kinematics and spatial inertias the constraints read.
+        pin.crba(model, data, q, pin.Convention.WORLD)
         v_free = v + dt_s * pin.aba(model, data, q, v, tau)
-        for constraint, constraint_data in zip(models, datas, strict=True):
+        for constraint, constraint_data in self._typed:
             constraint.calc(model, data, constraint_data)
-        heights = self.heights_m
-        for joint, indices, local in self._height_groups:
-            placement = data.oMi[joint]
-            heights[indices] = placement.rotation[2].dot(local) + placement.translation[2]
+        positions, oMi, placements = self._positions, data.oMi, self._placements
+        for group, (joint, rows, local) in enumerate(self._point_groups):
+            placements[group] = placement = oMi[joint].homogeneous
+            positions[rows] = placement.dot(local).T
+        heights = self.heights_m = positions[:, 2]
         self._cholesky.compute(model, data, models, datas, self.settings.damping)
         jacobian = pin.getConstraintsJacobian(model, data, models, datas)
         drift = jacobian.dot(v_free)
@@ -174,11 +187,33 @@ class CoulombContacts:
         )
         self.iterations = int(self._result.iterations)
         impulses = np.asarray(self._result.retrieveConstraintImpulses()).copy()
-        v_next = v + dt_s * pin.aba(model, data, q, v, tau + jacobian.T.dot(impulses) / dt_s)
+        v_next = v_free + self._cholesky.getInverseMassMatrix().dot(jacobian.T.dot(impulses))
         self.impulses_Ns, self.free_velocity = impulses, v_free
         self.point_velocities_mps = jacobian.dot(v_next)
         self._record(impulses, dt_s)
         return q + dt_s * v_next, v_next
+
+    def point_positions_m(self) -> np.ndarray:
+        """World (x, y, z) of every point at the last step's start [m]."""
+        return self._positions[:, :3]
+
+    def moments_about_joints_Nm(self) -> np.ndarray:
+        """Per group of points on one joint: Σ (r − r_joint) × f, y component [N·m].
+
+        The moment of the last step's point forces about each carrying joint's origin
+        (its placement at the step's start), groups in :attr:`point_groups` order.
+        """
+        forces = self.point_forces_N
+        moments = np.zeros(len(self._point_groups))
+        for group, (_, rows, _) in enumerate(self._point_groups):
+            levers = self._positions[rows, :3] - self._placements[group][:3, 3]
+            moments[group] = levers[:, 2].dot(forces[rows, 0]) - levers[:, 0].dot(forces[rows, 1])
+        return moments
+
+    @property
+    def point_groups(self) -> list[tuple[int, slice]]:
+        """(joint id, rows) of the points each joint carries."""
+        return [(joint, rows) for joint, rows, _ in self._point_groups]
 
     def _record(self, impulses: np.ndarray, dt_s: float) -> None:
         """Point forces (x, z) [N] and each point's status from its impulse and velocity.
@@ -191,8 +226,8 @@ class CoulombContacts:
         sliding = (
             np.abs(self.point_velocities_mps[self._tangent_rows]) > self.settings.slip_speed_mps
         )
-        status = np.where(sliding, ContactStatus.SLIP.value, ContactStatus.STICK.value)
-        self.point_status = np.where(loaded, status, ContactStatus.OPEN.value).astype(np.int8)
+        # OPEN, STICK, SLIP = 0, 1, 2 (ContactStatus), without per-element enum lookups.
+        self.point_status = (loaded * (_STICK + sliding)).astype(np.int8)
 
 
 class FrictionalPlant(Plant):
@@ -217,6 +252,11 @@ class FrictionalPlant(Plant):
         super().__init__(robot)
         self.contacts = CoulombContacts(self.model, self.points, settings)
         self.settings = self.contacts.settings
+        #: Sums the point groups carried by each foot body's ankle into that foot's moment.
+        ankles = [robot.leg(side).ankle_joint_id for side in SIDES]
+        self._sole_of_group = np.array(
+            [[float(joint == ankle) for joint, _ in self.contacts.point_groups] for ankle in ankles]
+        )
 
     def with_robot(self, robot: Robot) -> FrictionalPlant:
         """The same contact model on a changed robot, warm-started from this one."""
@@ -237,6 +277,14 @@ class FrictionalPlant(Plant):
 
     def lift(self, side: str) -> None:
         """Nothing: a foot leaves the ground when the contact model lets it."""
+
+    def foot_moments_Nm(self) -> np.ndarray:
+        """Ground moment on each foot about its ankle over the last step [N·m].
+
+        A sole's points are on its ankle joint, whose origin is the ankle: the moment is
+        Σ (r × f)_y = r_z f_x − r_x f_z over them; a point foot has none.
+        """
+        return self._sole_of_group.dot(self.contacts.moments_about_joints_Nm())
 
     def step(
         self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, dt_s: float

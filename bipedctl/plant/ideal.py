@@ -89,6 +89,7 @@ class IdealPlant(Plant):
         self._datas = pin.StdVec_RigidConstraintData()
         #: Point forces (flattened (x, z) per point) = this map · data.lambda_c.
         self._force_map = np.zeros((2 * len(self.points), 0))
+        self._moment_map = np.zeros((2, 0))
         self._weights: dict[float, tuple[np.ndarray, ...]] = {}
 
     # -- held feet -----------------------------------------------------------------
@@ -129,7 +130,7 @@ class IdealPlant(Plant):
         models = pin.StdVec_RigidConstraintModel()
         datas = pin.StdVec_RigidConstraintData()
         gains = pin.BaumgarteCorrectorParameters(self.baumgarte.kp_per_s2, self.baumgarte.kd_per_s)
-        columns = []
+        columns, moment_columns = [], []
         for side in sides:
             frame = self.model.frames[self._held_frames[side]]
             flat = self.robot.leg(side).has_sole
@@ -141,8 +142,13 @@ class IdealPlant(Plant):
             models.append(constraint)
             datas.append(constraint.createData())
             columns.append(self._point_split(side, anchors[side].rotation, flat))
+            moments = np.zeros((2, 6 if flat else 3))
+            if flat:  # m_y of the sole frame's wrench, about the ankle
+                moments[SIDES.index(side), 4] = 1.0
+            moment_columns.append(moments)
         self._models, self._datas, self._held, self._anchors = models, datas, sides, anchors
         self._force_map = np.hstack(columns) if columns else np.zeros((2 * len(self.points), 0))
+        self._moment_map = np.hstack(moment_columns) if columns else np.zeros((2, 0))
         if sides:
             pin.initConstraintDynamics(self.model, self._data, models, datas)
         self.point_status = np.array(
@@ -195,6 +201,13 @@ class IdealPlant(Plant):
         else:
             self.point_forces_N = np.zeros((len(self.points), 2))
         return ddq
+
+    def foot_moments_Nm(self) -> np.ndarray:
+        """Ground moment on each held foot body about its ankle: its wrench's m_y [N·m]."""
+        moments = np.zeros(2)
+        if self._held:
+            moments[:] = self._moment_map.dot(self._data.lambda_c)
+        return moments
 
     def _acceleration(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         if not self._held:

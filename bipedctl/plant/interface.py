@@ -155,21 +155,13 @@ class Plant(ABC):
         """Ground force on each foot of the last step, rows (left, right), (x, z) [N]."""
         return self._foot_of_point.dot(self.point_forces_N)
 
-    def foot_moments_Nm(self, q: np.ndarray) -> np.ndarray:
+    @abstractmethod
+    def foot_moments_Nm(self) -> np.ndarray:
         """Ground moment about +y on each foot about its foot frame origin (ankle) [N·m].
 
-        Σ over the foot's points of (r_p − r_ankle) × f_p, y component
-        (z f_x − x f_z), from the last step's forces at configuration q.
+        Σ over the foot's contact points of (r_p − r_ankle) × f_p (y component), of the
+        last step; zero for a point foot, whose contact point is its foot frame.
         """
-        model, data = self.model, self._kin_data
-        pin.forwardKinematics(model, data, q)
-        moments = np.zeros(2)
-        for point, force in zip(self.points, self.point_forces_N, strict=True):
-            position = data.oMi[point.joint_id].act(point.placement.translation)
-            ankle = pin.updateFramePlacement(model, data, self._foot_ids[point.side]).translation
-            lever = position - ankle
-            moments[SIDES.index(point.side)] += lever[2] * force[0] - lever[0] * force[1]
-        return moments
 
     # -- kinematics and energy -----------------------------------------------------
 
