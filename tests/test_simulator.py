@@ -191,3 +191,37 @@ def test_no_touchdown_within_the_late_limit_is_a_fall_with_its_reason(paper):
     scenario = _nominal_one_step(paper, touchdown_tolerance_m=0.0, late_touchdown_limit_s=0.05)
     traj = bc.simulate(scenario, controller=FootUp())
     assert traj.fell and "no touchdown" in traj.meta["fall_reason"]
+
+
+def test_a_run_that_reaches_its_time_limit_is_truncated_not_fallen(paper):
+    scenario = replace(paper, simulation=replace(paper.simulation, steps=3, max_time_s=0.9))
+    traj = bc.simulate(scenario)
+    assert traj.outcome == "truncated" and not traj.fell and traj.meta["fall_reason"] is None
+    assert traj.meta["steps_completed"] == 1  # one step takes 0.7 s
+    assert traj.events[-1]["kind"] == "truncated" and "0.900 s" in traj.events[-1]["reason"]
+    assert bc.summarize(traj)["outcome"] == "truncated"
+
+
+def test_the_simulator_runs_the_phase_table(paper, monkeypatch):
+    """Without its DSP→SSP edge in TRANSITIONS the legs never swap: the table is what runs."""
+    from bipedctl.hybrid import phase
+
+    kept = tuple(t for t in phase.TRANSITIONS if t.guard != "dsp_time_remaining_s")
+    monkeypatch.setattr(phase, "TRANSITIONS", kept)
+    scenario = replace(paper, simulation=replace(paper.simulation, max_time_s=1.0))
+    traj = bc.simulate(scenario)
+    assert [e["kind"] for e in traj.events_of("swap")] == []
+    assert traj.events_of("touchdown") and traj.outcome == "truncated"
+    assert traj.phase[-1] == PHASE_CODES["dsp"]
+
+
+def test_every_frictional_contact_force_is_in_its_cone(paper):
+    """The paper's step on a real floor: whatever happens, λ_n ≥ 0 and |λ_t| ≤ μ λ_n."""
+    traj = bc.simulate(paper.on_plant("frictional"))
+    forces = traj.contact_point_forces_N.reshape(-1, 2)
+    mu = traj.meta["friction_coefficient"]
+    assert forces[:, 1].min() >= -1e-6
+    assert np.all(np.abs(forces[:, 0]) <= mu * forces[:, 1] + 1e-6)
+    assert traj.meta["contact_model"] == "frictional" and traj.meta["soles"]
+    loaded = traj.contact_point_status > 0
+    np.testing.assert_array_equal(loaded, forces[:, 1].reshape(loaded.shape) > 1e-8)
