@@ -137,6 +137,9 @@ class StanceCoordinates:
         self._actuation = self._phi_joint_rows.T @ self._selection
         self._rooted, self._rooted_swing_foot = _stance_rooted_model(robot, stance)
         self._rooted_data = self._rooted.createData()
+        self._com_data = self._rooted.createData()
+        #: Mass the chain moves (the stance foot body, at rest on the ground, excluded) [kg].
+        self.moving_mass_kg = float(sum(inertia.mass for inertia in self._rooted.inertias))
         # q_r = L (θ − c): differences of successive absolute pitches ψ = σ (θ − c).
         self._to_rooted = (np.eye(5) - np.eye(5, k=-1)) @ np.diag(SIGMA)
         self._to_rooted_T = self._to_rooted.T.copy()
@@ -202,6 +205,21 @@ class StanceCoordinates:
             swing_foot_jacobian=jac.dot(to_rooted),
             swing_foot_drift=pin.getFrameClassicalAcceleration(model, data, foot, _LWA).linear[_XZ],
         )
+
+    def center_of_mass(
+        self, theta: np.ndarray, dtheta: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The moving bodies' COM relative to the stance foot: (x, z) [m], ∂c/∂θ (2×5), J̇_c θ̇.
+
+        So c̈ = J_c θ̈ + J̇_c θ̇: with the moving mass m (:attr:`moving_mass_kg`), the
+        ground's total force on the robot is m c̈ − m_total g.
+        """
+        theta, dtheta = self._check_state(theta, dtheta)
+        model, data, to_rooted = self._rooted, self._com_data, self._to_rooted
+        q = to_rooted.dot(theta) - self._rooted_offset
+        pin.centerOfMass(model, data, q, to_rooted.dot(dtheta), np.zeros(model.nv))
+        jacobian = pin.jacobianCenterOfMass(model, data, q)[_XZ].dot(to_rooted)
+        return data.com[0][_XZ].copy(), jacobian, data.acom[0][_XZ].copy()
 
     def phi(self, theta: np.ndarray) -> np.ndarray:
         """Φ(θ) = ∂q/∂θ with the stance foot fixed (and any foot body level), nv×5."""

@@ -72,10 +72,24 @@ class ActuationConfig:
     """What stands between the controller's Tθ and the motors.
 
     Attributes:
+        feasibility: Pass every command through the feasibility layer
+            (:mod:`bipedctl.plant.feasibility`): the torques closest to Tθ that the
+            feet and motors can deliver. Off: the paper-literal maps (single
+            support's 5×5 map, double support's minimum-norm split with the rear
+            ankle free), which ask nothing of the floor.
+        min_normal_force_fraction: The layer keeps every foot down loaded with at
+            least this fraction of the robot's weight.
+        friction_fraction: The layer's friction coefficient as a fraction of the
+            floor's μ.
+        cop_margin_m: The layer keeps a sole's CoP this far inside heel and toe [m].
         foot_servo_hz: Bandwidth of the ankle servo holding a foot body level in the
             air (:class:`~bipedctl.plant.actuation.FootServo`) [Hz].
     """
 
+    feasibility: bool = True
+    min_normal_force_fraction: float = 0.03
+    friction_fraction: float = 0.9
+    cop_margin_m: float = 0.01
     foot_servo_hz: float = 20.0
 
 
@@ -152,6 +166,10 @@ class SimulationConfig:
         control_rate_hz: Controller rate; its output is held between samples [Hz].
         plant_dt_s: RK4 step of the plant [s]; a divisor of the control period.
         initial_velocity: "zero" (the paper: θ̇(0) = 0) or "reference" (θ̇(0) = θ̇_d(0)).
+        reference_blend_s: 0: the paper's reference from t = 0 (with θ̇(0) = 0 the run
+            starts with a velocity error). > 0: the first SSP's reference starts at
+            the initial state and blends into the planned one over this time (a
+            quintic offset with zero rate and acceleration at its end) [s].
         touchdown_tolerance_m: At the end of the SSP reference a swing foot this close
             to the ground counts as touched down (the design touchdown is tangential) [m].
         touchdown_arm_height_m: The touchdown guard arms once the swing foot has been
@@ -172,6 +190,7 @@ class SimulationConfig:
     control_rate_hz: float = 1000.0
     plant_dt_s: float = DEFAULT_PLANT_DT_S
     initial_velocity: Literal["zero", "reference"] = "zero"
+    reference_blend_s: float = 0.0
     touchdown_tolerance_m: float = 0.005
     touchdown_arm_height_m: float = 0.01
     touchdown_time_tolerance_s: float = 1e-9
@@ -308,6 +327,11 @@ def check_scenario(scenario: Scenario, source: str = "scenario") -> None:
         raise ScenarioError(
             f"{source}: plant.friction_coefficient = {mu} is not a number >= 0",
             "give the floor's Coulomb coefficient, e.g. 0.7 (rubber on concrete 0.6-0.9)",
+        )
+    if not (math.isfinite(sim.reference_blend_s) and 0.0 <= sim.reference_blend_s):
+        raise ScenarioError(
+            f"{source}: simulation.reference_blend_s = {sim.reference_blend_s}",
+            "give 0 (the paper's start) or a blend time in seconds, within the first SSP",
         )
     if not 0.0 < sim.touchdown_force_fraction < 1.0:
         raise ScenarioError(

@@ -19,7 +19,7 @@ import numpy as np
 import bipedctl as bc
 from bipedctl.controllers import Controller, NominalModel, Observation, allocate_double_support
 from bipedctl.plant import FrictionalPlant, IdealPlant, Plant
-from bipedctl.plant.actuation import FootServo
+from bipedctl.plant.actuation import FootServo, single_support_torques
 
 Reference = Callable[[float], tuple[np.ndarray, np.ndarray, np.ndarray]]
 
@@ -111,9 +111,8 @@ def run_fixed_phase(
         )  # fmt: skip
         T_theta = controller.compute(obs)
         if phase == "ssp":
-            u = plant_coords.joint_torques(T_theta)
-            if servo is not None:
-                u = servo.add_to(u, q, v, plant_coords.swing)
+            swing_ankle = 0.0 if servo is None else servo.torque_Nm(q, v, plant_coords.swing)
+            u = single_support_torques(plant_coords, T_theta, swing_ankle)
         else:
             u = allocate_double_support(plant_coords, theta, T_theta)
         tau = selection @ u

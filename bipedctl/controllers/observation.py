@@ -52,6 +52,16 @@ class NominalModel:
         return self._reduced
 
     @property
+    def theta(self) -> np.ndarray:
+        """The paper coordinates this model is evaluated at [rad]."""
+        return self._theta
+
+    @property
+    def dtheta(self) -> np.ndarray:
+        """Their rates [rad/s]."""
+        return self._dtheta
+
+    @property
     def D(self) -> np.ndarray:
         """Nominal inertia matrix D₀(θ), 5×5 [kg·m²]."""
         return self._state.D

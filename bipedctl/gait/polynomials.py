@@ -100,3 +100,35 @@ def _derivative_row(t: float, order: int, n: int) -> np.ndarray:
     for j in range(order, n):
         row[j] = factorial(j) / factorial(j - order) * t ** (j - order)
     return row
+
+
+def blend_offset(
+    offset: np.ndarray, rate: np.ndarray, duration_s: float, times_s: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    r"""A quintic offset that starts at (offset, rate) and dies out at ``duration_s``.
+
+    δ(0) = δ₀, δ̇(0) = δ̇₀, δ̈(0) = 0 and δ = δ̇ = δ̈ = 0 at T, with s = t/T ∈ [0, 1]:
+
+    .. math:: δ(t) = δ_0 (1 - 10 s^3 + 15 s^4 - 6 s^5) + \dot δ_0 T (s - 6 s^3 + 8 s^4 - 3 s^5),
+
+    and zero for t ≥ T. Added to a reference, it makes the reference start at a
+    measured state and join the planned one smoothly (C²).
+
+    Args:
+        offset: δ₀, per coordinate (n,).
+        rate: δ̇₀ (n,).
+        duration_s: T > 0 [s].
+        times_s: Times (m,) [s], ≥ 0.
+
+    Returns:
+        (δ, δ̇, δ̈), each (m, n).
+    """
+    s = np.clip(np.asarray(times_s, dtype=float) / duration_s, 0.0, 1.0)[:, None]
+    s2, s3 = s * s, s * s * s
+    b1 = 1 - 10 * s3 + 15 * s3 * s - 6 * s3 * s2
+    d1 = (-30 * s2 + 60 * s3 - 30 * s3 * s) / duration_s
+    dd1 = (-60 * s + 180 * s2 - 120 * s3) / duration_s**2
+    b2 = duration_s * (s - 6 * s3 + 8 * s3 * s - 3 * s3 * s2)
+    d2 = 1 - 18 * s2 + 32 * s3 - 15 * s3 * s
+    dd2 = (-36 * s + 96 * s2 - 60 * s3) / duration_s
+    return offset * b1 + rate * b2, offset * d1 + rate * d2, offset * dd1 + rate * dd2

@@ -33,8 +33,10 @@ import numpy as np
 
 from bipedctl.controllers import Controller, NominalModel, Observation, make_controller
 from bipedctl.coordinates import StanceCoordinates
+from bipedctl.errors import ControllerError
 from bipedctl.gait import PaperGait
 from bipedctl.gait.paper_gait import StepKinematics
+from bipedctl.gait.polynomials import blend_offset
 from bipedctl.gait.scaling import gait_parameters_for
 from bipedctl.hybrid.phase import GuardKind, Outcome, Phase, Transition, transitions_from
 from bipedctl.hybrid.trajectory import PHASE_CODES, SIDE_CODES, Trajectory
@@ -45,6 +47,7 @@ from bipedctl.plant.actuation import (
     saturate,
     single_support_torques,
 )
+from bipedctl.plant.feasibility import FeasibilityLayer, FeasibilitySettings, FeasibilityStatus
 from bipedctl.robot import SIDES, Robot, load_robot, other_side
 from bipedctl.scenario import Scenario, ScenarioError
 
@@ -175,6 +178,27 @@ class Simulator:
         )
         #: A foot force sensor's touchdown threshold [N].
         self.touchdown_force_N = sim.touchdown_force_fraction * self.nominal.total_mass_kg * 9.81
+        act = scenario.actuation
+        self.feasibility = (
+            FeasibilityLayer(
+                self.nominal,
+                self.torque_limits_Nm if plant.torque_limits else np.full(6, np.inf),
+                plant.friction_coefficient,
+                FeasibilitySettings(
+                    min_normal_force_fraction=act.min_normal_force_fraction,
+                    friction_fraction=act.friction_fraction,
+                    cop_margin_m=act.cop_margin_m,
+                ),
+            )
+            if act.feasibility
+            else None
+        )
+        if sim.reference_blend_s > self.gait.parameters.resolved().ssp_duration_s:
+            raise ScenarioError(
+                f"scenario '{scenario.name}': simulation.reference_blend_s ="
+                f" {sim.reference_blend_s} s is longer than the first single support",
+                "blend over at most the SSP duration (e.g. 0.1 s)",
+            )
 
     def make_plant(self, robot: Robot) -> Plant:
         """The scenario's contact model on ``robot``."""
@@ -330,6 +354,8 @@ class _Run:
         }
         #: Foot forces of the last plant step: what a foot force sensor reads [N].
         self.sensed_forces_N = np.zeros((2, 2))
+        #: The feasibility layer's FeasibilityStatus at the current sample.
+        self.actuation_status = FeasibilityStatus.EXACT
 
     # -- setup ---------------------------------------------------------------------
 
@@ -363,7 +389,7 @@ class _Run:
         self.stance_anchor_z = float(self.stance_anchor[1])
         self.armed = False
         self.landmarks = self.plant.landmarks_m(q)  # feet and hip of q, for the guard and log
-        self._start_ssp(0.0, 0)
+        self._start_ssp(0.0, 0, start=sim.coords[self.stance].from_generalized(q, v))
         n = 0
         next_progress = 0.1
         while not self.done:
@@ -390,13 +416,16 @@ class _Run:
                 model=NominalModel(coords, measured[0], measured[1]),
             )
             T_theta = np.asarray(sim.controller.compute(observation), dtype=float)
+            if T_theta.shape != (5,) or not np.isfinite(T_theta).all():
+                self._bad_command(T_theta, t)
             u_command = self._joint_torques(observation, T_theta, q, v)
             u = u_command if self.limits is None else saturate(u_command, self.limits)
             self.u_applied = u
             tau = self.selection.dot(u)
             if self.active_torques:
                 tau += self.external_torque
-            header = [t, PHASE_CODES[self.phase.value], SIDE_CODES[self.stance], self.step_index]
+            header = [t, PHASE_CODES[self.phase.value], SIDE_CODES[self.stance], self.step_index,
+                      self.actuation_status]  # fmt: skip
             row = [
                 np.array(header), q, v, theta, dtheta,
                 reference.theta, reference.dtheta, reference.ddtheta, T_theta, u, u_command,
@@ -422,15 +451,37 @@ class _Run:
     def _joint_torques(
         self, observation: Observation, T_theta: np.ndarray, q: np.ndarray, v: np.ndarray
     ) -> np.ndarray:
-        """The actuation layer: the phase's torque map, the swing foot's servo."""
+        """The actuation layer: the feasibility layer, or the paper's maps; the foot servo."""
         coords = self.sim.coords[self.stance]
+        layer, servo = self.sim.feasibility, self.sim.foot_servo
+        swing_ankle, fixed = 0.0, None
+        if servo is not None and self.phase is Phase.SSP:
+            swing_ankle = servo.torque_Nm(q, v, self.swing)
+            fixed = {servo.ankle_index(self.swing): swing_ankle}
+        if layer is not None:
+            result = layer.joint_torques(self.phase.value, observation.model, T_theta, fixed)
+            if result.status == FeasibilityStatus.INFEASIBLE != self.actuation_status:
+                self.events.append({"kind": "actuation_infeasible", "t_s": observation.t_s,
+                                    "binding": result.binding,
+                                    "violation_N": result.violation})  # fmt: skip
+            self.actuation_status = result.status
+            return result.u
         if self.phase is Phase.DSP:
             # J is kinematic: the nominal model's, at the measured θ, is the plant's too.
             jacobian = observation.model.swing_foot_jacobian
             return allocate_double_support(coords, observation.theta, T_theta, jacobian=jacobian)
-        u = single_support_torques(coords, T_theta)
-        servo = self.sim.foot_servo
-        return u if servo is None else servo.add_to(u, q, v, self.swing)
+        return single_support_torques(coords, T_theta, swing_ankle)
+
+    def _bad_command(self, T_theta: np.ndarray, t: float) -> None:
+        """Stop before the plant sees a command that is not five finite numbers."""
+        name = self.sim.controller.name or type(self.sim.controller).__name__
+        raise ControllerError(
+            f"controller '{name}' returned Tθ = {np.array2string(T_theta, precision=4)} at"
+            f" t = {t:.4f} s ({self.phase.value}, step {self.step_index}, stance"
+            f" {self.stance}): not five finite numbers; the plant was not given it",
+            "fix the controller's compute() (check_controller exercises it on the contract's"
+            " states)",
+        )
 
     def _update_external_torque(self) -> None:
         """Sum of the active external torques' generalized forces (changes only at events)."""
@@ -740,12 +791,26 @@ class _Run:
         self.events.append({"kind": "truncated", "t_s": t, "reason": reason})
         self.end_time_s = t
 
-    def _start_ssp(self, t: float, first_sample: int) -> None:
+    def _start_ssp(
+        self,
+        t: float,
+        first_sample: int,
+        start: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> None:
+        """The SSP reference from t; from the initial (θ, θ̇) ``start``, blended in if set."""
         self.phase_start_s = t
         times = self._sample_times(first_sample, self.params.ssp_duration_s) - t
         times = np.clip(times, 0.0, self.params.ssp_duration_s * (1 - 1e-12))
         kinematics = self.gait.kinematics(times)
         self.reference = _PhaseReference(kinematics, first_sample, self.stance_anchor)
+        blend = self.cfg.reference_blend_s
+        if start is not None and blend > 0.0:
+            reference = self.reference
+            offset = start[0] - reference.theta[0], start[1] - reference.dtheta[0]
+            delta = blend_offset(*offset, blend, times)
+            reference.theta = reference.theta + delta[0]
+            reference.dtheta = reference.dtheta + delta[1]
+            reference.ddtheta = reference.ddtheta + delta[2]
 
     def _start_dsp(self, t: float, first_sample: int) -> None:
         self.phase_start_s = t
@@ -790,6 +855,8 @@ class _Run:
             "torque_limits_Nm": sim.torque_limits_Nm.tolist(),
             "torque_limits_applied": self.limits is not None,
             "touchdown_force_N": sim.touchdown_force_N,
+            "actuation": "feasibility layer" if sim.feasibility else "paper maps",
+            "reference_blend_s": scenario.simulation.reference_blend_s,
             "controller": sim.controller.name or type(sim.controller).__name__,
             "controller_parameters": sim.controller.parameters(),
             "control_rate_hz": scenario.simulation.control_rate_hz,
@@ -839,6 +906,7 @@ class _Run:
             phase=header[:, 1].astype(np.int8),
             stance=header[:, 2].astype(np.int8),
             step=header[:, 3].astype(np.int32),
+            actuation_status=header[:, 4].astype(np.int8),
             internals=internals,
             events=self.events,
             meta=meta,
@@ -856,7 +924,7 @@ class _Log:
         self.n_max = n_max
         self.count = 0
         self.fields: list[tuple[str, tuple[int, ...]]] = [
-            ("header", (4,)), ("q", (nq,)), ("v", (nv,)), ("theta", (5,)), ("dtheta", (5,)),
+            ("header", (5,)), ("q", (nq,)), ("v", (nv,)), ("theta", (5,)), ("dtheta", (5,)),
             ("theta_d", (5,)), ("dtheta_d", (5,)), ("ddtheta_d", (5,)), ("T_theta", (5,)),
             ("u", (6,)), ("u_command", (6,)), ("in_contact", (2,)), ("feet", (2, 2)),
             ("hip", (2,)), ("hip_ref", (2,)), ("foot_ref", (2,)), ("forces", (2, 2)),

@@ -61,6 +61,9 @@ class Trajectory:
         phase: Phase codes (N,) (:data:`PHASE_CODES`).
         stance: Stance side codes (N,) (:data:`SIDE_CODES`).
         step: Step index (N,).
+        actuation_status: What the feasibility layer did per sample (N,): 0 passed
+            the command unchanged, 1 changed it to the closest deliverable one, 2 none
+            was deliverable (least violation); all 0 without the layer.
         internals: Controller internals, name → (N, ...).
         events: Touchdowns, impacts, swaps, payloads, torques, falls (dicts).
         meta: Scenario, robot, controller, rates, wall time, outcome.
@@ -90,6 +93,7 @@ class Trajectory:
     phase: np.ndarray
     stance: np.ndarray
     step: np.ndarray
+    actuation_status: np.ndarray
     internals: dict[str, np.ndarray] = field(default_factory=dict)
     events: list[dict[str, Any]] = field(default_factory=list)
     meta: dict[str, Any] = field(default_factory=dict)

@@ -64,11 +64,15 @@ if TYPE_CHECKING:
 _RESIDUAL_TOLERANCE = 1e-9
 
 
-def single_support_torques(coords: StanceCoordinates, T_theta: np.ndarray) -> np.ndarray:
-    """Joint torques u (6) producing Tθ in single support; the swing ankle's entry is 0.
+def single_support_torques(
+    coords: StanceCoordinates, T_theta: np.ndarray, swing_ankle_Nm: float = 0.0
+) -> np.ndarray:
+    """Joint torques u (6) producing Tθ in single support, the swing ankle's torque given.
 
-    Solves the 5×5 system B_F u_F = Tθ over hips, knees and the stance ankle
-    (u1 = Σ σ_i Tθ_i for the seed robot).
+    Solves the 5×5 system B_F u_F = Tθ − B_swing u_swing over hips, knees and the
+    stance ankle (u1 = Σ σ_i Tθ_i for the seed robot with a point swing foot): the
+    swing ankle's torque (a foot body's servo, :class:`FootServo`; 0 for a point
+    foot) also acts on the swing shank, and the other motors make up for it.
 
     Raises:
         ConfigurationError: Tθ is not 5 numbers.
@@ -78,7 +82,11 @@ def single_support_torques(coords: StanceCoordinates, T_theta: np.ndarray) -> np
     if T_theta.shape != (5,):
         raise ConfigurationError(f"Tθ has shape {T_theta.shape}, expected (5,)")
     plan = _ssp_plan(coords)
-    u = plan.torque_map.dot(T_theta)
+    if swing_ankle_Nm:
+        u = plan.torque_map.dot(T_theta - plan.swing_column * swing_ankle_Nm)
+        u[plan.swing_ankle] = swing_ankle_Nm
+    else:
+        u = plan.torque_map.dot(T_theta)
     if plan.ankle_actuated:
         return u
     ankle = u[plan.stance_ankle]
@@ -97,6 +105,8 @@ def single_support_torques(coords: StanceCoordinates, T_theta: np.ndarray) -> np
 class _SSPPlan(NamedTuple):
     torque_map: np.ndarray  # 6×5: u = U Tθ, zero row for the swing ankle
     stance_ankle: int
+    swing_ankle: int
+    swing_column: np.ndarray  # B's swing-ankle column
     ankle_actuated: bool
 
 
@@ -110,9 +120,11 @@ def _ssp_plan(coords: StanceCoordinates) -> _SSPPlan:
         columns = [i for i, name in enumerate(names) if name != f"{coords.swing}_ankle"]
         torque_map = np.zeros((len(names), 5))
         torque_map[columns] = np.linalg.inv(coords.actuation_matrix[:, columns])
+        swing = names.index(f"{coords.swing}_ankle")
         plan = _SSP_PLANS[coords] = _SSPPlan(
-            torque_map, names.index(f"{coords.stance}_ankle"), coords.robot.spec.ankle_actuated
-        )
+            torque_map, names.index(f"{coords.stance}_ankle"), swing,
+            coords.actuation_matrix[:, swing], coords.robot.spec.ankle_actuated,
+        )  # fmt: skip
     return plan
 
 
@@ -122,6 +134,7 @@ def allocate_double_support(
     T_theta: np.ndarray,
     *,
     jacobian: np.ndarray | None = None,
+    free: tuple[int, ...] | None = None,
 ) -> np.ndarray:
     """Minimum-norm joint torques u (6, actuator order) with P B u = P Tθ.
 
@@ -131,10 +144,13 @@ def allocate_double_support(
         theta: Paper coordinates [rad] (J depends on them).
         T_theta: Commanded generalized torque Tθ (5) [N·m].
         jacobian: Front-foot Jacobian J (2×5) [m/rad] if already evaluated at θ.
+        free: The actuators to use (indices); default :func:`free_actuators`, the
+            paper's choice with the rear ankle free.
 
     Returns:
-        u [N·m] in ``robot.actuator_names`` order; the rear ankle's entry is 0,
-        and the front ankle's too if the robot's ankles are not actuated.
+        u [N·m] in ``robot.actuator_names`` order, zero outside ``free``: by
+        default the rear ankle's entry, and the front ankle's too if the robot's
+        ankles are not actuated.
 
     Raises:
         ControllerError: Tθ has the wrong shape, or the free actuators cannot
@@ -145,7 +161,7 @@ def allocate_double_support(
         raise ControllerError(f"Tθ has shape {T_theta.shape}, expected (5,)")
     if jacobian is None:
         jacobian = coords.swing_foot(theta, np.zeros(5))[1]
-    plan = _plan(coords)
+    plan = _plan(coords, free)
     if _full_row_rank(jacobian):
         kkt = plan.kkt.copy()
         kkt[:5, 5:] = jacobian.T
@@ -195,20 +211,23 @@ class _Plan(NamedTuple):
     torque_map: np.ndarray  # 6×5: u = (B_Fᵀ on the free rows, zero rows elsewhere) λ
 
 
-_PLANS: weakref.WeakKeyDictionary[StanceCoordinates, _Plan] = weakref.WeakKeyDictionary()
+_PLANS: weakref.WeakKeyDictionary[StanceCoordinates, dict[tuple[int, ...] | None, _Plan]] = (
+    weakref.WeakKeyDictionary()
+)
 _ZERO_2 = np.zeros(2)
 
 
-def _plan(coords: StanceCoordinates) -> _Plan:
-    plan = _PLANS.get(coords)
+def _plan(coords: StanceCoordinates, free: tuple[int, ...] | None) -> _Plan:
+    plans = _PLANS.setdefault(coords, {})
+    plan = plans.get(free)
     if plan is None:
-        free = free_actuators(coords)
-        actuation = coords.actuation_matrix[:, free]
+        columns = free_actuators(coords) if free is None else np.array(free)
+        actuation = coords.actuation_matrix[:, columns]
         kkt = np.zeros((7, 7))
         kkt[:5, :5] = actuation @ actuation.T
         torque_map = np.zeros((len(coords.robot.actuator_names), 5))
-        torque_map[free] = actuation.T
-        plan = _PLANS[coords] = _Plan(free, actuation, kkt, torque_map)
+        torque_map[columns] = actuation.T
+        plan = plans[free] = _Plan(columns, actuation, kkt, torque_map)
     return plan
 
 
@@ -284,11 +303,9 @@ class FootServo:
         pitch, rate = self._pitch_rows[row].dot(q), self._pitch_rows[row].dot(v)
         return self.kp_Nm_per_rad * pitch + self.kd_Nms_per_rad * rate + self.weight_moment_Nm
 
-    def add_to(self, u: np.ndarray, q: np.ndarray, v: np.ndarray, side: str) -> np.ndarray:
-        """U with the servo's torque on the ankle of ``side`` (a foot in the air)."""
-        u = u.copy()
-        u[self._ankles[SIDES.index(side)]] += self.torque_Nm(q, v, side)
-        return u
+    def ankle_index(self, side: str) -> int:
+        """The actuator index of the ankle on ``side``."""
+        return self._ankles[SIDES.index(side)]
 
 
 def saturate(u: np.ndarray, limits_Nm: np.ndarray) -> np.ndarray:
