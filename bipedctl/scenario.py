@@ -177,7 +177,13 @@ class SimulationConfig:
         touchdown_time_tolerance_s: Touchdown time localisation tolerance [s].
         touchdown_force_fraction: Frictional plant: a swing foot whose normal force
             exceeds this fraction of the robot's weight has touched down (sensed at
-            control samples, as a foot force sensor would).
+            control samples, as a foot force sensor would), at every sample of the last
+            ``touchdown_debounce_s``.
+        touchdown_debounce_s: Frictional plant: how long the swing foot's force must
+            stay above the threshold to count as a touchdown [s].
+        touchdown_search_speed_mps: Frictional plant: past the SSP reference's end
+            without touchdown, the swing foot keeps descending at this speed until it
+            feels the ground (the hip held) [m/s].
         late_touchdown_limit_s: SSP may overrun its reference this long before the
             run is declared fallen (no touchdown) [s].
         fall_hip_height_m: Hip below this height above the stance foot is a fall [m];
@@ -195,6 +201,8 @@ class SimulationConfig:
     touchdown_arm_height_m: float = 0.01
     touchdown_time_tolerance_s: float = 1e-9
     touchdown_force_fraction: float = 0.05
+    touchdown_debounce_s: float = 0.003
+    touchdown_search_speed_mps: float = 0.05
     late_touchdown_limit_s: float = 0.2
     fall_hip_height_m: float | None = None
     fall_torso_pitch_rad: float = 1.2
@@ -332,6 +340,16 @@ def check_scenario(scenario: Scenario, source: str = "scenario") -> None:
         raise ScenarioError(
             f"{source}: simulation.reference_blend_s = {sim.reference_blend_s}",
             "give 0 (the paper's start) or a blend time in seconds, within the first SSP",
+        )
+    if not (math.isfinite(sim.touchdown_search_speed_mps) and sim.touchdown_search_speed_mps > 0):
+        raise ScenarioError(
+            f"{source}: simulation.touchdown_search_speed_mps = {sim.touchdown_search_speed_mps}",
+            "give a descent speed in m/s, e.g. 0.05",
+        )
+    if not (math.isfinite(sim.touchdown_debounce_s) and sim.touchdown_debounce_s >= 0):
+        raise ScenarioError(
+            f"{source}: simulation.touchdown_debounce_s = {sim.touchdown_debounce_s}",
+            "give a time in seconds >= 0, e.g. 0.003",
         )
     if not 0.0 < sim.touchdown_force_fraction < 1.0:
         raise ScenarioError(

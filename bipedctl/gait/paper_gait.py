@@ -427,6 +427,45 @@ class PaperGait:
             swing_leg=swing,
         )
 
+    def touchdown_search(self, time_past_ssp_s: np.ndarray, speed_mps: float) -> StepKinematics:
+        """Past the SSP's end without touchdown: the swing foot keeps going down.
+
+        The hip is held where the SSP reference left it (at rest), the swing foot at
+        its planned touchdown x, descending at ``speed_mps`` from the ground's
+        height: what a robot that has not yet felt the ground does (docs/simulation.md).
+
+        Args:
+            time_past_ssp_s: Times since the SSP reference ended (n,) [s], ≥ 0.
+            speed_mps: Descent speed [m/s], > 0.
+        """
+        past = np.atleast_1d(np.asarray(time_past_ssp_s, dtype=float))
+        end = self.resolved.ssp_duration_s
+        zero = np.zeros_like(past)
+        hip_end = (float(self.hip_x_ssp(end)), self.resolved.hip_height_m)
+        hip = PointMotion(_xz(zero + hip_end[0], zero + hip_end[1]), _xz(zero, zero),
+                          _xz(zero, zero))  # fmt: skip
+        foot = PointMotion(_xz(zero + float(self.swing_x(end)), -speed_mps * past),
+                           _xz(zero, zero - speed_mps), _xz(zero, zero))  # fmt: skip
+        origin = PointMotion(*(_xz(zero, zero) for _ in range(3)))
+        lengths = (self.thigh_length_m, self.shank_length_m)
+        stance = solve_leg("stance", hip, origin, *lengths)
+        swing = solve_leg("swing", hip, foot, *lengths)
+
+        def assemble(stance_part: np.ndarray, swing_part: np.ndarray) -> np.ndarray:
+            return np.column_stack([stance_part, zero, swing_part])
+
+        return StepKinematics(
+            time_in_step_s=end + past,
+            in_ssp=np.ones_like(past, dtype=bool),
+            theta=assemble(stance.angles_rad, swing.angles_rad),
+            dtheta=assemble(stance.rates_rad_s, swing.rates_rad_s),
+            ddtheta=assemble(stance.accelerations_rad_s2, swing.accelerations_rad_s2),
+            hip=hip,
+            foot=foot,
+            stance_leg=stance,
+            swing_leg=swing,
+        )
+
     def check(self, robot: Robot | None = None) -> FeasibilityReport:
         """Check the gait over a whole step; see :func:`bipedctl.gait.feasibility.check_gait`.
 

@@ -2,9 +2,10 @@
 
 ::
 
-     ideal:      swing-foot height ↓ 0, localised in the plant step
+     ideal:      swing-foot height ↓ 0, localised in the plant step, or the SSP
+                 reference ended with the swing foot within tolerance (fallback)
      frictional: swing-foot normal force ↑ threshold, sensed at a control sample
-     both:       SSP reference ended with the swing foot within tolerance (fallback)
+                 (past the SSP reference the foot keeps descending until then)
      ┌─────┐   reset: touchdown (ideal: plastic double impact)   ┌─────┐
      │ SSP │ ──────────────────────────────────────────────────► │ DSP │
      └─────┘ ◄────────────────────────────────────────────────── └─────┘
@@ -104,9 +105,10 @@ TRANSITIONS: tuple[Transition, ...] = (
     ),
     Transition(
         Phase.SSP, Phase.DSP, "late_foot_height_margin_m", "sampled", -1, "touchdown",
-        CONTACT_MODELS,
+        ("ideal",),
         "touchdown fallback: the SSP reference has ended and the armed swing foot is within "
-        "touchdown_tolerance_m of the ground",
+        "touchdown_tolerance_m of the ground (on the frictional plant the foot instead keeps "
+        "descending until it feels the ground)",
     ),
     Transition(
         Phase.DSP, Phase.SSP, "dsp_time_remaining_s", "timed", -1, "swap", CONTACT_MODELS,

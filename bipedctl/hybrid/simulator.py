@@ -93,13 +93,16 @@ class _PhaseReference:
         kinematics: StepKinematics,
         first_sample: int,
         anchor_m: np.ndarray,
+        then: StepKinematics | None = None,
     ) -> None:
+        """``kinematics`` at the samples from ``first_sample`` on, then ``then``'s."""
+        parts = (kinematics,) if then is None else (kinematics, then)
         self.first_sample = first_sample
-        self.theta = kinematics.theta
-        self.dtheta = kinematics.dtheta
-        self.ddtheta = kinematics.ddtheta
-        self.hip_m = kinematics.hip.position_m + anchor_m
-        self.foot_m = kinematics.foot.position_m + anchor_m
+        self.theta = np.concatenate([k.theta for k in parts])
+        self.dtheta = np.concatenate([k.dtheta for k in parts])
+        self.ddtheta = np.concatenate([k.ddtheta for k in parts])
+        self.hip_m = np.concatenate([k.hip.position_m for k in parts]) + anchor_m
+        self.foot_m = np.concatenate([k.foot.position_m for k in parts]) + anchor_m
         self._last = len(self.theta) - 1
         self._zero = np.zeros(5)
 
@@ -354,6 +357,9 @@ class _Run:
         }
         #: Foot forces of the last plant step: what a foot force sensor reads [N].
         self.sensed_forces_N = np.zeros((2, 2))
+        #: The swing foot's sensed normal force at the last few samples (the debounce).
+        window = max(1, round(self.cfg.touchdown_debounce_s / sim.dt_control_s))
+        self.force_window = np.zeros(window)
         #: The feasibility layer's FeasibilityStatus at the current sample.
         self.actuation_status = FeasibilityStatus.EXACT
 
@@ -574,10 +580,17 @@ class _Run:
         return self.plant.foot_height_m(q, self.swing) - self.stance_anchor_z
 
     def _swing_force_margin(self, t: float, q: np.ndarray, v: np.ndarray) -> float:
-        """Threshold minus the swing foot's sensed normal force [N] (+inf until armed)."""
+        """Threshold minus the swing foot's least sensed normal force over the debounce window.
+
+        The window is the last ``touchdown_debounce_s`` of control samples (+inf until
+        armed): a toe that brushes the ground and lifts again is not yet a touchdown.
+        """
+        window = self.force_window
+        window[:-1] = window[1:]
+        window[-1] = self.sensed_forces_N[_SIDE_ROW[self.swing], 1]
         if not self.armed:
             return math.inf
-        return self.sim.touchdown_force_N - float(self.sensed_forces_N[_SIDE_ROW[self.swing], 1])
+        return self.sim.touchdown_force_N - float(window.min())
 
     def _late_height_margin(self, t: float, q: np.ndarray, v: np.ndarray) -> float:
         """≤ 0 once the SSP reference has ended with the armed swing foot within tolerance."""
@@ -770,6 +783,7 @@ class _Run:
             return
         self.phase = Phase.SSP
         self.armed = False
+        self.force_window[:] = 0.0
         self._start_ssp(t, int(math.ceil(t / self.sim.dt_control_s - 1e-9)))
 
     def _set_feet_down(self, sides: tuple[str, ...]) -> None:
@@ -799,15 +813,24 @@ class _Run:
     ) -> None:
         """The SSP reference from t; from the initial (θ, θ̇) ``start``, blended in if set."""
         self.phase_start_s = t
-        times = self._sample_times(first_sample, self.params.ssp_duration_s) - t
-        times = np.clip(times, 0.0, self.params.ssp_duration_s * (1 - 1e-12))
+        duration = self.params.ssp_duration_s
+        times = self._sample_times(first_sample, duration) - t
+        search = None
+        if self.senses_forces:  # past the reference's end the swing foot seeks the ground
+            extra = int(math.ceil(self.cfg.late_touchdown_limit_s / self.sim.dt_control_s))
+            times = self._sample_times(first_sample, duration + extra * self.sim.dt_control_s) - t
+            search = self.gait.touchdown_search(times[times >= duration] - duration,
+                                                self.cfg.touchdown_search_speed_mps)  # fmt: skip
+            times = times[times < duration]
+        times = np.clip(times, 0.0, duration * (1 - 1e-12))
         kinematics = self.gait.kinematics(times)
-        self.reference = _PhaseReference(kinematics, first_sample, self.stance_anchor)
+        self.reference = _PhaseReference(kinematics, first_sample, self.stance_anchor, search)
         blend = self.cfg.reference_blend_s
         if start is not None and blend > 0.0:
             reference = self.reference
             offset = start[0] - reference.theta[0], start[1] - reference.dtheta[0]
-            delta = blend_offset(*offset, blend, times)
+            since = (first_sample + np.arange(len(reference.theta))) * self.sim.dt_control_s - t
+            delta = blend_offset(*offset, blend, since)
             reference.theta = reference.theta + delta[0]
             reference.dtheta = reference.dtheta + delta[1]
             reference.ddtheta = reference.ddtheta + delta[2]

@@ -127,14 +127,6 @@ class FeasibleTorques(NamedTuple):
     violation: float
 
 
-class _Row(NamedTuple):
-    """Constraint rows of one kind: C x ≥ b, scaled to newtons."""
-
-    C: np.ndarray
-    b: np.ndarray
-    names: list[str]
-
-
 class FeasibilityLayer:
     """Joint torques the feet and motors can deliver, as close as possible to Tθ.
 
@@ -172,6 +164,7 @@ class FeasibilityLayer:
             foot.mass_kg * GRAVITY_MPS2 * foot.com_m[0] if self.soles and foot else 0.0
         )
         self.ankle_actuated = robot.spec.ankle_actuated
+        self._plans: dict[tuple[str, str, tuple[int, ...]], _Plan] = {}
 
     # -- the layer -----------------------------------------------------------------
 
@@ -192,35 +185,138 @@ class FeasibilityLayer:
                 torque [N·m]): a swing foot body's servo. Ankles without motors are
                 fixed at 0 anyway.
         """
+        plan, problem, C, b, u_fixed = self._problem(phase, model, T_theta, fixed)
+        exact = self._exact(phase, model, T_theta, plan.free, u_fixed)
+        x = exact[plan.free]
+        if (C.dot(x) - b).min() >= -_FEASIBLE_SLACK and (plan.upper - np.abs(x)).min() >= 0:
+            return FeasibleTorques(exact, FeasibilityStatus.EXACT, None, 0.0)
+        same_motion = self._same_motion(plan, problem, C, b, x)
+        if same_motion is not None:
+            exact[plan.free] = same_motion
+            return FeasibleTorques(exact, FeasibilityStatus.EXACT, None, 0.0)
+        return self._solve(plan, problem, C, b, u_fixed)
+
+    def margins(
+        self,
+        phase: str,
+        model: NominalModel,
+        u: np.ndarray,
+        fixed: dict[int, float] | None = None,
+    ) -> dict[str, float]:
+        """How far joint torques u are inside each constraint: {name: margin} [N], ≥ 0 inside.
+
+        Contact rows are in newtons (a CoP row is its moment over the sole's length),
+        torque rows in N·m. For checking an answer, e.g. in tests.
+        """
+        plan, _, C, b, _ = self._problem(phase, model, np.zeros(5), fixed)
+        x = np.asarray(u, dtype=float)[plan.free]
+        values = np.concatenate((C.dot(x) - b, plan.bounds_C.dot(x) - plan.bounds_b))
+        return dict(zip(plan.names, values.tolist(), strict=True))
+
+    def ground_wrenches(
+        self,
+        phase: str,
+        model: NominalModel,
+        u: np.ndarray,
+        fixed: dict[int, float] | None = None,
+    ) -> np.ndarray:
+        """The ground's (F_x, F_z, M) on each foot the phase has down under u [N, N·m].
+
+        Rows: the stance foot (SSP), or the rear then the front foot (DSP); M is about
+        the foot frame origin (the ankle): a point foot's ankle torque, a foot body's
+        ankle torque less its weight's moment.
+        """
+        plan, problem, _, _, _ = self._problem(phase, model, np.zeros(5), fixed)
+        quantities, offsets = _stacked(problem, plan, phase)
+        x = np.asarray(u, dtype=float)[plan.free]
+        return (quantities.dot(x) + offsets).reshape(-1, 3)
+
+    def _problem(
+        self,
+        phase: str,
+        model: NominalModel,
+        T_theta: np.ndarray,
+        fixed: dict[int, float] | None,
+    ) -> tuple[_Plan, _Problem, np.ndarray, np.ndarray, np.ndarray]:
+        """The plan, the affine maps and the contact rows C x ≥ b at this state."""
         coords = model.coordinates
-        stance, swing = coords.stance, other_side(coords.stance)
-        fixed = dict(fixed or {})
-        if not self.ankle_actuated:
-            fixed.update({self.ankles[stance]: 0.0, self.ankles[swing]: 0.0})
-        if phase == "ssp" and self.ankles[swing] not in fixed:
-            fixed[self.ankles[swing]] = 0.0  # a point swing foot takes no torque
-        free = tuple(i for i in range(len(self.limits)) if i not in fixed)
+        fixed = fixed or {}
+        plan = self._plan(phase, coords.stance, tuple(sorted(fixed)))
         u_fixed = np.zeros(len(self.limits))
         for index, value in fixed.items():
             u_fixed[index] = value
-        problem = _affine_problem(self, phase, model, T_theta, free, u_fixed)
-        exact = self._exact(phase, model, T_theta, free, u_fixed)
-        x_exact = exact[list(free)]
-        rows = self._constraints(problem, stance, swing, phase, free)
-        lower, upper = -self.limits[list(free)], self.limits[list(free)]
-        slack = np.concatenate(
-            (rows.C.dot(x_exact) - rows.b, x_exact - lower, upper - x_exact)
-        )  # fmt: skip
-        if slack.min() >= -_FEASIBLE_SLACK:
-            return FeasibleTorques(exact, FeasibilityStatus.EXACT, None, 0.0)
-        return self._solve(problem, rows, free, u_fixed, lower, upper)
+        problem = _affine_problem(self, phase, model, T_theta, plan.free, u_fixed)
+        quantities, offsets = _stacked(problem, plan, phase)
+        C = plan.coefficients.dot(quantities)
+        b = plan.constants - plan.coefficients.dot(offsets)
+        return plan, problem, C, b, u_fixed
+
+    def _plan(self, phase: str, stance: str, fixed: tuple[int, ...]) -> _Plan:
+        """What does not change from sample to sample: the actuators free, the rows' shapes."""
+        key = (phase, stance, fixed)
+        plan = self._plans.get(key)
+        if plan is None:
+            plan = self._plans[key] = self._make_plan(phase, stance, fixed)
+        return plan
+
+    def _make_plan(self, phase: str, stance: str, fixed: tuple[int, ...]) -> _Plan:
+        swing = other_side(stance)
+        held = set(fixed)
+        if not self.ankle_actuated:
+            held |= {self.ankles[stance], self.ankles[swing]}
+        if phase == "ssp":
+            held.add(self.ankles[swing])  # the servo's (given) or a point foot's (zero)
+        free = np.array([i for i in range(len(self.limits)) if i not in held])
+        feet = [("stance" if phase == "ssp" else "rear", stance)]
+        if phase == "dsp":
+            feet.append(("front", swing))
+        mu, margin = self.mu, self.settings.cop_margin_m
+        scale = 1.0 / self.sole_length_m
+        heel, toe, z = self.heel_m + margin, self.toe_m - margin, self.sole_z_m
+        blocks, constants, names, moment_rows = [], [], [], []
+        for role, side in feet:
+            label = f"{role} foot ({side})"
+            # Rows over the foot's (F_x, F_z, M): F_z ≥ F_min, μ F_z ∓ F_x ≥ 0, and for a
+            # sole the CoP (z F_x − M)/F_z in [heel, toe], times F_z and over the length.
+            rows = [[0.0, 1.0, 0.0], [-1.0, mu, 0.0], [1.0, mu, 0.0]]
+            constants += [self.min_normal_N, 0.0, 0.0]
+            names += [f"{label} normal force ≥ {self.min_normal_N:.0f} N",
+                      f"{label} friction |F_x| ≤ {mu:.2g} F_z (backward)",
+                      f"{label} friction |F_x| ≤ {mu:.2g} F_z (forward)"]  # fmt: skip
+            ankle = self.ankles[side]
+            select = (free == ankle).astype(float)
+            if self.soles and ankle in free:  # a point foot's (virtual) ankle: any moment
+                rows += [[scale * z, -scale * heel, -scale], [-scale * z, scale * toe, scale]]
+                constants += [0.0, 0.0]
+                names += [f"{label} CoP behind its heel", f"{label} CoP beyond its toe"]
+            blocks.append(np.array(rows))
+            moment_rows.append(select)
+        coefficients = np.zeros((sum(len(r) for r in blocks), 3 * len(blocks)))
+        row = 0
+        for k, block in enumerate(blocks):
+            coefficients[row : row + len(block), 3 * k : 3 * k + 3] = block
+            row += len(block)
+        upper = self.limits[free]
+        n = len(free)
+        return _Plan(
+            free=free,
+            coefficients=coefficients,
+            constants=np.array(constants),
+            moment_rows=np.array(moment_rows),
+            # M = u_ankle − m_f g c_x: the weight's moment is the offset.
+            moment_offsets=np.full(len(blocks), -self.foot_weight_moment_Nm),
+            names=names + [f"{self.robot.actuator_names[i]} torque limit" for i in free] * 2,
+            upper=upper,
+            bounds_C=np.vstack((np.eye(n), -np.eye(n))),
+            bounds_b=np.concatenate((-upper, -upper)),
+        )
 
     def _exact(
         self,
         phase: str,
         model: NominalModel,
         T_theta: np.ndarray,
-        free: tuple[int, ...],
+        free: np.ndarray,
         u_fixed: np.ndarray,
     ) -> np.ndarray:
         """The torques with exactly Tθ's motion: the one (SSP), the least-norm one (DSP)."""
@@ -230,111 +326,107 @@ class FeasibilityLayer:
             return single_support_torques(coords, T_theta, swing_ankle)
         target = T_theta - coords.actuation_matrix.dot(u_fixed)
         u = allocate_double_support(
-            coords, model.theta, target, jacobian=model.swing_foot_jacobian, free=free
+            coords, model.theta, target, jacobian=model.swing_foot_jacobian, free=tuple(free)
         )
         return u + u_fixed
 
-    def _constraints(
-        self, problem: _Problem, stance: str, swing: str, phase: str, free: tuple[int, ...]
-    ) -> _Row:
-        """Normal force, friction and CoP rows of every foot the phase has down."""
-        feet = [("stance", stance, problem.stance_force, problem.stance_force_0)]
-        if phase == "dsp":
-            feet = [("rear", stance, problem.stance_force, problem.stance_force_0),
-                    ("front", swing, problem.front_force, problem.front_force_0)]  # fmt: skip
-        C, b, names = [], [], []
-        mu, margin = self.mu, self.settings.cop_margin_m
-        for role, side, F, F0 in feet:
-            fx, fz, fx0, fz0 = F[0], F[1], F0[0], F0[1]
-            label = f"{role} foot ({side})"
-            C += [fz, mu * fz - fx, mu * fz + fx]
-            b += [self.min_normal_N - fz0, -(mu * fz0 - fx0), -(mu * fz0 + fx0)]
-            names += [f"{label} normal force ≥ {self.min_normal_N:.0f} N",
-                      f"{label} friction |F_x| ≤ {mu:.2g} F_z",
-                      f"{label} friction |F_x| ≤ {mu:.2g} F_z"]  # fmt: skip
-            ankle = self.ankles[side]
-            if self.soles and ankle in free:  # a point foot's (virtual) ankle: any moment
-                # M = u_ankle − w: the CoP x_c = (z_s F_x − M)/F_z inside [heel + m, toe − m].
-                select = np.zeros(len(free))
-                select[free.index(ankle)] = 1.0
-                lever = self.sole_z_m * fx - select
-                lever0 = self.sole_z_m * fx0 + self.foot_weight_moment_Nm
-                scale = 1.0 / self.sole_length_m
-                heel, toe = self.heel_m + margin, self.toe_m - margin
-                C += [scale * (lever - heel * fz), scale * (toe * fz - lever)]
-                b += [-scale * (lever0 - heel * fz0), -scale * (toe * fz0 - lever0)]
-                names += [f"{label} CoP behind its heel", f"{label} CoP beyond its toe"]
-        return _Row(np.array(C), np.array(b), names)
+    def _same_motion(
+        self, plan: _Plan, problem: _Problem, C: np.ndarray, b: np.ndarray, x_exact: np.ndarray
+    ) -> np.ndarray | None:
+        """Tθ's motion with another split, if one meets every constraint (else None).
+
+        The torques with the commanded motion are x_e + N z, N an orthonormal basis of
+        the motion map's null space (the free directions of double support; none in
+        single support): the one of least norm among those meeting every row.
+        """
+        import quadprog
+
+        _, singular, vt = np.linalg.svd(problem.acceleration)
+        rank = int(np.sum(singular > 1e-10 * singular.max()))
+        null = vt[rank:].T
+        if null.shape[1] == 0:
+            return None
+        k = null.shape[1]
+        rows = np.vstack((C, plan.bounds_C)).dot(null)
+        bounds = np.concatenate((b, plan.bounds_b)) - np.vstack((C, plan.bounds_C)).dot(x_exact)
+        try:
+            z = quadprog.solve_qp(np.eye(k), -null.T.dot(x_exact), rows.T, bounds)[0]
+        except ValueError:  # no split with this motion meets them all
+            return None
+        result: np.ndarray = x_exact + null.dot(z)
+        return result
 
     def _solve(
-        self,
-        problem: _Problem,
-        rows: _Row,
-        free: tuple[int, ...],
-        u_fixed: np.ndarray,
-        lower: np.ndarray,
-        upper: np.ndarray,
+        self, plan: _Plan, problem: _Problem, C: np.ndarray, b: np.ndarray, u_fixed: np.ndarray
     ) -> FeasibleTorques:
         """The QP; its least-violation relaxation if it has no solution."""
         import quadprog
 
-        n = len(free)
+        n = len(plan.free)
         G, r, D = problem.acceleration, problem.acceleration_0 - problem.commanded, problem.D
-        hessian = G.T.dot(D).dot(G)
+        GtD = G.T.dot(D)
+        hessian = GtD.dot(G)
         scale = max(np.trace(hessian) / n, 1e-12)
         hessian = 0.5 * (hessian + hessian.T) + self.settings.effort_weight * scale * np.eye(n)
-        linear = -G.T.dot(D).dot(r)
-        bounds_C = np.vstack((np.eye(n), -np.eye(n)))
-        bounds_b = np.concatenate((lower, -upper))
+        linear = -GtD.dot(r)
+        u = u_fixed.copy()
         try:
-            x, _, _, _, multipliers, active = quadprog.solve_qp(
-                hessian, linear, np.vstack((rows.C, bounds_C)).T,
-                np.concatenate((rows.b, bounds_b)),
+            x, _, _, _, multipliers, _ = quadprog.solve_qp(
+                hessian, linear, np.vstack((C, plan.bounds_C)).T,
+                np.concatenate((b, plan.bounds_b)),
             )  # fmt: skip
         except ValueError:  # "constraints are inconsistent, no solution"
-            return self._least_violation(problem, rows, free, u_fixed, hessian, linear,
-                                         bounds_C, bounds_b, scale)  # fmt: skip
-        names = rows.names + [f"{self.robot.actuator_names[i]} torque limit" for i in free] * 2
-        binding = names[int(np.argmax(multipliers))] if multipliers.max() > 0 else None
-        u = u_fixed.copy()
-        u[list(free)] = x
+            x, name, violation = self._least_violation(plan, C, b, hessian, linear, scale)
+            u[plan.free] = x
+            status = (FeasibilityStatus.INFEASIBLE if violation > _INFEASIBLE_SLACK_N
+                      else FeasibilityStatus.MODIFIED)  # fmt: skip
+            return FeasibleTorques(u, status, name, violation)
+        binding = plan.names[int(np.argmax(multipliers))] if multipliers.max() > 0 else None
+        u[plan.free] = x
         return FeasibleTorques(u, FeasibilityStatus.MODIFIED, binding, 0.0)
 
     def _least_violation(
         self,
-        problem: _Problem,
-        rows: _Row,
-        free: tuple[int, ...],
-        u_fixed: np.ndarray,
+        plan: _Plan,
+        C: np.ndarray,
+        b: np.ndarray,
         hessian: np.ndarray,
         linear: np.ndarray,
-        bounds_C: np.ndarray,
-        bounds_b: np.ndarray,
         scale: float,
-    ) -> FeasibleTorques:
+    ) -> tuple[np.ndarray, str, float]:
         """Slack s ≥ 0 on every contact row (torque limits hard), ρ‖s‖² ≫ the objective."""
         import quadprog
 
-        n, m = len(free), len(rows.b)
+        n, m = len(plan.free), len(b)
         weight = _VIOLATION_WEIGHT * scale
         big_hessian = np.block(
             [[hessian, np.zeros((n, m))], [np.zeros((m, n)), weight * np.eye(m)]]
         )
         big_linear = np.concatenate((linear, np.zeros(m)))
-        C = np.block([
-            [rows.C, np.eye(m)],
+        rows = np.block([
+            [C, np.eye(m)],
             [np.zeros((m, n)), np.eye(m)],
-            [bounds_C, np.zeros((2 * n, m))],
+            [plan.bounds_C, np.zeros((2 * n, m))],
         ])  # fmt: skip
-        b = np.concatenate((rows.b, np.zeros(m), bounds_b))
-        solution = quadprog.solve_qp(big_hessian, big_linear, C.T, b)[0]
-        x, slack = solution[:n], solution[n:]
+        bounds = np.concatenate((b, np.zeros(m), plan.bounds_b))
+        solution = quadprog.solve_qp(big_hessian, big_linear, rows.T, bounds)[0]
+        slack = solution[n:]
         worst = int(np.argmax(slack))
-        u = u_fixed.copy()
-        u[list(free)] = x
-        status = (FeasibilityStatus.INFEASIBLE if slack[worst] > _INFEASIBLE_SLACK_N
-                  else FeasibilityStatus.MODIFIED)  # fmt: skip
-        return FeasibleTorques(u, status, rows.names[worst], float(slack[worst]))
+        return solution[:n], plan.names[worst], float(slack[worst])
+
+
+class _Plan(NamedTuple):
+    """A phase's fixed structure: free actuators, constraint coefficients, names."""
+
+    free: np.ndarray
+    coefficients: np.ndarray  # rows over each foot's stacked (F_x, F_z, M)
+    constants: np.ndarray
+    moment_rows: np.ndarray  # per foot: its ankle's torque among the free ones
+    moment_offsets: np.ndarray  # per foot: M's constant part (−m_f g c_x)
+    names: list[str]  # the contact rows, then the torque limits (x ≥ −u_max, −x ≥ −u_max)
+    upper: np.ndarray
+    bounds_C: np.ndarray
+    bounds_b: np.ndarray
 
 
 class _Problem(NamedTuple):
@@ -350,19 +442,32 @@ class _Problem(NamedTuple):
     front_force_0: np.ndarray
 
 
+def _stacked(problem: _Problem, plan: _Plan, phase: str) -> tuple[np.ndarray, np.ndarray]:
+    """Every foot's (F_x, F_z, M) as rows over the free torques, and their offsets."""
+    if phase == "ssp":
+        quantities = np.vstack((problem.stance_force, plan.moment_rows[:1]))
+        offsets = np.concatenate((problem.stance_force_0, plan.moment_offsets[:1]))
+    else:
+        quantities = np.vstack((problem.stance_force, plan.moment_rows[:1],
+                                problem.front_force, plan.moment_rows[1:]))  # fmt: skip
+        offsets = np.concatenate((problem.stance_force_0, plan.moment_offsets[:1],
+                                  problem.front_force_0, plan.moment_offsets[1:]))  # fmt: skip
+    return quantities, offsets
+
+
 def _affine_problem(
     layer: FeasibilityLayer,
     phase: str,
     model: NominalModel,
     T_theta: np.ndarray,
-    free: tuple[int, ...],
+    free: np.ndarray,
     u_fixed: np.ndarray,
 ) -> _Problem:
     """θ̈, the stance and front forces as affine functions of the free torques."""
     coords = model.coordinates
     D, h = model.D, model.h
     B = coords.actuation_matrix
-    B_free = B[:, list(free)]
+    B_free = B[:, free]
     base = B.dot(u_fixed) - h
     n = len(free)
     # One solve for every right-hand side: the free torques' columns, the fixed part,
