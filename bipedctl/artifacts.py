@@ -25,8 +25,18 @@ def write_run(
     figures: bool = True,
     animation: bool = True,
     animation_rate_hz: float = 30.0,
+    physical: Trajectory | str | None = None,
 ) -> list[Path]:
     """Write the run directory ``out``; returns the files written.
+
+    Args:
+        traj: The run.
+        out: Its folder.
+        figures: Write figures/*.png.
+        animation: Write animation.html.
+        animation_rate_hz: The animation's frame rate [Hz].
+        physical: The same scenario on a physical floor (written to ``physical/`` and
+            compared in the report), or why it could not run.
 
     Raises:
         BipedctlError: From the visualization when its dependency is missing.
@@ -37,6 +47,17 @@ def write_run(
     metrics_path = out / "metrics.json"
     metrics_path.write_text(json.dumps(summary, indent=2) + "\n")
     written.append(metrics_path)
+    physical_run: tuple[dict[str, Any], Trajectory] | str | None = None
+    if isinstance(physical, Trajectory):
+        (out / "physical").mkdir(exist_ok=True)
+        physical_summary = metrics.summarize(physical)
+        written.append(physical.save(out / "physical" / "trajectory.npz"))
+        physical_metrics = out / "physical" / "metrics.json"
+        physical_metrics.write_text(json.dumps(physical_summary, indent=2) + "\n")
+        written.append(physical_metrics)
+        physical_run = (physical_summary, physical)
+    elif isinstance(physical, str):
+        physical_run = physical
     robot = run_robot(traj)
     figure_names: list[str] = []
     if figures:
@@ -50,14 +71,15 @@ def write_run(
 
         written.append(write_html(robot, traj, out / "animation.html", rate_hz=animation_rate_hz))
     report_path = out / "report.md"
-    report_path.write_text(report.render(summary, traj, figure_names))
+    report_path.write_text(report.render(summary, traj, figure_names, physical=physical_run))
     written.append(report_path)
     return written
 
 
 COMPARISON_COLUMNS = (
-    ("fell", "fell"),
+    ("outcome", "outcome"),
     ("steps", "steps"),
+    ("physically valid", "valid"),
     ("ISE e [rad²·s]", "ise_total"),
     ("max abs e [rad]", "max_error"),
     ("peak abs u [N·m]", "peak_u"),
@@ -65,13 +87,20 @@ COMPARISON_COLUMNS = (
     ("chattering [N·m/s]", "chattering"),
     ("work [J]", "work"),
     ("min F_z [N]", "min_normal"),
+    ("max F_x/F_z", "friction"),
+    ("saturated [%]", "saturated"),
+    ("layer changed [%]", "changed"),
 )
 
 
 def comparison_row(summary: dict[str, Any]) -> dict[str, Any]:
     """Scalar comparison figures of one run (sums and maxima over joints/actuators)."""
     return {
-        "fell": summary["fell"],
+        "outcome": summary["outcome"],
+        "valid": summary["physically_valid"],
+        "friction": summary["max_friction_ratio"],
+        "saturated": 100 * max(summary["saturation_fraction"]),
+        "changed": 100 * summary["actuation"]["changed_fraction"],
         "steps": summary["steps_completed"],
         "ise_total": float(np.sum(summary["ise_error"])),
         "max_error": float(np.max(summary["max_abs_error"])),
@@ -84,25 +113,29 @@ def comparison_row(summary: dict[str, Any]) -> dict[str, Any]:
 
 
 def write_comparison(trajectories: dict[str, Trajectory], out: Path) -> str:
-    """Write the comparison directory; returns the Markdown table."""
+    """Write the comparison directory; returns the Markdown table and, below it, why runs failed."""
     from bipedctl import plots
 
     out.mkdir(parents=True, exist_ok=True)
-    rows = {}
+    rows, whys = {}, []
     for name, traj in trajectories.items():
         summary = metrics.summarize(traj)
         (out / f"metrics-{name}.json").write_text(json.dumps(summary, indent=2) + "\n")
         rows[name] = comparison_row(summary)
+        whys += report.failure_lines(name, summary, traj)
     header = "| controller | " + " | ".join(label for label, _ in COMPARISON_COLUMNS) + " |"
     lines = [header, "|" + "---|" * (len(COMPARISON_COLUMNS) + 1)]
     for name, row in rows.items():
         cells = [_cell(row[key]) for _, key in COMPARISON_COLUMNS]
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
     table = "\n".join(lines)
+    if whys:
+        table += "\n\nWhy runs failed (which constraint, when):\n\n" + "\n".join(whys)
     (out / "comparison.json").write_text(json.dumps(rows, indent=2) + "\n")
     (out / "comparison.md").write_text(
         "# Controller comparison\n\nSums over the five θ_i (ISE), maxima over joints or "
-        "actuators (errors, peaks), RMS over actuators, chattering summed over actuators.\n\n"
+        "actuators (errors, peaks), RMS over actuators, chattering summed over actuators;"
+        " physically valid, friction and saturation as in metrics.json.\n\n"
         + table
         + "\n\n![errors](overlay_errors.png)\n\n![torques](overlay_torques.png)\n"
     )
@@ -112,7 +145,9 @@ def write_comparison(trajectories: dict[str, Trajectory], out: Path) -> str:
 
 
 def _cell(value: Any) -> str:
-    if isinstance(value, bool) or value is None:
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if value is None or isinstance(value, str):
         return str(value)
     if isinstance(value, int):
         return str(value)

@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING, Any, Literal
 from bipedctl.errors import BipedctlError
 
 if TYPE_CHECKING:
+    from bipedctl.hybrid.trajectory import Trajectory
     from bipedctl.scenario import Scenario
 
 
@@ -174,17 +175,32 @@ def run_command(args: argparse.Namespace) -> int:
     if interactive:
         print(file=sys.stderr)
     outputs = scenario.outputs
+    physical = _physical_companion(scenario) if outputs.physical_floor else None
     written = write_run(
         traj,
         out,
         figures=outputs.figures and not args.no_figures,
         animation=outputs.animation and not args.no_animation,
         animation_rate_hz=outputs.animation_rate_hz,
+        physical=physical,
     )
     summary = json.loads((out / "metrics.json").read_text())
     print(_summary_table(summary))
     print("wrote: " + ", ".join(str(p.relative_to(out)) for p in written))
     return 0 if summary["outcome"] == "walked" else 1
+
+
+def _physical_companion(scenario: Scenario) -> Trajectory | str | None:
+    """An ideal-plant scenario, again on a physical floor (or why it cannot run there)."""
+    from bipedctl.hybrid import simulate
+
+    if scenario.plant.contact != "ideal":
+        return None
+    print("  and on a physical floor (Scenario.on_physical_floor) ...", file=sys.stderr)
+    try:
+        return simulate(scenario.on_physical_floor())
+    except BipedctlError as exc:
+        return str(exc).replace("\n", " ")
 
 
 def _summary_table(summary: dict[str, Any]) -> str:

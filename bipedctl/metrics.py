@@ -133,6 +133,28 @@ def paper_limit_violation_rad(traj: Trajectory) -> list[float] | None:
     return np.maximum(excess, 0.0).tolist()
 
 
+def actuation_summary(traj: Trajectory) -> dict[str, Any]:
+    """What the feasibility layer did: fractions of samples, and what bound, first when.
+
+    ``changed_fraction``: the command was replaced by the closest deliverable one;
+    ``infeasible_fraction``: none was (least violation); ``binding``: per constraint
+    the fraction of samples it bound most and the first time it did.
+    """
+    n = max(len(traj), 1)
+    names = traj.meta.get("actuation_bindings", [])
+    binding = {}
+    for code, name in enumerate(names):
+        hits = np.flatnonzero(traj.actuation_binding == code)
+        if hits.size:
+            binding[name] = {"fraction": hits.size / n, "first_t_s": float(traj.t_s[hits[0]])}
+    return {
+        "layer": traj.meta.get("actuation", "paper maps"),
+        "changed_fraction": float(np.mean(traj.actuation_status == 1)) if len(traj) else 0.0,
+        "infeasible_fraction": float(np.mean(traj.actuation_status == 2)) if len(traj) else 0.0,
+        "binding": dict(sorted(binding.items(), key=lambda item: -item[1]["fraction"])),
+    }
+
+
 def saturation_fraction(traj: Trajectory) -> np.ndarray:
     """Per actuator, the fraction of samples whose commanded torque exceeds its limit."""
     limits = np.asarray(traj.meta.get("torque_limits_Nm") or np.full(traj.u.shape[1], np.inf))
@@ -318,6 +340,7 @@ def summarize(traj: Trajectory) -> dict[str, Any]:
         "max_friction_ratio": float(ratios.max()) if ratios.size else None,
         "tensile_contact_fraction": tensile_contact_fraction(traj),
         "max_slip_distance_m": slip_distances_m(traj),
+        "actuation": actuation_summary(traj),
         "joint_limit_violation_rad": joint_limit_violation_rad(traj),
         "paper_limit_violation_rad": paper_limit_violation_rad(traj),
         "zmp_min_margin_m": float(np.nanmin(margins)) if np.isfinite(margins).any() else None,

@@ -171,6 +171,32 @@ def claims(summary: dict[str, Any], traj: Trajectory) -> list[tuple[str, str, st
     return rows
 
 
+def failure_lines(name: str, summary: dict[str, Any], traj: Trajectory) -> list[str]:
+    """Markdown bullets: why the run ``name`` fell or is not physical (none if neither)."""
+    lines = []
+    if summary["fell"]:
+        lines.append(f"* **{name}** fell at t = {summary['sim_time']:.3f} s:"
+                     f" {_cell(str(summary['fall_reason']))}")  # fmt: skip
+    elif summary["outcome"] != "walked":
+        lines.append(f"* **{name}** {summary['outcome']} at t = {summary['sim_time']:.3f} s")
+    lines += [f"* **{name}** not physical: {_cell(reason)}" for reason in
+              summary["validity_reasons"]]  # fmt: skip
+    if lines:
+        binding = summary["actuation"]["binding"]
+        if binding:
+            top, stats = next(iter(binding.items()))
+            share = f"{stats['fraction'] * 100:.0f} %"
+            lines.append(
+                f"  * the feasibility layer was bound most by {_cell(top)} ({share} of the"
+                f" samples, first at t = {stats['first_t_s']:.3f} s)"
+            )
+        timeline = contact_timeline(traj)
+        if timeline:
+            t_s, what = timeline[0]
+            lines.append(f"  * first: {_cell(what)} at t = {t_s:.3f} s")
+    return lines
+
+
 def physics_section(summary: dict[str, Any], traj: Trajectory) -> list[str]:
     """Markdown lines: the plant, whether the run is physically valid and why, what happened."""
     meta = traj.meta
@@ -182,11 +208,21 @@ def physics_section(summary: dict[str, Any], traj: Trajectory) -> list[str]:
         else "frictional: unilateral contact points with Coulomb friction"
     )
     limits = "on" if summary["torque_limits_applied"] else "off (the paper states none)"
+    actuation = summary["actuation"]
+    if actuation["layer"] == "feasibility layer":
+        layer = (
+            "the feasibility layer between the controller and the motors (it changed the"
+            f" command on {actuation['changed_fraction'] * 100:.0f} % of the samples; none"
+            " deliverable on"
+            f" {actuation['infeasible_fraction'] * 100:.0f} %)"
+        )
+    else:
+        layer = "the paper's maps (Tθ to joint torques, the DSP split of least norm)"
     lines = [
         "## Physics",
         "",
         f"Plant {plant}; {feet}; μ = {_fmt(summary['friction_coefficient'])};"
-        f" torque limits {limits}.",
+        f" torque limits {limits}; actuation: {layer}.",
         "",
         "**Physically valid: " + ("yes**" if summary["physically_valid"] else "no**"),
     ]
@@ -201,6 +237,11 @@ def physics_section(summary: dict[str, Any], traj: Trajectory) -> list[str]:
             f" {summary['peak_joint_torque'][k]:.1f} | {_fmt(limit)} |"
             f" {summary['saturation_fraction'][k] * 100:.0f} % |"
         )
+    if actuation["binding"]:
+        lines += ["", "| constraint the layer held | samples | first at [s] |", "|---|---|---|"]
+        for name, stats in list(actuation["binding"].items())[:6]:
+            lines.append(f"| {_cell(name)} | {stats['fraction'] * 100:.0f} % |"
+                         f" {stats['first_t_s']:.3f} |")  # fmt: skip
     timeline = contact_timeline(traj)
     if timeline or traj.fell:
         lines += ["", "What happened, in order (first occurrences):", ""]
@@ -219,8 +260,63 @@ def _phase_ends(traj: Trajectory) -> list[tuple[str, int]]:
     return ends
 
 
-def render(summary: dict[str, Any], traj: Trajectory, figures: list[str] | None = None) -> str:
-    """The report as Markdown."""
+def physical_floor_section(
+    summary: dict[str, Any], ideal: Trajectory, physical: tuple[dict[str, Any], Trajectory] | str
+) -> list[str]:
+    """Markdown lines: this (ideal) run beside the same scenario on a physical floor."""
+    lines = ["## On a physical floor", ""]
+    if isinstance(physical, str):
+        return lines + [f"Not run: {_cell(physical)}", ""]
+    other, traj = physical
+    lines += [
+        "The same controller, gait and disturbances on the frictional plant: soles (heel and"
+        f" toe), Coulomb friction μ = {_fmt(other['friction_coefficient'])}, the motors'"
+        " torque limits, the feasibility layer between the law and the motors"
+        + (
+            "; the robot enters the first step walking (θ̇(0) = θ̇_d(0)): from rest, its COM"
+            " behind the stance heel, lifting the rear foot can only topple it backwards"
+            if ideal.meta.get("initial_velocity") == "zero"
+            and traj.meta.get("initial_velocity") == "reference"
+            else ""
+        )
+        + " (`physical/`).",
+        "",
+        "| | ideal plant (this run) | physical floor |",
+        "|---|---|---|",
+    ]
+
+    def verdict(s: dict[str, Any]) -> str:
+        return "yes" if s["physically_valid"] else "no: " + _cell("; ".join(s["validity_reasons"]))
+
+    def outcome(s: dict[str, Any]) -> str:
+        return s["outcome"] + (f" ({_cell(str(s['fall_reason']))})" if s["fell"] else "")
+
+    rows = [
+        ("outcome", outcome),
+        ("steps completed", lambda s: str(s["steps_completed"])),
+        ("physically valid", verdict),
+        ("ISE e, Σ over θ_i [rad²·s]", lambda s: _fmt(float(np.sum(s["ise_error"])))),
+        ("max abs e [rad]", lambda s: _fmt(float(np.max(s["max_abs_error"])))),
+        ("max hip z error [cm]", lambda s: f"{s['max_hip_height_error_m'] * 100:.2f}"),
+        ("peak abs u [N·m]", lambda s: _fmt(float(np.max(s["peak_joint_torque"])))),
+        ("min normal force [N]", lambda s: _fmt(s["min_normal_force"])),
+        ("max abs F_x / F_z", lambda s: _fmt(s["max_friction_ratio"])),
+        ("saturated (max over motors)", lambda s: f"{max(s['saturation_fraction']) * 100:.0f} %"),
+        ("command changed by the layer",
+         lambda s: f"{s['actuation']['changed_fraction'] * 100:.0f} % of the samples"),
+    ]  # fmt: skip
+    lines += [f"| {label} | {cell(summary)} | {cell(other)} |" for label, cell in rows]
+    lines += [""] + failure_lines("physical floor", other, traj) + [""]
+    return lines
+
+
+def render(
+    summary: dict[str, Any],
+    traj: Trajectory,
+    figures: list[str] | None = None,
+    physical: tuple[dict[str, Any], Trajectory] | str | None = None,
+) -> str:
+    """The report as Markdown; ``physical``: the same scenario on a real floor, or why not."""
     meta = traj.meta
     integrator = "RK4" if summary["contact_model"] == "ideal" else "contact time step"
     lines = [
@@ -242,6 +338,7 @@ def render(summary: dict[str, Any], traj: Trajectory, figures: list[str] | None 
         f"| mean hip speed | {summary['mean_speed']:.3f} m/s |",
         "",
         *physics_section(summary, traj),
+        *(physical_floor_section(summary, traj, physical) if physical is not None else []),
         "## Table 3: integral square errors and torques",
         "",
         "ISE = ∫ x² dt over the run. The paper does not say which torque its τ_i are; we give "

@@ -217,11 +217,15 @@ class OutputsConfig:
         figures: Write figures/*.png.
         animation: Write animation.html (Meshcat replay).
         animation_rate_hz: Frame rate the animation is decimated to [Hz].
+        physical_floor: For a run on the ideal plant, also run
+            :meth:`Scenario.on_physical_floor` and report the two side by side
+            (``report.md``, ``physical/``).
     """
 
     figures: bool = True
     animation: bool = True
     animation_rate_hz: float = 30.0
+    physical_floor: bool = True
 
 
 @dataclass(frozen=True)
@@ -273,6 +277,24 @@ class Scenario:
         if contact == "frictional":
             plant = dataclasses.replace(plant, torque_limits=True)
         return dataclasses.replace(self, plant=plant)
+
+    def on_physical_floor(self) -> Scenario:
+        """The same experiment on a real floor: the frictional plant, motors, the feasibility layer.
+
+        Torque limits and the feasibility layer on; a start from rest
+        (``initial_velocity = "zero"``) becomes a start already walking
+        (``"reference"``): from rest with the COM behind the stance heel, as the paper's
+        posture has it, lifting the rear foot can only topple the robot backwards.
+        """
+        simulation = self.simulation
+        if simulation.initial_velocity == "zero":
+            simulation = dataclasses.replace(simulation, initial_velocity="reference")
+        actuation = dataclasses.replace(self.actuation, feasibility=True)
+        moved = self.on_plant("frictional")
+        return dataclasses.replace(
+            moved, name=f"{self.name} on a physical floor", actuation=actuation,
+            simulation=simulation,
+        )  # fmt: skip
 
     def with_changes(self, **changes: Any) -> Scenario:
         """A copy with top-level fields replaced (e.g. controller=ControllerConfig(...))."""

@@ -62,6 +62,13 @@ def test_run_writes_metrics_report_and_figures(tmp_path, capsys):
             "zmp.png", "contact_forces.png"} <= figures  # fmt: skip
     loaded = bc.Trajectory.load(out / "trajectory.npz")
     assert loaded.meta["controller"] == "ctc"
+    # The same run on a physical floor, side by side in the report.
+    physical = json.loads((out / "physical" / "metrics.json").read_text())
+    assert physical["contact_model"] == "frictional" and physical["controller"] == "ctc"
+    report = (out / "report.md").read_text()
+    section = report.split("## On a physical floor", 1)[1].split("\n## ", 1)[0]
+    assert "| physically valid | no: tension" in section  # the paper's ground pulls
+    assert f"| {physical['steps_completed']} |" in section
 
 
 def test_paper_on_a_frictional_floor_ends_honestly_and_says_what_happened(tmp_path, capsys):
@@ -96,6 +103,21 @@ def test_compare_writes_one_table_for_all_controllers(tmp_path, capsys):
     assert "| ctc |" in table and "| pd |" in table
     rows = json.loads((out / "comparison.json").read_text())
     assert set(rows) == {"ctc", "pd"}
+    assert rows["ctc"]["valid"] is False  # the ideal plant's paper step pulls on a foot
+    assert "* **ctc** not physical: tension" in table
+
+
+def test_compare_on_a_physical_floor_says_why_a_controller_failed(tmp_path, capsys):
+    out = tmp_path / "cmp"
+    code = main(["compare", "paper", "--plant", "frictional", "--out", str(out),
+                 "--controllers", "ctc,plugin_controller:MyController"])  # fmt: skip
+    assert code == 0
+    rows = json.loads((out / "comparison.json").read_text())
+    failed = "plugin_controller:MyController"
+    assert rows[failed]["outcome"] == "fell"
+    table = (out / "comparison.md").read_text()
+    assert f"* **{failed}** fell at t =" in table
+    assert "  * first:" in table  # what happened first, with its time
     assert (out / "overlay_errors.png").is_file()
 
 

@@ -26,6 +26,7 @@ def _trajectory(n: int = 101, dt: float = 0.01, **overrides) -> Trajectory:
         swing_foot_reference_m=np.zeros((n, 2)), phase=np.zeros(n, dtype=np.int8),
         stance=np.zeros(n, dtype=np.int8), step=np.zeros(n, dtype=np.int32),
         actuation_status=np.zeros(n, dtype=np.int8),
+        actuation_binding=np.full(n, -1, dtype=np.int16),
         meta={"sim_time_s": n * dt, "wall_time_s": 0.5},
     )  # fmt: skip
     fields.update(overrides)

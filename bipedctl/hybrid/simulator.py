@@ -360,8 +360,11 @@ class _Run:
         #: The swing foot's sensed normal force at the last few samples (the debounce).
         window = max(1, round(self.cfg.touchdown_debounce_s / sim.dt_control_s))
         self.force_window = np.zeros(window)
-        #: The feasibility layer's FeasibilityStatus at the current sample.
+        #: The feasibility layer's FeasibilityStatus at the current sample, and the code
+        #: of the constraint that bound (-1: none) in binding_codes.
         self.actuation_status = FeasibilityStatus.EXACT
+        self.actuation_binding = -1
+        self.binding_codes: dict[str | None, int] = {None: -1}
 
     # -- setup ---------------------------------------------------------------------
 
@@ -431,7 +434,7 @@ class _Run:
             if self.active_torques:
                 tau += self.external_torque
             header = [t, PHASE_CODES[self.phase.value], SIDE_CODES[self.stance], self.step_index,
-                      self.actuation_status]  # fmt: skip
+                      self.actuation_status, self.actuation_binding]  # fmt: skip
             row = [
                 np.array(header), q, v, theta, dtheta,
                 reference.theta, reference.dtheta, reference.ddtheta, T_theta, u, u_command,
@@ -471,6 +474,9 @@ class _Run:
                                     "binding": result.binding,
                                     "violation_N": result.violation})  # fmt: skip
             self.actuation_status = result.status
+            self.actuation_binding = self.binding_codes.setdefault(
+                result.binding, len(self.binding_codes) - 1
+            )
             return result.u
         if self.phase is Phase.DSP:
             # J is kinematic: the nominal model's, at the measured θ, is the plant's too.
@@ -879,6 +885,8 @@ class _Run:
             "torque_limits_applied": self.limits is not None,
             "touchdown_force_N": sim.touchdown_force_N,
             "actuation": "feasibility layer" if sim.feasibility else "paper maps",
+            "actuation_bindings": [name for name in self.binding_codes if name is not None],
+            "initial_velocity": scenario.simulation.initial_velocity,
             "reference_blend_s": scenario.simulation.reference_blend_s,
             "controller": sim.controller.name or type(sim.controller).__name__,
             "controller_parameters": sim.controller.parameters(),
@@ -930,6 +938,7 @@ class _Run:
             stance=header[:, 2].astype(np.int8),
             step=header[:, 3].astype(np.int32),
             actuation_status=header[:, 4].astype(np.int8),
+            actuation_binding=header[:, 5].astype(np.int16),
             internals=internals,
             events=self.events,
             meta=meta,
@@ -947,7 +956,7 @@ class _Log:
         self.n_max = n_max
         self.count = 0
         self.fields: list[tuple[str, tuple[int, ...]]] = [
-            ("header", (5,)), ("q", (nq,)), ("v", (nv,)), ("theta", (5,)), ("dtheta", (5,)),
+            ("header", (6,)), ("q", (nq,)), ("v", (nv,)), ("theta", (5,)), ("dtheta", (5,)),
             ("theta_d", (5,)), ("dtheta_d", (5,)), ("ddtheta_d", (5,)), ("T_theta", (5,)),
             ("u", (6,)), ("u_command", (6,)), ("in_contact", (2,)), ("feet", (2, 2)),
             ("hip", (2,)), ("hip_ref", (2,)), ("foot_ref", (2,)), ("forces", (2, 2)),

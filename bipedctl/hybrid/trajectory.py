@@ -64,6 +64,8 @@ class Trajectory:
         actuation_status: What the feasibility layer did per sample (N,): 0 passed
             the command unchanged, 1 changed it to the closest deliverable one, 2 none
             was deliverable (least violation); all 0 without the layer.
+        actuation_binding: The constraint that bound most at each sample (N,), an
+            index into ``meta["actuation_bindings"]`` (-1: none).
         internals: Controller internals, name → (N, ...).
         events: Touchdowns, impacts, swaps, payloads, torques, falls (dicts).
         meta: Scenario, robot, controller, rates, wall time, outcome.
@@ -94,6 +96,7 @@ class Trajectory:
     stance: np.ndarray
     step: np.ndarray
     actuation_status: np.ndarray
+    actuation_binding: np.ndarray
     internals: dict[str, np.ndarray] = field(default_factory=dict)
     events: list[dict[str, Any]] = field(default_factory=list)
     meta: dict[str, Any] = field(default_factory=dict)
