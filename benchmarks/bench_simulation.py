@@ -2,17 +2,18 @@
 
 Run on demand (not part of the test suite)::
 
-    python benchmarks/bench_simulation.py [--repeat 5] [--scenarios paper,paper-walk]
-                                          [--plants ideal,frictional]
+    python benchmarks/bench_simulation.py [--repeat 5]
+        [--cases paper:ideal,paper-walk:ideal,paper-walk:frictional,paper-walk-physical]
 
-Real-time factor = simulated time / wall time of ``Simulator.run()`` (setup, i.e.
-loading the robot, planning and checking the gait, is reported separately); each
-scenario runs on each plant (``Scenario.on_plant``), and the last table gives the
-frictional plant's RTF as a fraction of the ideal one's, measured side by side. The
-split per control step times the plant integration (RK4 substeps, guards and
-event localisation), the controller's ``compute`` and the logging, with
-``time.perf_counter`` wrappers in a separate instrumented run; "other" is the rest
-of the loop (state maps, reference, torque maps, events).
+A case is a shipped scenario, optionally moved to a plant (``:ideal`` or
+``:frictional``, ``Scenario.on_plant``). Real-time factor = simulated time / wall
+time of ``Simulator.run()`` (setup, i.e. loading the robot, planning and checking
+the gait, is reported separately); the ratios at the end compare RTFs measured
+side by side in this run. The split per control step times the plant integration
+(RK4 substeps or contact steps, guards and event localisation), the controller's
+``compute``, the feasibility layer, and the logging, with ``time.perf_counter``
+wrappers in a separate instrumented run; "other" is the rest of the loop (state
+maps, reference, the paper's torque maps, events).
 """
 
 from __future__ import annotations
@@ -39,14 +40,19 @@ def _timed(function: Callable[..., Any], totals: dict[str, float], key: str) -> 
 
 
 def instrumented_split(scenario: bc.Scenario) -> tuple[dict[str, float], int]:
-    """Seconds spent in integration, controller and logging during one run."""
-    totals = {"integration": 0.0, "controller": 0.0, "logging": 0.0, "loop": 0.0}
+    """Seconds spent in integration, controller, feasibility layer and logging in one run."""
+    totals = {"integration": 0.0, "controller": 0.0, "feasibility": 0.0, "logging": 0.0,
+              "loop": 0.0}  # fmt: skip
     run_class = simulator_module._Run
     originals = {name: getattr(run_class, name) for name in ("_integrate", "_log_sample")}
     simulator = bc.Simulator(scenario)
     simulator.controller.compute = _timed(  # type: ignore[method-assign]
         simulator.controller.compute, totals, "controller"
     )
+    if simulator.feasibility is not None:
+        simulator.feasibility.joint_torques = _timed(  # type: ignore[method-assign]
+            simulator.feasibility.joint_torques, totals, "feasibility"
+        )
     try:
         run_class._log_sample = _timed(originals["_log_sample"], totals, "logging")  # type: ignore[method-assign]
         run_class._integrate = _timed(originals["_integrate"], totals, "integration")  # type: ignore[method-assign]
@@ -65,16 +71,18 @@ def main() -> None:
     """Print the real-time factors and the per-step split as a table."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeat", type=int, default=15)
-    parser.add_argument("--scenarios", default="paper,paper-walk")
-    parser.add_argument("--plants", default="ideal,frictional")
+    parser.add_argument(
+        "--cases", default="paper:ideal,paper-walk:ideal,paper-walk:frictional,paper-walk-physical"
+    )
     args = parser.parse_args()
     print(f"{'scenario':24s} {'sim [s]':>8s} {'setup [ms]':>10s} {'run [ms]':>9s} "
           f"{'RTF':>6s} {'RTF+setup':>9s} {'median RTF':>10s} {'µs/sample':>9s}")  # fmt: skip
     splits, factors = {}, {}
-    cases = [(s, p) for s in args.scenarios.split(",") for p in args.plants.split(",")]
-    for scenario_name, plant in cases:
-        name = f"{scenario_name}/{plant}"
-        scenario = bc.load_scenario(scenario_name).on_plant(plant)  # type: ignore[arg-type]
+    for name in args.cases.split(","):
+        scenario_name, _, plant = name.partition(":")
+        scenario = bc.load_scenario(scenario_name)
+        if plant:
+            scenario = scenario.on_plant(plant)  # type: ignore[arg-type]
         setups, runs, sim_time = [], [], 0.0
         for _ in range(args.repeat):
             start = time.perf_counter()
@@ -85,7 +93,7 @@ def main() -> None:
             runs.append(time.perf_counter() - start)
             sim_time = float(traj.meta["sim_time_s"])
         setup, run = min(setups), min(runs)
-        factors[(scenario_name, plant)] = sim_time / run
+        factors[name] = sim_time / run
         print(f"{name:24s} {sim_time:8.3f} {setup * 1e3:10.1f} {run * 1e3:9.1f} "
               f"{sim_time / run:6.1f} {sim_time / (run + setup):9.1f} "
               f"{sim_time / statistics.median(runs):10.1f} {run / len(traj) * 1e6:9.1f}"
@@ -93,22 +101,23 @@ def main() -> None:
         splits[name] = instrumented_split(scenario)
     print()
     print(f"{'per control step [µs]':24s} {'integration':>11s} {'controller':>10s} "
-          f"{'logging':>8s} {'other':>6s} {'total':>6s}")  # fmt: skip
+          f"{'feasibility':>11s} {'logging':>8s} {'other':>6s} {'total':>6s}")  # fmt: skip
     for name, (totals, samples) in splits.items():
-        other = totals["loop"] - totals["integration"] - totals["controller"] - totals["logging"]
-        cells = [totals["integration"], totals["controller"], totals["logging"], other,
-                 totals["loop"]]  # fmt: skip
+        parts = ("integration", "controller", "feasibility", "logging")
+        other = totals["loop"] - sum(totals[part] for part in parts)
+        cells = [*(totals[part] for part in parts), other, totals["loop"]]
         print(
             f"{name:24s} "
             + " ".join(
                 f"{1e6 * c / samples:>{w}.1f}"
-                for c, w in zip(cells, (11, 10, 8, 6, 6), strict=True)
+                for c, w in zip(cells, (11, 10, 11, 8, 6, 6), strict=True)
             )
         )
-    for scenario_name in args.scenarios.split(","):
-        if (scenario_name, "ideal") in factors and (scenario_name, "frictional") in factors:
-            ratio = factors[(scenario_name, "frictional")] / factors[(scenario_name, "ideal")]
-            print(f"\n{scenario_name}: frictional RTF / ideal RTF = {ratio:.2f}")
+    print()
+    reference = factors.get("paper-walk:ideal")
+    for name, factor in factors.items():
+        if reference and name != "paper-walk:ideal" and name.startswith("paper-walk"):
+            print(f"{name}: RTF / paper-walk:ideal RTF = {factor / reference:.2f}")
     print(
         f"\n(setup and run: minimum of {args.repeat} runs, the machine's speed without the"
         " noise of a shared host; median RTF: the median run; the split: one instrumented"
