@@ -238,7 +238,7 @@ class Scenario:
         seed: Seed of every random draw (sensor noise).
         robot: Robot name or spec path (``bc.load_robot``).
         plant: Contact model, feet, torque limits, perturbation.
-        actuation: The foot servo (and, with issue 12, the feasibility layer).
+        actuation: The feasibility layer and the foot servo.
         gait: Gait parameters (:class:`~bipedctl.gait.GaitParameters`).
         gait_rule: "as_given" uses ``gait``; "leg_length" derives every gait
             parameter from the robot's legs (:mod:`bipedctl.gait.scaling`) and
