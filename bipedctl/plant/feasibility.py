@@ -51,6 +51,7 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
+import quadprog
 
 from bipedctl.controllers.observation import NominalModel
 from bipedctl.errors import ConfigurationError
@@ -339,8 +340,6 @@ class FeasibilityLayer:
         the motion map's null space (the free directions of double support; none in
         single support): the one of least norm among those meeting every row.
         """
-        import quadprog
-
         _, singular, vt = np.linalg.svd(problem.acceleration)
         rank = int(np.sum(singular > 1e-10 * singular.max()))
         null = vt[rank:].T
@@ -360,8 +359,6 @@ class FeasibilityLayer:
         self, plan: _Plan, problem: _Problem, C: np.ndarray, b: np.ndarray, u_fixed: np.ndarray
     ) -> FeasibleTorques:
         """The QP; its least-violation relaxation if it has no solution."""
-        import quadprog
-
         n = len(plan.free)
         G, r, D = problem.acceleration, problem.acceleration_0 - problem.commanded, problem.D
         GtD = G.T.dot(D)
@@ -395,8 +392,6 @@ class FeasibilityLayer:
         scale: float,
     ) -> tuple[np.ndarray, str, float]:
         """Slack s ≥ 0 on every contact row (torque limits hard), ρ‖s‖² ≫ the objective."""
-        import quadprog
-
         n, m = len(plan.free), len(b)
         weight = _VIOLATION_WEIGHT * scale
         big_hessian = np.block(
