@@ -146,9 +146,14 @@ def test_gait_on_another_robot_uses_its_legs_and_says_what_it_assumes(capsys):
 def test_readme_main_command_as_a_new_user_produces_every_listed_file(tmp_path, monkeypatch):
     """`bipedctl run` with no argument, from an empty folder, writes what the README lists."""
     listed = re.findall(r"^\* `([^`]+)`", README.read_text().split("## Command line")[0], re.M)
-    assert {"metrics.json", "trajectory.npz", "report.md", "figures/", "animation.html"} <= set(
-        listed
-    )
+    assert {
+        "metrics.json",
+        "trajectory.npz",
+        "report.md",
+        "figures/",
+        "animation.html",
+        "physical/",
+    } <= set(listed)
     monkeypatch.chdir(tmp_path)
     assert main(["run"]) == 0
     (out,) = (tmp_path / "runs").iterdir()
@@ -156,8 +161,10 @@ def test_readme_main_command_as_a_new_user_produces_every_listed_file(tmp_path, 
     for name in listed:
         path = out / name
         assert path.exists(), name
-        if name.endswith("/"):
+        if name == "figures/":
             assert len(list(path.glob("*.png"))) >= 9
+        elif name == "physical/":  # the companion run on a physical floor
+            assert {"metrics.json", "trajectory.npz"} <= {f.name for f in path.iterdir()}
         else:
             assert path.stat().st_size > 0
     html = (out / "animation.html").read_text()
