@@ -407,25 +407,7 @@ class PaperGait:
                 for r in range(3)
             )
         )
-        origin = PointMotion(*(_xz(zero, zero) for _ in range(3)))
-        lengths = (self.thigh_length_m, self.shank_length_m)
-        stance = solve_leg("stance", hip, origin, *lengths)
-        swing = solve_leg("swing", hip, foot, *lengths)
-
-        def assemble(stance_part: np.ndarray, swing_part: np.ndarray) -> np.ndarray:
-            return np.column_stack([stance_part, zero, swing_part])
-
-        return StepKinematics(
-            time_in_step_s=tau,
-            in_ssp=in_ssp,
-            theta=assemble(stance.angles_rad, swing.angles_rad),
-            dtheta=assemble(stance.rates_rad_s, swing.rates_rad_s),
-            ddtheta=assemble(stance.accelerations_rad_s2, swing.accelerations_rad_s2),
-            hip=hip,
-            foot=foot,
-            stance_leg=stance,
-            swing_leg=swing,
-        )
+        return self._step_kinematics(tau, in_ssp, hip, foot)
 
     def touchdown_search(self, time_past_ssp_s: np.ndarray, speed_mps: float) -> StepKinematics:
         """Past the SSP's end without touchdown: the swing foot keeps going down.
@@ -446,6 +428,13 @@ class PaperGait:
                           _xz(zero, zero))  # fmt: skip
         foot = PointMotion(_xz(zero + float(self.swing_x(end)), -speed_mps * past),
                            _xz(zero, zero - speed_mps), _xz(zero, zero))  # fmt: skip
+        return self._step_kinematics(end + past, np.ones_like(past, dtype=bool), hip, foot)
+
+    def _step_kinematics(
+        self, tau: np.ndarray, in_ssp: np.ndarray, hip: PointMotion, foot: PointMotion
+    ) -> StepKinematics:
+        """Both legs' inverse kinematics for a hip and a swing-foot motion (stance foot at 0)."""
+        zero = np.zeros_like(tau)
         origin = PointMotion(*(_xz(zero, zero) for _ in range(3)))
         lengths = (self.thigh_length_m, self.shank_length_m)
         stance = solve_leg("stance", hip, origin, *lengths)
@@ -455,8 +444,8 @@ class PaperGait:
             return np.column_stack([stance_part, zero, swing_part])
 
         return StepKinematics(
-            time_in_step_s=end + past,
-            in_ssp=np.ones_like(past, dtype=bool),
+            time_in_step_s=tau,
+            in_ssp=in_ssp,
             theta=assemble(stance.angles_rad, swing.angles_rad),
             dtheta=assemble(stance.rates_rad_s, swing.rates_rad_s),
             ddtheta=assemble(stance.accelerations_rad_s2, swing.accelerations_rad_s2),
