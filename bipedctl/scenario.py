@@ -352,32 +352,31 @@ def check_scenario(scenario: Scenario, source: str = "scenario") -> None:
             " some",
             "remove the [gait] table, or use gait_rule = 'as_given'",
         )
-    mu = scenario.plant.friction_coefficient
-    if not (math.isfinite(mu) and mu >= 0):
-        raise ScenarioError(
-            f"{source}: plant.friction_coefficient = {mu} is not a number >= 0",
-            "give the floor's Coulomb coefficient, e.g. 0.7 (rubber on concrete 0.6-0.9)",
-        )
-    if not (math.isfinite(sim.reference_blend_s) and 0.0 <= sim.reference_blend_s):
-        raise ScenarioError(
-            f"{source}: simulation.reference_blend_s = {sim.reference_blend_s}",
-            "give 0 (the paper's start) or a blend time in seconds, within the first SSP",
-        )
-    if not (math.isfinite(sim.touchdown_search_speed_mps) and sim.touchdown_search_speed_mps > 0):
-        raise ScenarioError(
-            f"{source}: simulation.touchdown_search_speed_mps = {sim.touchdown_search_speed_mps}",
-            "give a descent speed in m/s, e.g. 0.05",
-        )
-    if not (math.isfinite(sim.touchdown_debounce_s) and sim.touchdown_debounce_s >= 0):
-        raise ScenarioError(
-            f"{source}: simulation.touchdown_debounce_s = {sim.touchdown_debounce_s}",
-            "give a time in seconds >= 0, e.g. 0.003",
-        )
-    if not 0.0 < sim.touchdown_force_fraction < 1.0:
-        raise ScenarioError(
-            f"{source}: simulation.touchdown_force_fraction = {sim.touchdown_force_fraction}",
-            "give a fraction of the robot's weight in (0, 1), e.g. 0.05",
-        )
+    act = scenario.actuation
+    ranges = [  # (key, value, within range, fix)
+        ("plant.friction_coefficient", scenario.plant.friction_coefficient,
+         lambda x: x >= 0, "give the floor's Coulomb coefficient, e.g. 0.7 (rubber on concrete"
+         " 0.6-0.9)"),
+        ("actuation.min_normal_force_fraction", act.min_normal_force_fraction,
+         lambda x: 0 <= x < 1, "give a fraction of the robot's weight in [0, 1), e.g. 0.03"),
+        ("actuation.friction_fraction", act.friction_fraction, lambda x: 0 < x <= 1,
+         "give a fraction of the floor's μ in (0, 1], e.g. 0.9"),
+        ("actuation.cop_margin_m", act.cop_margin_m, lambda x: x >= 0,
+         "give a distance in metres >= 0, e.g. 0.01"),
+        ("actuation.foot_servo_hz", act.foot_servo_hz, lambda x: x > 0,
+         "give a bandwidth in Hz > 0, e.g. 20"),
+        ("simulation.reference_blend_s", sim.reference_blend_s, lambda x: x >= 0,
+         "give 0 (the paper's start) or a blend time in seconds, within the first SSP"),
+        ("simulation.touchdown_search_speed_mps", sim.touchdown_search_speed_mps,
+         lambda x: x > 0, "give a descent speed in m/s, e.g. 0.05"),
+        ("simulation.touchdown_debounce_s", sim.touchdown_debounce_s, lambda x: x >= 0,
+         "give a time in seconds >= 0, e.g. 0.003"),
+        ("simulation.touchdown_force_fraction", sim.touchdown_force_fraction,
+         lambda x: 0 < x < 1, "give a fraction of the robot's weight in (0, 1), e.g. 0.05"),
+    ]  # fmt: skip
+    for key, value, within, fix in ranges:
+        if not (math.isfinite(value) and within(value)):
+            raise ScenarioError(f"{source}: {key} = {value} is out of range", fix)
     for index, torque in enumerate(scenario.events.torques):
         if torque.duration_s <= 0:
             raise ScenarioError(

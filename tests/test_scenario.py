@@ -50,10 +50,18 @@ def test_shipped_scenarios_state_the_paper_setup():
         (BASE + "[plant]\nfriction_coefficient = nan\n", "plant.friction_coefficient"),
         (BASE + "[plant]\ncontact = 'icy'\n", "plant.contact"),
         (BASE + "[simulation]\ntouchdown_force_fraction = 1.5\n", "touchdown_force_fraction"),
+        (BASE + "[simulation]\nreference_blend_s = -0.1\n", "simulation.reference_blend_s"),
+        (BASE + "[simulation]\ntouchdown_search_speed_mps = 0\n", "touchdown_search_speed_mps"),
+        (BASE + "[simulation]\ntouchdown_debounce_s = inf\n", "touchdown_debounce_s"),
+        (BASE + "[actuation]\nfriction_fraction = 1.2\n", "actuation.friction_fraction"),
+        (BASE + "[actuation]\nmin_normal_force_fraction = 1\n", "min_normal_force_fraction"),
+        (BASE + "[actuation]\ncop_margin_m = -0.01\n", "actuation.cop_margin_m"),
+        (BASE + "[actuation]\nfoot_servo_hz = 0\n", "actuation.foot_servo_hz"),
     ],
     ids=["top", "nested", "type", "int", "literal", "gait", "missing-in-array",
          "unknown-in-array", "no-seed", "dt-ratio", "syntax", "friction-negative", "friction-nan",
-         "contact-unknown", "touchdown-force"],
+         "contact-unknown", "touchdown-force", "blend", "search-speed", "debounce",
+         "layer-friction", "layer-normal", "layer-cop", "servo"],
 )  # fmt: skip
 def test_malformed_scenarios_name_the_key(tmp_path, text, named):
     with pytest.raises(bc.ScenarioError) as info:

@@ -205,9 +205,7 @@ def load_spec(path: Path) -> RobotSpec:
             f"{path}: ankle_torque_limit_Nm = {spec.ankle_torque_limit_Nm} N·m with an ankle motor",
             "give the ankle motor's peak torque in N·m (> 0)",
         )
-    problem = sole_problem(spec.sole)
-    if problem is None and spec.foot is not None:
-        problem = foot_problem(spec.foot, spec.ankle_actuated)
+    problem = feet_problem(spec.sole, spec.foot, spec.ankle_actuated)
     if problem is not None:
         raise SpecError(f"{path}: {problem[0]}", problem[1])
     actuators = (*spec.actuated_joints(), "left_ankle", "right_ankle")
@@ -225,8 +223,18 @@ def load_spec(path: Path) -> RobotSpec:
     return replace(spec, source=path.resolve())
 
 
-def sole_problem(sole: SoleSpec) -> tuple[str, str] | None:
-    """(problem, fix) if ``sole`` is not a sole, else None (shared by specs and tables)."""
+def feet_problem(
+    sole: SoleSpec, foot: FootSpec | None, ankle_actuated: bool
+) -> tuple[str, str] | None:
+    """(problem, fix) of the first thing wrong with the feet, else None (specs and tables)."""
+    problem = _sole_problem(sole)
+    if problem is None and foot is not None:
+        problem = _foot_problem(foot, ankle_actuated)
+    return problem
+
+
+def _sole_problem(sole: SoleSpec) -> tuple[str, str] | None:
+    """(problem, fix) if ``sole`` is not a sole, else None."""
     if not all(math.isfinite(x) for x in (*sole.heel_m, *sole.toe_m)):
         return "sole.heel_m / sole.toe_m are not finite", "give (x, z) in metres"
     if not sole.heel_m[0] < sole.toe_m[0]:
@@ -248,7 +256,7 @@ def sole_problem(sole: SoleSpec) -> tuple[str, str] | None:
     return None
 
 
-def foot_problem(foot: FootSpec, ankle_actuated: bool) -> tuple[str, str] | None:
+def _foot_problem(foot: FootSpec, ankle_actuated: bool) -> tuple[str, str] | None:
     """(problem, fix) if ``foot`` is not a foot the robot can have, else None."""
     if not (math.isfinite(foot.mass_kg) and foot.mass_kg > 0):
         return f"foot.mass_kg = {foot.mass_kg}", "give the foot mass in kg (> 0)"

@@ -75,7 +75,7 @@ from lxml import etree
 
 from bipedctl.config import from_mapping, read_toml
 from bipedctl.errors import BipedctlError
-from bipedctl.robot.spec import SIDES, FootSpec, PaperLimits, SoleSpec, foot_problem, sole_problem
+from bipedctl.robot.spec import SIDES, FootSpec, PaperLimits, SoleSpec, feet_problem
 
 #: Names of each link's two ends: (frame-origin end, far end).
 LINK_ENDS: dict[str, tuple[str, str]] = {
@@ -322,9 +322,7 @@ def _check_table(table: RobotTable, path: Path) -> None:
             f"leg_y_offset_m = {table.leg_y_offset_m} is negative",
             "give the hips' distance from the mid-plane, >= 0 (left is +y)",
         )
-    problem = sole_problem(table.sole)
-    if problem is None and table.foot is not None:
-        problem = foot_problem(table.foot, table.ankle_actuated)
+    problem = feet_problem(table.sole, table.foot, table.ankle_actuated)
     if problem is not None:
         raise fail(*problem)
 
