@@ -56,27 +56,23 @@ def _full_model_wrench(robot: bc.Robot, phase: str, theta, dtheta, u) -> np.ndar
     return np.column_stack((forces[rows], moments[rows]))
 
 
-def test_the_layer_predicts_the_full_models_ground_wrench_in_double_support(footed, gait, rng):
-    layer = FeasibilityLayer(footed, footed.torque_limits_Nm(), MU)
-    coords = bc.StanceCoordinates(footed, "left")
-    for theta, dtheta in _states(gait, "dsp", 8, rng):
-        model = NominalModel(coords, theta, dtheta)
-        u = rng.normal(0.0, 20.0, 6)
-        predicted = layer.ground_wrenches("dsp", model, u)
-        np.testing.assert_allclose(predicted, _full_model_wrench(footed, "dsp", theta, dtheta, u),
-                                   atol=1e-7)  # fmt: skip
-
-
-def test_the_layer_predicts_the_full_models_ground_wrench_of_a_point_foot(robot, gait, rng):
-    """SSP on the seed robot's point feet (virtual ankle): no swing foot body to hold."""
+@pytest.mark.parametrize(
+    ("robot_fixture", "phase"),
+    [("footed", "dsp"), ("robot", "ssp")],
+    ids=["soles-dsp", "point-ssp"],
+)
+def test_the_layer_predicts_the_full_models_ground_wrench(request, gait, rng, robot_fixture, phase):
+    """DSP on soles; SSP on the seed robot's point feet (virtual ankle, no foot body to hold)."""
+    robot = request.getfixturevalue(robot_fixture)
     layer = FeasibilityLayer(robot, robot.torque_limits_Nm(), MU)
     coords = bc.StanceCoordinates(robot, "left")
-    for theta, dtheta in _states(gait, "ssp", 8, rng):
+    for theta, dtheta in _states(gait, phase, 8, rng):
         model = NominalModel(coords, theta, dtheta)
         u = rng.normal(0.0, 20.0, 6)
-        u[5] = 0.0  # the swing ankle
-        predicted = layer.ground_wrenches("ssp", model, u)
-        np.testing.assert_allclose(predicted, _full_model_wrench(robot, "ssp", theta, dtheta, u),
+        if phase == "ssp":
+            u[5] = 0.0  # the swing ankle
+        predicted = layer.ground_wrenches(phase, model, u)
+        np.testing.assert_allclose(predicted, _full_model_wrench(robot, phase, theta, dtheta, u),
                                    atol=1e-7)  # fmt: skip
 
 

@@ -225,13 +225,19 @@ def _joints(robot):
     return [i for leg in legs for i in (leg.hip_v, leg.knee_v, leg.ankle_v)]
 
 
-def test_standing_robot_carries_its_weight_with_the_cop_under_the_com(footed):
+def _stand(footed, steps):
+    """The robot on both soles under the posture PD for ``steps`` contact steps."""
     coords = bc.StanceCoordinates(footed, "left")
     q, v = coords.to_generalized(THETA_STANDING, np.zeros(5))
     q_hold, joints = q.copy(), _joints(footed)
     plant = FrictionalPlant(footed)
-    for _ in range(3000):
+    for _ in range(steps):
         q, v = plant.step(q, v, _posture_torques(footed, q, v, q_hold, joints), DT)
+    return plant, q, v, q_hold, joints
+
+
+def test_standing_robot_carries_its_weight_with_the_cop_under_the_com(footed):
+    plant, q, v, _, _ = _stand(footed, 3000)
     assert np.abs(v).max() < 1e-6  # at rest
     forces = plant.point_forces_N
     weight = footed.total_mass_kg * G
@@ -250,12 +256,7 @@ def test_an_ankle_torque_beyond_toe_times_load_lifts_the_heel(footed):
     That is u = m_f g c_x − x_toe F_z (u the ankle torque on the shank, F_z the
     foot's load at that instant).
     """
-    coords = bc.StanceCoordinates(footed, "left")
-    q, v = coords.to_generalized(THETA_STANDING, np.zeros(5))
-    q_hold, joints = q.copy(), _joints(footed)
-    plant = FrictionalPlant(footed)
-    for _ in range(2000):
-        q, v = plant.step(q, v, _posture_torques(footed, q, v, q_hold, joints), DT)
+    plant, q, v, q_hold, joints = _stand(footed, 2000)
     left = footed.leg("left")
     foot, sole = footed.spec.foot, footed.spec.sole
     ramp_Nm_per_s = 20.0
