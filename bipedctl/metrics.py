@@ -341,6 +341,7 @@ def summarize(traj: Trajectory) -> dict[str, Any]:
         "tensile_contact_fraction": tensile_contact_fraction(traj),
         "max_slip_distance_m": slip_distances_m(traj),
         "actuation": actuation_summary(traj),
+        "contact_solver": traj.meta.get("contact_solver"),
         "joint_limit_violation_rad": joint_limit_violation_rad(traj),
         "paper_limit_violation_rad": paper_limit_violation_rad(traj),
         "zmp_min_margin_m": float(np.nanmin(margins)) if np.isfinite(margins).any() else None,

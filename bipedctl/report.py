@@ -226,6 +226,13 @@ def physics_section(summary: dict[str, Any], traj: Trajectory) -> list[str]:
         "",
         "**Physically valid: " + ("yes**" if summary["physically_valid"] else "no**"),
     ]
+    solver = summary.get("contact_solver")
+    if solver and solver["unconverged_steps"]:
+        lines.insert(3, (
+            f"Contact solver: {solver['unconverged_steps']} of {solver['steps']} steps stopped at"
+            f" the iteration limit short of the {solver['tolerance_Ns']:g} N·s tolerance (worst"
+            f" residual {solver['worst_residual_Ns']:.2g} N·s)."
+        ))  # fmt: skip
     lines += [f"* {_cell(reason)}" for reason in summary["validity_reasons"]]
     names = summary["actuator_names"] or []
     lines += ["", "| actuator | peak asked [N·m] | peak applied [N·m] | limit [N·m] | saturated |",

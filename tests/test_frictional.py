@@ -139,6 +139,26 @@ def test_a_dropped_block_comes_to_rest_without_bounce(seed):
     assert solver.point_forces_N[:, 1].sum() == pytest.approx(MASS * G, rel=1e-6)
 
 
+def test_a_solve_stopped_at_the_iteration_limit_is_counted_with_its_residual():
+    """Four corners at rest make an indeterminate split: 3 ADMM iterations cannot reach 1e-12."""
+    model, contacts = _block("corners")
+    q, v = np.array([0.0, HEIGHT / 2, 0.0]), np.zeros(3)
+    counts = {}
+    for iterations in (3, 500):
+        settings = FrictionalSettings(friction_coefficient=MU, max_iterations=iterations)
+        solver = CoulombContacts(model, contacts, settings)
+        q_k, v_k = q, v
+        for _ in range(50):
+            q_k, v_k = solver.step(q_k, v_k, np.zeros(3), DT)
+        counts[iterations] = solver.unconverged_steps
+        assert solver.steps == 50
+        if solver.unconverged_steps:
+            assert solver.worst_residual_Ns > settings.tolerance_Ns
+        else:
+            assert solver.worst_residual_Ns == 0.0
+    assert counts[3] > 0 and counts[500] == 0
+
+
 @pytest.mark.parametrize("seed", range(6))
 def test_contact_impulses_never_add_kinetic_energy(seed):
     """Random throws with fast spins: at every step ½v⁺ᵀMv⁺ ≤ ½v*ᵀMv* (v* the contact-free v)."""

@@ -33,6 +33,12 @@ def test_anftsm_walks_the_papers_ten_steps_on_a_physical_floor(physical_walk):
     limits = np.array(traj.meta["torque_limits_Nm"])
     assert np.all(np.abs(traj.u) <= limits + 1e-9)
     assert summary["max_hip_height_error_m"] < 0.05
+    # The contact solver's record spans the whole run (the 0.5 s payload rebuilds the
+    # plant): at least one contact step per sample, and every unconverged step counted.
+    solver = summary["contact_solver"]
+    assert solver["steps"] >= len(traj)
+    assert solver["unconverged_steps"] <= 0.001 * solver["steps"]
+    assert solver["worst_residual_Ns"] < 1e-6
 
 
 def test_a_blended_start_begins_at_the_state_and_joins_the_plan():

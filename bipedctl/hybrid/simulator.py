@@ -7,10 +7,12 @@ Per control sample (zero-order hold):
    late-touchdown fall) are applied;
 2. the plant state (q, v) is mapped to paper coordinates of the current stance,
    the reference of the current phase is read, and the controller returns Tθ;
-3. the actuation layer maps Tθ to joint torques (single support: the 5×5
-   actuator map, the swing foot held level by its servo; double support: the
-   minimum-norm allocation with the rear ankle free), which the motors saturate
-   at the robot's torque limits;
+3. a Tθ that is not finite stops the run (ControllerError); the feasibility
+   layer (:mod:`bipedctl.plant.feasibility`) turns it into the closest joint
+   torques the feet and motors can deliver, or, with the layer off, the paper's
+   maps do (single support: the 5×5 actuator map; double support: the
+   minimum-norm allocation with the rear ankle free); a swing foot body is held
+   level by its servo, and the motors saturate u at the robot's torque limits;
 4. the plant is stepped over the control period (ideal: RK4 substeps with the
    held feet fixed; frictional: contact time steps); the ideal touchdown guard
    (swing-foot height) is localised inside a substep, the DSP end hit at its
@@ -469,7 +471,9 @@ class _Run:
             fixed = {servo.ankle_index(self.swing): swing_ankle}
         if layer is not None:
             result = layer.joint_torques(self.phase.value, observation.model, T_theta, fixed)
-            if result.status == FeasibilityStatus.INFEASIBLE != self.actuation_status:
+            infeasible = result.status == FeasibilityStatus.INFEASIBLE
+            if infeasible and self.actuation_status != FeasibilityStatus.INFEASIBLE:
+                # the first sample of an infeasible stretch
                 self.events.append({"kind": "actuation_infeasible", "t_s": observation.t_s,
                                     "binding": result.binding,
                                     "violation_N": result.violation})  # fmt: skip
@@ -866,6 +870,15 @@ class _Run:
                 plant.point_status]  # fmt: skip
         self.log.record(n, row, self.sim.controller.internals())
 
+    def _contact_solver_record(self) -> dict[str, float] | None:
+        """The frictional contact solver's steps, unconverged steps and worst residual."""
+        if not isinstance(self.plant, FrictionalPlant):
+            return None
+        contacts = self.plant.contacts
+        return {"steps": contacts.steps, "unconverged_steps": contacts.unconverged_steps,
+                "worst_residual_Ns": contacts.worst_residual_Ns,
+                "tolerance_Ns": contacts.settings.tolerance_Ns}  # fmt: skip
+
     def _trajectory(self, wall_time_s: float) -> Trajectory:
         sim = self.sim
         columns, internals = self.log.columns()
@@ -884,6 +897,7 @@ class _Run:
             "torque_limits_Nm": sim.torque_limits_Nm.tolist(),
             "torque_limits_applied": self.limits is not None,
             "touchdown_force_N": sim.touchdown_force_N,
+            "contact_solver": self._contact_solver_record(),
             "actuation": "feasibility layer" if sim.feasibility else "paper maps",
             "actuation_bindings": [name for name in self.binding_codes if name is not None],
             "initial_velocity": scenario.simulation.initial_velocity,

@@ -78,7 +78,10 @@ class CoulombContacts:
     :attr:`point_status` (:class:`ContactStatus` codes), :attr:`heights_m` (each
     point's height at the step's start), :attr:`point_velocities_mps` (J v⁺, x, y, z
     per point), :meth:`point_positions_m` (world, at the step's start), :attr:`free_velocity`
-    (v*), :attr:`iterations` and :attr:`converged`.
+    (v*), :attr:`iterations` and :attr:`converged`. Over all steps: :attr:`steps`,
+    :attr:`unconverged_steps` (the solver hit ``max_iterations`` before the tolerance)
+    and :attr:`worst_residual_Ns` (the largest of their feasibility and
+    complementarity residuals).
 
     Args:
         model: The Pinocchio model (its own workspace is created here).
@@ -159,6 +162,9 @@ class CoulombContacts:
         self.free_velocity = np.zeros(model.nv)
         self.iterations = 0
         self.converged = True
+        self.steps = 0
+        self.unconverged_steps = 0
+        self.worst_residual_Ns = 0.0
 
     def step(
         self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, dt_s: float
@@ -186,6 +192,13 @@ class CoulombContacts:
             self._solver.solve(delassus, drift, models, datas, self._solver_settings, self._result)
         )
         self.iterations = int(self._result.iterations)
+        self.steps += 1
+        if not self.converged:
+            result = self._result
+            self.unconverged_steps += 1
+            residuals = (result.primal_feasibility, result.dual_feasibility,
+                         result.complementarity)  # fmt: skip
+            self.worst_residual_Ns = max(self.worst_residual_Ns, *residuals)
         impulses = np.asarray(self._result.retrieveConstraintImpulses()).copy()
         v_next = v_free + self._cholesky.getInverseMassMatrix().dot(jacobian.T.dot(impulses))
         self.impulses_Ns, self.free_velocity = impulses, v_free
@@ -261,7 +274,10 @@ class FrictionalPlant(Plant):
     def with_robot(self, robot: Robot) -> FrictionalPlant:
         """The same contact model on a changed robot, warm-started from this one."""
         plant = FrictionalPlant(robot, self.settings)
-        plant.contacts.impulses_Ns = self.contacts.impulses_Ns.copy()
+        old, new = self.contacts, plant.contacts
+        new.impulses_Ns = old.impulses_Ns.copy()
+        new.steps, new.unconverged_steps = old.steps, old.unconverged_steps
+        new.worst_residual_Ns = old.worst_residual_Ns
         return plant
 
     # -- the phase machine's view: contacts are not its to decide ---------------------
