@@ -12,8 +12,6 @@ import json
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from bipedctl import metrics, report
 from bipedctl.hybrid.trajectory import Trajectory, run_robot
 
@@ -88,28 +86,9 @@ COMPARISON_COLUMNS = (
     ("work [J]", "work"),
     ("min F_z [N]", "min_normal"),
     ("max F_x/F_z", "friction"),
-    ("saturated [%]", "saturated"),
+    ("at torque limit [%]", "saturated"),
     ("layer changed [%]", "changed"),
 )
-
-
-def comparison_row(summary: dict[str, Any]) -> dict[str, Any]:
-    """Scalar comparison figures of one run (sums and maxima over joints/actuators)."""
-    return {
-        "outcome": summary["outcome"],
-        "valid": summary["physically_valid"],
-        "friction": summary["max_friction_ratio"],
-        "saturated": 100 * max(summary["saturation_fraction"]),
-        "changed": 100 * summary["actuation"]["changed_fraction"],
-        "steps": summary["steps_completed"],
-        "ise_total": float(np.sum(summary["ise_error"])),
-        "max_error": float(np.max(summary["max_abs_error"])),
-        "peak_u": float(np.max(summary["peak_joint_torque"])),
-        "rms_u": float(np.sqrt(np.mean(np.square(summary["rms_joint_torque"])))),
-        "chattering": float(np.sum(summary["chattering"])),
-        "work": summary["mechanical_work_J"],
-        "min_normal": summary["min_normal_force"],
-    }
 
 
 def write_comparison(trajectories: dict[str, Trajectory], out: Path) -> str:
@@ -121,7 +100,7 @@ def write_comparison(trajectories: dict[str, Trajectory], out: Path) -> str:
     for name, traj in trajectories.items():
         summary = metrics.summarize(traj)
         (out / f"metrics-{name}.json").write_text(json.dumps(summary, indent=2) + "\n")
-        rows[name] = comparison_row(summary)
+        rows[name] = metrics.headline_figures(summary)
         whys += report.failure_lines(name, summary, traj)
     header = "| controller | " + " | ".join(label for label, _ in COMPARISON_COLUMNS) + " |"
     lines = [header, "|" + "---|" * (len(COMPARISON_COLUMNS) + 1)]

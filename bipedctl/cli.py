@@ -221,17 +221,20 @@ def _summary_table(summary: dict[str, Any]) -> str:
         f"  chattering [N·m/s]{vec(summary['chattering'])}",
         f"  min normal force  {_number(summary['min_normal_force'], '.1f')} N,"
         f" max friction ratio {_number(summary['max_friction_ratio'], '.3g')}",
-        f"  saturated [%]     {vec([100 * f for f in summary['saturation_fraction']])}",
+        f"  at limit [%]      {vec([100 * f for f in summary['saturation_fraction']])}",
     ]
     return "\n".join(lines)
 
 
 def physics_verdict(summary: dict[str, Any]) -> str:
     """One line: physically valid or not on this contact model, and why not."""
-    model = summary["contact_model"]
-    if summary["physically_valid"]:
-        return f"physically valid: yes ({model} plant)"
-    return f"physically valid: NO ({model} plant): " + "; ".join(summary["validity_reasons"])
+    from bipedctl.metrics import validity_verdict
+
+    verdict = validity_verdict(summary).replace("no: ", "NO: ", 1)
+    answer, _, reasons = verdict.partition(": ")
+    return f"physically valid: {answer} ({summary['contact_model']} plant)" + (
+        f": {reasons}" if reasons else ""
+    )
 
 
 def _number(value: float | None, spec: str) -> str:

@@ -30,6 +30,7 @@ import numpy as np
 
 from bipedctl.gait.zmp import support_interval_m, zmp_margin_m, zmp_x
 from bipedctl.hybrid.trajectory import PHASE_CODES, Trajectory
+from bipedctl.plant.feasibility import FeasibilityStatus
 from bipedctl.plant.interface import ContactStatus
 from bipedctl.robot.spec import SoleSpec
 
@@ -136,11 +137,14 @@ def paper_limit_violation_rad(traj: Trajectory) -> list[float] | None:
 def actuation_summary(traj: Trajectory) -> dict[str, Any]:
     """What the feasibility layer did: fractions of samples, and what bound, first when.
 
-    ``changed_fraction``: the command was replaced by the closest deliverable one;
-    ``infeasible_fraction``: none was (least violation); ``binding``: per constraint
-    the fraction of samples it bound most and the first time it did.
+    ``changed_fraction``: the command was not deliverable and was replaced, by the
+    closest deliverable one or, where none was, by the least-violation one
+    (``infeasible_fraction``, a part of it); ``binding``: per constraint the fraction
+    of samples it bound most and the first time it did.
     """
-    n = max(len(traj), 1)
+    n_log = len(traj)
+    n = max(n_log, 1)
+    status = traj.actuation_status
     names = traj.meta.get("actuation_bindings", [])
     binding = {}
     for code, name in enumerate(names):
@@ -149,18 +153,29 @@ def actuation_summary(traj: Trajectory) -> dict[str, Any]:
             binding[name] = {"fraction": hits.size / n, "first_t_s": float(traj.t_s[hits[0]])}
     return {
         "layer": traj.meta.get("actuation", "paper maps"),
-        "changed_fraction": float(np.mean(traj.actuation_status == 1)) if len(traj) else 0.0,
-        "infeasible_fraction": float(np.mean(traj.actuation_status == 2)) if len(traj) else 0.0,
+        "changed_fraction": float(np.mean(status != FeasibilityStatus.EXACT)) if n_log else 0.0,
+        "infeasible_fraction": float(np.mean(status == FeasibilityStatus.INFEASIBLE))
+        if n_log
+        else 0.0,
         "binding": dict(sorted(binding.items(), key=lambda item: -item[1]["fraction"])),
     }
 
 
-def saturation_fraction(traj: Trajectory) -> np.ndarray:
-    """Per actuator, the fraction of samples whose commanded torque exceeds its limit."""
+def torque_at_limit(traj: Trajectory) -> np.ndarray:
+    """(samples, actuators): the applied torque is at its limit, or beyond it.
+
+    At the limit: the motor clipped the command, or the feasibility layer held it
+    there; beyond it only in runs without torque limits (the paper's replica).
+    """
     limits = np.asarray(traj.meta.get("torque_limits_Nm") or np.full(traj.u.shape[1], np.inf))
+    return np.abs(traj.u) >= limits - _FORCE_SLACK
+
+
+def saturation_fraction(traj: Trajectory) -> np.ndarray:
+    """Per actuator, the fraction of samples with its torque at (or beyond) its limit."""
     if len(traj) == 0:
         return np.zeros(traj.u.shape[1])
-    return (np.abs(traj.u_command) > limits + _FORCE_SLACK).mean(axis=0)
+    return torque_at_limit(traj).mean(axis=0)
 
 
 def _intervals(mask: np.ndarray) -> list[tuple[int, int]]:
@@ -264,13 +279,17 @@ def contact_timeline(traj: Trajectory) -> list[tuple[float, str]]:
     limits = np.asarray(traj.meta.get("torque_limits_Nm") or [], dtype=float)
     names = traj.meta.get("actuator_names") or []
     if limits.size and traj.meta.get("torque_limits_applied"):
-        over = np.abs(traj.u_command) > limits + _FORCE_SLACK
+        at_limit = torque_at_limit(traj)
         for k, name in enumerate(names):
-            hits = np.flatnonzero(over[:, k])
+            hits = np.flatnonzero(at_limit[:, k])
             if hits.size:
                 n = hits[0]
-                asked = f"{traj.u_command[n, k]:.0f} N·m asked, {limits[k]:.0f} N·m given"
-                events.append((float(traj.t_s[n]), f"{name} saturates: {asked}"))
+                asked = abs(traj.u_command[n, k])
+                if asked > limits[k] + _FORCE_SLACK:
+                    why = f"{asked:.0f} N·m asked, {limits[k]:.0f} N·m given"
+                else:
+                    why = f"held at its {limits[k]:.0f} N·m limit by the feasibility layer"
+                events.append((float(traj.t_s[n]), f"{name} saturates: {why}"))
     return sorted(events)
 
 
@@ -358,3 +377,34 @@ def summarize(traj: Trajectory) -> dict[str, Any]:
     summary["physically_valid"] = not reasons
     summary["validity_reasons"] = reasons
     return summary
+
+
+def headline_figures(summary: dict[str, Any]) -> dict[str, Any]:
+    """One run's scalar figures (sums and maxima over joints and actuators) from its summary.
+
+    What ``bipedctl compare`` tabulates per controller and the report sets side by
+    side for the two plants.
+    """
+    return {
+        "outcome": summary["outcome"],
+        "valid": summary["physically_valid"],
+        "friction": summary["max_friction_ratio"],
+        "saturated": 100 * max(summary["saturation_fraction"]),
+        "changed": 100 * summary["actuation"]["changed_fraction"],
+        "steps": summary["steps_completed"],
+        "ise_total": float(np.sum(summary["ise_error"])),
+        "max_error": float(np.max(summary["max_abs_error"])),
+        "hip_z_error_cm": 100 * summary["max_hip_height_error_m"],
+        "peak_u": float(np.max(summary["peak_joint_torque"])),
+        "rms_u": float(np.sqrt(np.mean(np.square(summary["rms_joint_torque"])))),
+        "chattering": float(np.sum(summary["chattering"])),
+        "work": summary["mechanical_work_J"],
+        "min_normal": summary["min_normal_force"],
+    }
+
+
+def validity_verdict(summary: dict[str, Any]) -> str:
+    """ "yes", or "no: " and the reasons, of a run's summary."""
+    if summary["physically_valid"]:
+        return "yes"
+    return "no: " + "; ".join(summary["validity_reasons"])

@@ -7,12 +7,18 @@ is a pure function of the metrics and the trajectory.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
 from bipedctl.hybrid.trajectory import PHASE_CODES, Trajectory
-from bipedctl.metrics import SLIP_TOLERANCE_M, contact_timeline
+from bipedctl.metrics import (
+    SLIP_TOLERANCE_M,
+    contact_timeline,
+    headline_figures,
+    validity_verdict,
+)
 
 #: Table 3 of the paper. τ3's exponent is illegible in the source ("5.33 × 10^∘").
 PAPER_TABLE_3_ISE_ERROR = (0.0834, 0.0053, 6.7e-4, 2.9821, 0.375)
@@ -44,6 +50,11 @@ READINGS = (
     "duration); the torso torque enters inside the DSP constraint solve.",
     "Impact: plastic, both feet (double impact); both normal impulses are reported with sign.",
 )
+
+
+def _percent(value: float) -> str:
+    """A percentage [%] to two significant digits: 0.31 %, 4.2 %, 54 %."""
+    return "0 %" if value == 0 else f"{value:.2g} %" if value < 10 else f"{value:.0f} %"
 
 
 def _fmt(value: float | None, digits: int = 3) -> str:
@@ -185,7 +196,7 @@ def failure_lines(name: str, summary: dict[str, Any], traj: Trajectory) -> list[
         binding = summary["actuation"]["binding"]
         if binding:
             top, stats = next(iter(binding.items()))
-            share = f"{stats['fraction'] * 100:.0f} %"
+            share = _percent(100 * stats["fraction"])
             lines.append(
                 f"  * the feasibility layer was bound most by {_cell(top)} ({share} of the"
                 f" samples, first at t = {stats['first_t_s']:.3f} s)"
@@ -212,9 +223,8 @@ def physics_section(summary: dict[str, Any], traj: Trajectory) -> list[str]:
     if actuation["layer"] == "feasibility layer":
         layer = (
             "the feasibility layer between the controller and the motors (it changed the"
-            f" command on {actuation['changed_fraction'] * 100:.0f} % of the samples; none"
-            " deliverable on"
-            f" {actuation['infeasible_fraction'] * 100:.0f} %)"
+            f" command on {_percent(100 * actuation['changed_fraction'])} of the samples; none"
+            f" deliverable on {_percent(100 * actuation['infeasible_fraction'])})"
         )
     else:
         layer = "the paper's maps (Tθ to joint torques, the DSP split of least norm)"
@@ -235,19 +245,20 @@ def physics_section(summary: dict[str, Any], traj: Trajectory) -> list[str]:
         ))  # fmt: skip
     lines += [f"* {_cell(reason)}" for reason in summary["validity_reasons"]]
     names = summary["actuator_names"] or []
-    lines += ["", "| actuator | peak asked [N·m] | peak applied [N·m] | limit [N·m] | saturated |",
-              "|---|---|---|---|---|"]  # fmt: skip
+    at_limit = "at its limit" if summary["torque_limits_applied"] else "over its limit"
+    lines += ["", "| actuator | peak asked [N·m] | peak applied [N·m] | limit [N·m]"
+              f" | {at_limit} |", "|---|---|---|---|---|"]  # fmt: skip
     for k, name in enumerate(names):
         limit = (summary["torque_limits"] or [None] * len(names))[k]
         lines.append(
             f"| {name} | {summary['peak_joint_torque_command'][k]:.1f} |"
             f" {summary['peak_joint_torque'][k]:.1f} | {_fmt(limit)} |"
-            f" {summary['saturation_fraction'][k] * 100:.0f} % |"
+            f" {_percent(100 * summary['saturation_fraction'][k])} |"
         )
     if actuation["binding"]:
         lines += ["", "| constraint the layer held | samples | first at [s] |", "|---|---|---|"]
         for name, stats in list(actuation["binding"].items())[:6]:
-            lines.append(f"| {_cell(name)} | {stats['fraction'] * 100:.0f} % |"
+            lines.append(f"| {_cell(name)} | {_percent(100 * stats['fraction'])} |"
                          f" {stats['first_t_s']:.3f} |")  # fmt: skip
     timeline = contact_timeline(traj)
     if timeline or traj.fell:
@@ -292,26 +303,27 @@ def physical_floor_section(
         "|---|---|---|",
     ]
 
-    def verdict(s: dict[str, Any]) -> str:
-        return "yes" if s["physically_valid"] else "no: " + _cell("; ".join(s["validity_reasons"]))
-
     def outcome(s: dict[str, Any]) -> str:
         return s["outcome"] + (f" ({_cell(str(s['fall_reason']))})" if s["fell"] else "")
 
+    figures = {id(s): headline_figures(s) for s in (summary, other)}
+
+    def figure(key: str, text: Callable[[Any], str] = _fmt) -> Callable[[dict[str, Any]], str]:
+        return lambda s: text(figures[id(s)][key])
+
     rows = [
         ("outcome", outcome),
-        ("steps completed", lambda s: str(s["steps_completed"])),
-        ("physically valid", verdict),
-        ("ISE e, Σ over θ_i [rad²·s]", lambda s: _fmt(float(np.sum(s["ise_error"])))),
-        ("max abs e [rad]", lambda s: _fmt(float(np.max(s["max_abs_error"])))),
-        ("max hip z error [cm]", lambda s: f"{s['max_hip_height_error_m'] * 100:.2f}"),
-        ("peak abs u [N·m]", lambda s: _fmt(float(np.max(s["peak_joint_torque"])))),
-        ("min normal force [N]", lambda s: _fmt(s["min_normal_force"])),
-        ("max abs F_x / F_z", lambda s: _fmt(s["max_friction_ratio"])),
-        ("saturated (max over motors)", lambda s: f"{max(s['saturation_fraction']) * 100:.0f} %"),
-        ("command changed by the layer",
-         lambda s: f"{s['actuation']['changed_fraction'] * 100:.0f} % of the samples"),
-    ]  # fmt: skip
+        ("steps completed", figure("steps", str)),
+        ("physically valid", lambda s: _cell(validity_verdict(s))),
+        ("ISE e, Σ over θ_i [rad²·s]", figure("ise_total")),
+        ("max abs e [rad]", figure("max_error")),
+        ("max hip z error [cm]", figure("hip_z_error_cm", lambda x: f"{x:.2f}")),
+        ("peak abs u [N·m]", figure("peak_u")),
+        ("min normal force [N]", figure("min_normal")),
+        ("max abs F_x / F_z", figure("friction")),
+        ("torque at its limit (max over motors)", figure("saturated", _percent)),
+        ("command changed by the layer", figure("changed", _percent)),
+    ]
     lines += [f"| {label} | {cell(summary)} | {cell(other)} |" for label, cell in rows]
     lines += [""] + failure_lines("physical floor", other, traj) + [""]
     return lines

@@ -130,6 +130,22 @@ def test_each_physical_bound_gives_its_reason_with_the_number():
     assert not metrics.summarize(traj)["physically_valid"]
 
 
+def test_a_torque_at_its_limit_counts_whether_the_motor_or_the_layer_held_it_there():
+    """The layer never asks beyond a limit, so "asked > limit" alone would read 0 %."""
+    traj = _standing(torque_limits_applied=True)
+    traj.u_command[2:4, 0] = traj.u[2:4, 0] = -10.0  # the layer's answer at the limit
+    traj.u_command[6, 1], traj.u[6, 1] = 15.0, 10.0  # asked beyond it, clipped by the motor
+    traj.u[8, 3] = traj.u_command[8, 3] = 9.9  # inside
+    np.testing.assert_allclose(metrics.saturation_fraction(traj), [0.2, 0.1, 0, 0, 0, 0])
+    timeline = dict(
+        (what.split(" saturates")[0], what) for _, what in metrics.contact_timeline(traj)
+    )
+    assert "held at its 10 N·m limit by the feasibility layer" in timeline["a"]
+    assert "15 N·m asked, 10 N·m given" in timeline["b"]
+    assert set(timeline) == {"a", "b"}
+    assert metrics.summarize(traj)["physically_valid"]  # at a limit is within it
+
+
 def test_slip_is_the_foot_travel_while_a_point_slides_during_one_contact_interval():
     traj = _standing(n=10)
     traj.feet_position_m[:, 0, 0] = 0.001 * np.arange(10)  # the left foot moves 1 mm per sample
