@@ -404,7 +404,7 @@ def headline_figures(summary: dict[str, Any]) -> dict[str, Any]:
 
 
 def validity_verdict(summary: dict[str, Any]) -> str:
-    """ "yes", or "no: " and the reasons, of a run's summary."""
+    """The verdict line: yes, or no and the reasons, of a run's summary."""
     if summary["physically_valid"]:
         return "yes"
     return "no: " + "; ".join(summary["validity_reasons"])

@@ -22,8 +22,9 @@
 A run that reaches its time limit first ends "truncated"; one that walks its
 steps ends "walked" (:class:`Outcome`).
 
-A guard is a signed scalar of the state; its transition fires when it crosses
-zero in the stated direction. How the simulator watches it is its ``kind``:
+A guard is a signed scalar of the state; its transition fires when it reaches
+zero from above (guard ≤ 0), and the simulator enters the transition's target
+phase and applies its reset. How the simulator watches a guard is its ``kind``:
 
 * ``state``: evaluated after every plant step and localised inside the step by
   bisection (the ideal plant's touchdown, where the impact time matters);
@@ -73,7 +74,6 @@ class Transition:
         target: Phase it enters.
         guard: Name of the signed scalar that triggers it.
         kind: How the guard is watched (module docstring).
-        direction: -1: fires when the guard crosses zero downward.
         reset: Name of the reset map applied to the state.
         contact_models: The plants ("ideal", "frictional") that use this edge.
         description: One line for docs and logs.
@@ -83,7 +83,6 @@ class Transition:
     target: Phase
     guard: str
     kind: GuardKind
-    direction: int
     reset: str
     contact_models: tuple[str, ...]
     description: str
@@ -91,12 +90,12 @@ class Transition:
 
 TRANSITIONS: tuple[Transition, ...] = (
     Transition(
-        Phase.SSP, Phase.DSP, "swing_foot_height_m", "state", -1, "touchdown", ("ideal",),
+        Phase.SSP, Phase.DSP, "swing_foot_height_m", "state", "touchdown", ("ideal",),
         "touchdown: the armed swing foot reaches the ground, localised in the plant step; "
         "reset: plastic double impact, both feet held",
     ),
     Transition(
-        Phase.SSP, Phase.DSP, "swing_foot_force_margin_N", "sampled", -1, "touchdown",
+        Phase.SSP, Phase.DSP, "swing_foot_force_margin_N", "sampled", "touchdown",
         ("frictional",),
         "touchdown: the armed swing foot's normal force rises above the threshold "
         "(touchdown_force_fraction of the robot's weight), sensed at a control sample; "
@@ -104,24 +103,24 @@ TRANSITIONS: tuple[Transition, ...] = (
         "where the foot is",
     ),
     Transition(
-        Phase.SSP, Phase.DSP, "late_foot_height_margin_m", "sampled", -1, "touchdown",
+        Phase.SSP, Phase.DSP, "late_foot_height_margin_m", "sampled", "touchdown",
         ("ideal",),
         "touchdown fallback: the SSP reference has ended and the armed swing foot is within "
         "touchdown_tolerance_m of the ground (on the frictional plant the foot instead keeps "
         "descending until it feels the ground)",
     ),
     Transition(
-        Phase.DSP, Phase.SSP, "dsp_time_remaining_s", "timed", -1, "swap", CONTACT_MODELS,
+        Phase.DSP, Phase.SSP, "dsp_time_remaining_s", "timed", "swap", CONTACT_MODELS,
         "end of the DSP reference: the legs swap roles (ideal: the rear foot is let go; "
         "frictional: it lifts when the contact model lets it)",
     ),
     Transition(
-        Phase.SSP, Phase.FALLEN, "touchdown_overrun_margin_s", "sampled", -1, "fall",
+        Phase.SSP, Phase.FALLEN, "touchdown_overrun_margin_s", "sampled", "fall",
         CONTACT_MODELS,
         "no touchdown within late_touchdown_limit_s after the SSP reference ended",
     ),
     Transition(
-        None, Phase.FALLEN, "fall_margin", "step", -1, "fall", CONTACT_MODELS,
+        None, Phase.FALLEN, "fall_margin", "step", "fall", CONTACT_MODELS,
         "hip below the fall height, torso pitch beyond its bound, or a non-finite state",
     ),
 )  # fmt: skip

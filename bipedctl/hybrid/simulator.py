@@ -563,7 +563,8 @@ class _Run:
     def _apply(
         self, transition: Transition, t: float, q: np.ndarray, v: np.ndarray, timing: str = ""
     ) -> tuple[np.ndarray, np.ndarray]:
-        """The reset of ``transition`` at time t: the state after it."""
+        """Enter the target phase of ``transition`` at time t and apply its reset."""
+        self.phase = transition.target
         if transition.reset == "touchdown":
             if not timing:
                 timing = "fallback" if transition.guard == "late_foot_height_margin_m" else ""
@@ -756,7 +757,6 @@ class _Run:
         else:
             event["sensed_normal_force_N"] = float(self.sensed_forces_N[_SIDE_ROW[swing], 1])
         self.events.append(event)
-        self.phase = Phase.DSP
         self.touchdown_time_in_ssp_s = time_in_phase
         # The first sample at or after the touchdown: the next one for a crossing inside
         # a step, this one for a sampled guard (which fires at a sample instant).
@@ -791,7 +791,6 @@ class _Run:
             self.outcome = Outcome.WALKED
             self.end_time_s = t
             return
-        self.phase = Phase.SSP
         self.armed = False
         self.force_window[:] = 0.0
         self._start_ssp(t, int(math.ceil(t / self.sim.dt_control_s - 1e-9)))
@@ -802,7 +801,6 @@ class _Run:
         self.ground_moment_map = self.point_ankle_map * self.feet_down[:, None]
 
     def _fall(self, t: float, reason: str) -> None:
-        self.phase = Phase.FALLEN
         self.fall_reason = reason
         self.outcome = Outcome.FELL
         self.events.append({"kind": "fallen", "t_s": t, "reason": reason})
