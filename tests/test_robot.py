@@ -124,6 +124,8 @@ def test_plant_and_controller_never_share_a_model(robot):
          "not behind toe"),
         (None, lambda s: s.replace("heel_m = [-0.05, 0.0]", "heel_m = [-0.05, -0.01]"),
          bc.SpecError, "off one sole plane"),
+        (None, lambda s: s.replace("heel_m = [-0.05, 0.0]", "heel_m = [0.02, 0.0]"),
+         bc.SpecError, "under the ankle"),
         (None, lambda s: s + "\n[torque_limits_Nm]\nleft_knee = 0.0\n", bc.SpecError,
          "torque_limits_Nm.left_knee"),
         (None, lambda s: s + "\n[torque_limits_Nm]\nleft_elbow = 10.0\n", bc.SpecError,
@@ -137,7 +139,7 @@ def test_plant_and_controller_never_share_a_model(robot):
     ],
     ids=["unknown-foot-frame", "axis-not-y", "zero-mass", "no-inertial", "unknown-spec-key",
          "unknown-nested-key", "wrong-type", "limits-disagree", "heel-ahead-of-toe",
-         "sole-points-off-plane", "torque-limit-zero", "torque-limit-unknown-actuator",
+         "sole-points-off-plane", "sole-not-under-ankle", "torque-limit-zero", "torque-limit-unknown-actuator",
          "ankle-limit-negative", "foot-massless", "foot-without-ankle-motor"],
 )  # fmt: skip
 def test_bad_robot_input_names_the_item(tmp_path, urdf_edit, spec_edit, error, names):
@@ -146,6 +148,17 @@ def test_bad_robot_input_names_the_item(tmp_path, urdf_edit, spec_edit, error, n
         bc.load_robot(spec)
     assert names in str(info.value)
     assert "fix:" in str(info.value)
+
+
+def test_a_torque_limit_for_an_ankle_without_a_motor_is_refused(tmp_path):
+    """RABBIT has no ankle motors: a limit for one names a motor that does not exist."""
+    shipped = Path(bc.load_robot("rabbit").spec.source).parent
+    for name in ("rabbit.toml", "rabbit.urdf"):
+        shutil.copy(shipped / name, tmp_path / name)
+    spec = tmp_path / "rabbit.toml"
+    spec.write_text(spec.read_text() + "\n[torque_limits_Nm]\nleft_ankle = 10.0\n")
+    with pytest.raises(bc.SpecError, match="torque_limits_Nm.left_ankle for an ankle without"):
+        bc.load_robot(spec)
 
 
 def test_missing_files_and_unknown_names_say_what_exists(tmp_path):

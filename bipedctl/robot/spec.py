@@ -208,8 +208,15 @@ def load_spec(path: Path) -> RobotSpec:
     problem = feet_problem(spec.sole, spec.foot, spec.ankle_actuated)
     if problem is not None:
         raise SpecError(f"{path}: {problem[0]}", problem[1])
-    actuators = (*spec.actuated_joints(), "left_ankle", "right_ankle")
+    ankles = ("left_ankle", "right_ankle")
+    actuators = (*spec.actuated_joints(), *(ankles if spec.ankle_actuated else ()))
     for name, limit in spec.torque_limits_Nm.items():
+        if name in ankles and not spec.ankle_actuated:
+            raise SpecError(
+                f"{path}: torque_limits_Nm.{name} for an ankle without a motor"
+                " (ankle_actuated = false)",
+                "remove it, or set ankle_actuated = true with ankle_torque_limit_Nm",
+            )
         if name not in actuators:
             raise SpecError(
                 f"{path}: torque_limits_Nm names '{name}', not an actuator",
@@ -241,6 +248,12 @@ def _sole_problem(sole: SoleSpec) -> tuple[str, str] | None:
         return (
             f"sole heel x = {sole.heel_m[0]} m is not behind toe x = {sole.toe_m[0]} m",
             "the heel is the rear end of the sole: give heel_m[0] < toe_m[0] (x forward)",
+        )
+    if not sole.heel_m[0] <= 0.0 <= sole.toe_m[0]:
+        return (
+            f"sole from x = {sole.heel_m[0]} to {sole.toe_m[0]} m does not reach under the ankle"
+            " (x = 0)",
+            "give heel_m[0] <= 0 <= toe_m[0]: the ankle stands over its sole",
         )
     if sole.heel_m[1] != sole.toe_m[1]:
         return (
