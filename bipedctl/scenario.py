@@ -377,11 +377,13 @@ def check_scenario(scenario: Scenario, source: str = "scenario") -> None:
     for key, value, within, fix in ranges:
         if not (math.isfinite(value) and within(value)):
             raise ScenarioError(f"{source}: {key} = {value} is out of range", fix)
+    period_s = 1.0 / sim.control_rate_hz
     for index, torque in enumerate(scenario.events.torques):
-        if torque.duration_s <= 0:
+        if not torque.duration_s >= period_s - 1e-12:
             raise ScenarioError(
-                f"{source}: events.torques[{index}].duration_s = {torque.duration_s}",
-                "give a positive duration in seconds",
+                f"{source}: events.torques[{index}].duration_s = {torque.duration_s} s is shorter"
+                f" than the control period {period_s:g} s (torques start and stop at samples)",
+                "give a duration of at least one control period, or raise control_rate_hz",
             )
     for index, payload in enumerate(scenario.events.payloads):
         if payload.mass_kg <= 0:

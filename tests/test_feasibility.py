@@ -174,7 +174,13 @@ def test_an_ankle_torque_beyond_the_sole_is_clipped_to_what_the_sole_carries(foo
     assert min(abs(cop - (sole.heel_m[0] + 0.01)), abs(cop - (sole.toe_m[0] - 0.01))) < 1e-9
 
 
-def test_a_controller_returning_nan_is_stopped_before_the_plant_naming_it(monkeypatch):
+@pytest.mark.parametrize(
+    ("bad", "says"),
+    [(np.nan, "not five finite numbers"), (1e308, "joint torques")],  # 1e308: overflows in u
+    ids=["nan", "overflow"],
+)
+@pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning")  # the 1e308 case's
+def test_a_controller_returning_nan_is_stopped_before_the_plant_naming_it(monkeypatch, bad, says):
     from bipedctl.controllers import Controller
 
     class Broken(Controller):
@@ -184,8 +190,8 @@ def test_a_controller_returning_nan_is_stopped_before_the_plant_naming_it(monkey
             """Nothing."""
 
         def compute(self, observation):
-            """NaN after 5 ms."""
-            return np.full(5, np.nan) if observation.t_s > 0.005 else observation.model.h
+            """The bad value after 5 ms."""
+            return np.full(5, bad) if observation.t_s > 0.005 else observation.model.h
 
     stepped = []
     original = IdealPlant.step
@@ -199,4 +205,5 @@ def test_a_controller_returning_nan_is_stopped_before_the_plant_naming_it(monkey
     with pytest.raises(bc.ControllerError, match="controller 'broken'") as info:
         bc.simulate(bc.load_scenario("paper"), controller=Broken())
     assert "t = 0.0060 s" in str(info.value) and "ssp" in str(info.value)
+    assert says in str(info.value)
     assert len(stepped) == 6  # samples 0..5, never the NaN one

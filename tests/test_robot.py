@@ -139,8 +139,9 @@ def test_plant_and_controller_never_share_a_model(robot):
     ],
     ids=["unknown-foot-frame", "axis-not-y", "zero-mass", "no-inertial", "unknown-spec-key",
          "unknown-nested-key", "wrong-type", "limits-disagree", "heel-ahead-of-toe",
-         "sole-points-off-plane", "sole-not-under-ankle", "torque-limit-zero", "torque-limit-unknown-actuator",
-         "ankle-limit-negative", "foot-massless", "foot-without-ankle-motor"],
+         "sole-points-off-plane", "sole-not-under-ankle", "torque-limit-zero",
+         "torque-limit-unknown-actuator", "ankle-limit-negative", "foot-massless",
+         "foot-without-ankle-motor"],
 )  # fmt: skip
 def test_bad_robot_input_names_the_item(tmp_path, urdf_edit, spec_edit, error, names):
     spec = _copy_seed(tmp_path, urdf_edit, spec_edit)

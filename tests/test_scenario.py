@@ -57,11 +57,13 @@ def test_shipped_scenarios_state_the_paper_setup():
         (BASE + "[actuation]\nmin_normal_force_fraction = 1\n", "min_normal_force_fraction"),
         (BASE + "[actuation]\ncop_margin_m = -0.01\n", "actuation.cop_margin_m"),
         (BASE + "[actuation]\nfoot_servo_hz = 0\n", "actuation.foot_servo_hz"),
+        (BASE + "[[events.torques]]\nt_s = 0.4\nduration_s = 0.0005\nlink = 'torso'\n"
+         "torque_Nm = 5.0\n", "events.torques[0].duration_s"),
     ],
     ids=["top", "nested", "type", "int", "literal", "gait", "missing-in-array",
          "unknown-in-array", "no-seed", "dt-ratio", "syntax", "friction-negative", "friction-nan",
          "contact-unknown", "touchdown-force", "blend", "search-speed", "debounce",
-         "layer-friction", "layer-normal", "layer-cop", "servo"],
+         "layer-friction", "layer-normal", "layer-cop", "servo", "short-torque"],
 )  # fmt: skip
 def test_malformed_scenarios_name_the_key(tmp_path, text, named):
     with pytest.raises(bc.ScenarioError) as info:

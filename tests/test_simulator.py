@@ -119,6 +119,9 @@ def test_zero_torque_falls_with_a_reason(paper):
     assert traj.meta["fall_reason"]
     assert traj.events[-1]["kind"] == "fallen"
     assert traj.meta["steps_completed"] == 0
+    # The run's duration is the fall's time, inside the last logged control period.
+    assert traj.meta["sim_time_s"] == traj.events[-1]["t_s"]
+    assert 0 <= traj.meta["sim_time_s"] - traj.t_s[-1] <= 1e-3 + 1e-12
 
 
 def test_infeasible_gait_is_refused_before_simulating(paper):

@@ -430,6 +430,8 @@ class _Run:
             if T_theta.shape != (5,) or not np.isfinite(T_theta).all():
                 self._bad_command(T_theta, t)
             u_command = self._joint_torques(observation, T_theta, q, v)
+            if not np.isfinite(u_command).all():  # a finite Tθ can overflow in the maps
+                self._bad_command(T_theta, t, u_command)
             u = u_command if self.limits is None else saturate(u_command, self.limits)
             self.u_applied = u
             tau = self.selection.dot(u)
@@ -488,13 +490,21 @@ class _Run:
             return allocate_double_support(coords, observation.theta, T_theta, jacobian=jacobian)
         return single_support_torques(coords, T_theta, swing_ankle)
 
-    def _bad_command(self, T_theta: np.ndarray, t: float) -> None:
-        """Stop before the plant sees a command that is not five finite numbers."""
+    def _bad_command(
+        self, T_theta: np.ndarray, t: float, u_command: np.ndarray | None = None
+    ) -> None:
+        """Stop before the plant sees a command that is not five finite numbers.
+
+        Also when Tθ is finite but its joint torques are not (an overflow in the maps).
+        """
         name = self.sim.controller.name or type(self.sim.controller).__name__
+        what = "not five finite numbers"
+        if u_command is not None:
+            what = f"its joint torques {np.array2string(u_command, precision=4)} are not finite"
         raise ControllerError(
             f"controller '{name}' returned Tθ = {np.array2string(T_theta, precision=4)} at"
             f" t = {t:.4f} s ({self.phase.value}, step {self.step_index}, stance"
-            f" {self.stance}): not five finite numbers; the plant was not given it",
+            f" {self.stance}): {what}; the plant was not given it",
             "fix the controller's compute() (check_controller exercises it on the contract's"
             " states)",
         )
@@ -514,6 +524,10 @@ class _Run:
         """Scheduled events, then the phase machine's sampled guards."""
         if t >= self.quiet_until_s:  # nothing scheduled can fire before then (most samples)
             self._scheduled_events(t)
+        if self.senses_forces:  # the swing foot's force sensor, one reading per sample
+            window = self.force_window
+            window[:-1] = window[1:]
+            window[-1] = self.sensed_forces_N[_SIDE_ROW[self.swing], 1]
         for transition in self.machine[(self.phase, "sampled")]:
             if self.guards[transition.guard](t, q, v) <= 0.0:
                 return self._apply(transition, t, q, v)
@@ -561,14 +575,13 @@ class _Run:
         return min(times) - eps
 
     def _apply(
-        self, transition: Transition, t: float, q: np.ndarray, v: np.ndarray, timing: str = ""
+        self, transition: Transition, t: float, q: np.ndarray, v: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
         """Enter the target phase of ``transition`` at time t and apply its reset."""
         self.phase = transition.target
         if transition.reset == "touchdown":
-            if not timing:
-                timing = "fallback" if transition.guard == "late_foot_height_margin_m" else ""
-            return self._touchdown(t, q, v, timing or None, transition.guard)
+            fallback = transition.guard == "late_foot_height_margin_m"
+            return self._touchdown(t, q, v, "fallback" if fallback else None, transition.guard)
         if transition.reset == "swap":
             self._swap(t, q, v)
             return q, v
@@ -590,26 +603,37 @@ class _Run:
             return float(landmarks[_SIDE_ROW[self.swing], 1]) - self.stance_anchor_z
         return self.plant.foot_height_m(q, self.swing) - self.stance_anchor_z
 
+    def _swing_height_now(self) -> float:
+        """Swing-foot height above the stance foot at the last plant step [m]."""
+        return float(self.landmarks[_SIDE_ROW[self.swing], 1]) - self.stance_anchor_z
+
+    def _hip_height_and_pitch(self, q: np.ndarray, v: np.ndarray) -> tuple[float, float] | None:
+        """(hip height above the stance foot [m], torso pitch [rad]); None if not finite.
+
+        The hip point from the last plant step's landmarks (the state q); a NaN or inf
+        anywhere in the state reaches the base within one step of the dynamics.
+        """
+        hip_height, pitch = float(self.landmarks[2, 1]) - self.stance_anchor_z, q.item(2)
+        if not (math.isfinite(hip_height) and math.isfinite(pitch + v.item(1) + v.item(2))):
+            return None
+        return hip_height, pitch
+
     def _swing_force_margin(self, t: float, q: np.ndarray, v: np.ndarray) -> float:
         """Threshold minus the swing foot's least sensed normal force over the debounce window.
 
         The window is the last ``touchdown_debounce_s`` of control samples (+inf until
         armed): a toe that brushes the ground and lifts again is not yet a touchdown.
         """
-        window = self.force_window
-        window[:-1] = window[1:]
-        window[-1] = self.sensed_forces_N[_SIDE_ROW[self.swing], 1]
         if not self.armed:
             return math.inf
-        return self.sim.touchdown_force_N - float(window.min())
+        return self.sim.touchdown_force_N - float(self.force_window.min())
 
     def _late_height_margin(self, t: float, q: np.ndarray, v: np.ndarray) -> float:
         """≤ 0 once the SSP reference has ended with the armed swing foot within tolerance."""
         if not self.armed:
             return math.inf
         ended = self.params.ssp_duration_s - _EVENT_EPS_S - (t - self.phase_start_s)
-        height = self.landmarks[_SIDE_ROW[self.swing], 1] - self.stance_anchor_z
-        return max(ended, height - self.cfg.touchdown_tolerance_m)
+        return max(ended, self._swing_height_now() - self.cfg.touchdown_tolerance_m)
 
     def _dsp_time_remaining(self, t: float) -> float:
         """DSP reference time left at t [s]."""
@@ -622,22 +646,22 @@ class _Run:
 
     def _fall_margin(self, q: np.ndarray, v: np.ndarray) -> float:
         """min(hip height − fall height, pitch bound − |pitch|); −inf for a non-finite state."""
-        # A NaN or inf anywhere reaches the base within one step of the dynamics.
-        hip_height, pitch = q.item(1) - self.stance_anchor_z, q.item(2)
-        if not (math.isfinite(hip_height) and math.isfinite(pitch + v.item(1) + v.item(2))):
+        state = self._hip_height_and_pitch(q, v)
+        if state is None:
             return -math.inf
+        hip_height, pitch = state
         return min(hip_height - self.fall_hip_height_m, self.cfg.fall_torso_pitch_rad - abs(pitch))
 
     def _fall_reason(self, t: float, q: np.ndarray, v: np.ndarray, guard: str) -> str:
         if guard == "touchdown_overrun_margin_s":
-            height = self.landmarks[_SIDE_ROW[self.swing], 1] - self.stance_anchor_z
             return (
                 f"no touchdown {self.cfg.late_touchdown_limit_s} s after the SSP reference"
-                f" ended (swing foot {height * 1e3:.1f} mm up)"
+                f" ended (swing foot {self._swing_height_now() * 1e3:.1f} mm up)"
             )
-        hip_height, pitch = q.item(1) - self.stance_anchor_z, q.item(2)
-        if not (math.isfinite(hip_height) and math.isfinite(pitch + v.item(1) + v.item(2))):
+        state = self._hip_height_and_pitch(q, v)
+        if state is None:
             return "non-finite state"
+        hip_height, pitch = state
         if hip_height < self.fall_hip_height_m:
             return f"hip height {hip_height:.3f} m below {self.fall_hip_height_m:.3f} m"
         return f"torso pitch {pitch:.3f} rad beyond ±{self.cfg.fall_torso_pitch_rad} rad"
@@ -648,10 +672,8 @@ class _Run:
         Until then the lift-off at the start of SSP is not a touchdown (and the foot
         still on the ground does not count as landing).
         """
-        row = _SIDE_ROW[self.swing]
-        height = self.landmarks[row, 1] - self.stance_anchor_z
-        unloaded = self.sensed_forces_N[row, 1] < self.sim.touchdown_force_N
-        self.armed = bool(height >= self.cfg.touchdown_arm_height_m and unloaded)
+        unloaded = self.sensed_forces_N[_SIDE_ROW[self.swing], 1] < self.sim.touchdown_force_N
+        self.armed = bool(self._swing_height_now() >= self.cfg.touchdown_arm_height_m and unloaded)
 
     # -- integration with guards ---------------------------------------------------
 
@@ -665,29 +687,31 @@ class _Run:
         logged = False
         for _ in range(sim.substeps):
             plant = self.plant
-            q_next, v_next = plant.step(q, v, tau, dt)
-            if not logged:  # the forces at the sample: the first stage's, or the first step's
-                self._log_sample(n, row)
-                logged = True
-            self.landmarks = plant.landmarks_m(q_next)
-            if self.phase is Phase.SSP:
-                for transition in self.machine[(Phase.SSP, "state")]:
+            timed = self._timed_transition(t_sub, dt)
+            if timed is not None:  # hit the instant exactly: step to it, reset, step on
+                transition, h = timed
+                if h > 0.0:
+                    q, v = plant.step(q, v, tau, h)
+                if not logged:
+                    self._log_sample(n, row)
+                    logged = True
+                self._apply(transition, t_sub + h, q, v)
+                if self.done:
+                    return q, v
+                plant = self.plant
+                q_next, v_next = self._advance(q, v, tau, dt - h)
+                self.landmarks = plant.landmarks_m(q_next)
+            else:
+                q_next, v_next = plant.step(q, v, tau, dt)
+                if not logged:  # the forces at the sample: the first stage's, or the first step's
+                    self._log_sample(n, row)
+                    logged = True
+                self.landmarks = plant.landmarks_m(q_next)
+                for transition in self.machine[(self.phase, "state")]:
                     guard = self.guards[transition.guard]
                     if self.armed and guard(q_next, v_next, self.landmarks) <= 0.0:
                         h, q_hit, v_hit = self._localise(q, v, tau, dt, guard)
                         q, v = self._apply(transition, t_sub + h, q_hit, v_hit)
-                        q_next, v_next = self._advance(q, v, tau, dt - h)
-                        self.landmarks = plant.landmarks_m(q_next)
-                        break
-            else:
-                for transition in self.machine[(self.phase, "timed")]:
-                    remaining = self.guards[transition.guard](t_sub)
-                    if remaining <= dt + 1e-12:
-                        h = min(max(remaining, 0.0), dt)
-                        q, v = self._advance(q, v, tau, h)
-                        self._apply(transition, t_sub + h, q, v)
-                        if self.done:
-                            return q, v
                         q_next, v_next = self._advance(q, v, tau, dt - h)
                         self.landmarks = plant.landmarks_m(q_next)
                         break
@@ -702,6 +726,20 @@ class _Run:
                     self._apply(transition, t_sub, q, v)
                     return q, v
         return q, v
+
+    def _timed_transition(self, t: float, dt: float) -> tuple[Transition, float] | None:
+        """The timed transition due within (t, t + dt] and its time h after t, if any.
+
+        h within a hair (1e-9 dt) of 0 or dt is snapped to it: a plant step of 1e-17 s
+        is rounding, not physics (and on the frictional plant its φ/dt term is huge).
+        """
+        for transition in self.machine[(self.phase, "timed")]:
+            remaining = self.guards[transition.guard](t)
+            if remaining <= dt + 1e-12:
+                h = min(max(remaining, 0.0), dt)
+                snap = 1e-9 * dt
+                return transition, 0.0 if h < snap else dt if dt - h < snap else h
+        return None
 
     def _advance(
         self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, h: float
@@ -757,11 +795,11 @@ class _Run:
         else:
             event["sensed_normal_force_N"] = float(self.sensed_forces_N[_SIDE_ROW[swing], 1])
         self.events.append(event)
+        self.armed = False  # a foot lands once per step
         self.touchdown_time_in_ssp_s = time_in_phase
         # The first sample at or after the touchdown: the next one for a crossing inside
         # a step, this one for a sampled guard (which fires at a sample instant).
-        first_sample = int(math.ceil(t / self.sim.dt_control_s - 1e-9))
-        self._start_dsp(t, first_sample)
+        self._start_dsp(t, self._first_sample_at(t))
         return q, v_plus
 
     def _swap(self, t: float, q: np.ndarray, v: np.ndarray) -> None:
@@ -793,7 +831,11 @@ class _Run:
             return
         self.armed = False
         self.force_window[:] = 0.0
-        self._start_ssp(t, int(math.ceil(t / self.sim.dt_control_s - 1e-9)))
+        self._start_ssp(t, self._first_sample_at(t))
+
+    def _first_sample_at(self, t: float) -> int:
+        """Index of the first control sample at or after t."""
+        return int(math.ceil(t / self.sim.dt_control_s - 1e-9))
 
     def _set_feet_down(self, sides: tuple[str, ...]) -> None:
         """The feet the phase has on the ground, and the virtual-ankle moments they take."""
@@ -803,6 +845,7 @@ class _Run:
     def _fall(self, t: float, reason: str) -> None:
         self.fall_reason = reason
         self.outcome = Outcome.FELL
+        self.end_time_s = t
         self.events.append({"kind": "fallen", "t_s": t, "reason": reason})
         self.done = True
 
