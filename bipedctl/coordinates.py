@@ -30,7 +30,9 @@ so q_r = L (θ − c) with a constant L, and
 .. math:: D = L^T M_r L, \qquad h = L^T n_r, \qquad J_θ = J_r L,
 
 with no drift term (L is constant). Every body of the URDF is lumped, at the
-neutral configuration, into the link whose hinge moves it.
+neutral configuration, into the link whose hinge moves it; with foot bodies
+(``robot.with_feet()``) the stance foot, at rest on the ground, is left out and the
+swing foot, held level by its servo, is a point mass at the swing ankle.
 
 The per-sample paths use ``ndarray.dot``: on these 5×7 operands ``@`` costs 70 %
 more (its generalized-ufunc dispatch), and they run at every control sample.
@@ -234,9 +236,10 @@ class StanceCoordinates:
     def actuation_matrix(self) -> np.ndarray:
         """B with Tθ = B u, 5×6, u in ``robot.actuator_names`` order.
 
-        Hip and knee columns are the generalized forces of the joint torques;
-        an ankle column is the generalized force of a torque about +y applied by
-        the ground to that shank. B is constant for a planar biped: the base rows
+        Hip and knee columns are the generalized forces of the joint torques; an
+        ankle column is the generalized force of a torque about +y on that shank:
+        applied by the ground to a point foot's (virtual) ankle, by the ankle motor
+        for a foot body. B is constant for a planar biped: the base rows
         of Φ meet zero entries of every actuator's generalized force.
         """
         return self._actuation.copy()
@@ -261,7 +264,11 @@ class StanceCoordinates:
         return self._selection.copy()
 
     def actuator_velocities(self, v: np.ndarray) -> np.ndarray:
-        """φ̇ conjugate to u: joint rates and each shank's absolute pitch rate [rad/s]."""
+        """φ̇ = Sᵀv conjugate to u: joint rates and the ankles' rates [rad/s].
+
+        A point foot's ankle rate is its shank's absolute pitch rate; a foot body's is
+        the shank's pitch rate relative to its foot.
+        """
         return self._selection.T @ np.asarray(v, dtype=float)
 
     # -- internals ----------------------------------------------------------------

@@ -112,7 +112,7 @@ def test_a_deliverable_command_passes_unchanged(footed, rng):
 
 
 def test_on_the_papers_double_support_both_feet_press_and_the_motion_is_kept():
-    """The issue's measurement: the paper's DSP needs no pull, only another split."""
+    """The paper's DSP (its own split pulls, −236 N) needs no pull, only another split."""
     scenario = bc.load_scenario("paper")
     traj = bc.simulate(scenario)
     robot = bc.load_robot("five_link")  # the paper's point feet, virtual (stance) ankles

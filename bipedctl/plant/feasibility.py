@@ -25,7 +25,7 @@ body's servo, ankles without motors), u = Sx + u_fix and, from the reduced model
 
 .. math::
 
-    \min_x\ (θ̈ - θ̈_c)^T D\, (θ̈ - θ̈_c) + ε \|u\|^2 \quad \text{s.t.} \quad
+    \min_x\ (θ̈ - θ̈_c)^T D\, (θ̈ - θ̈_c) + ε \|x\|^2 \quad \text{s.t.} \quad
     F_z \ge F_{min}, \ |F_x| \le μ' F_z,\
     x_{heel} + m \le x_c \le x_{toe} - m \ \text{(every foot down)}, \ |u| \le u_{max},
 
@@ -36,7 +36,7 @@ margin. The D-weighted acceleration error is the metric of Gauss's principle
 × the scale of the first term) fixes the three free directions of DSP by least
 effort. When the exact solution (SSP: the one u with that motion; DSP: the one of
 least norm over every free actuator) meets every constraint, it is returned as is,
-without a QP: the command passes unchanged.
+without a QP: the command's motion passes unchanged.
 
 **Infeasible** (no u meets them all, e.g. a CoP the sole cannot reach): each
 contact constraint gets a slack s ≥ 0, in newtons (CoP rows divided by the sole's
@@ -72,7 +72,7 @@ _VIOLATION_WEIGHT = 1e6
 class FeasibilityStatus:
     """What the layer did at a sample (logged as these codes)."""
 
-    EXACT = 0  #: the command was deliverable and passed unchanged
+    EXACT = 0  #: the command's motion was deliverable and is delivered unchanged
     MODIFIED = 1  #: the closest deliverable command (some constraint active)
     INFEASIBLE = 2  #: none was: the least-violation command
 

@@ -21,7 +21,7 @@ world axes. The plastic impact of the feet that touch down solves
 so v⁺ is the M-weighted projection of v⁻ onto the constraint and Λ [N·s] the
 foot impulses. The ground may pull: nothing here keeps λ_z ≥ 0 or |λ_x| ≤ μ λ_z,
 which is why every run reports its forces. Held sets are {left}, {right},
-{left, right} and the empty set (flight, for falls).
+{left, right} and the empty set (flight: no foot held).
 
 Integration: classical RK4 with τ and the held set fixed over the step.
 """

@@ -239,7 +239,8 @@ class Robot:
         rigid foot (``[foot]`` mass, COM and inertia) whose frame
         ``{side}_sole`` is aligned with the world when the ankle angle is 0 at the
         URDF's zero posture; the spec's ``[sole]`` heel and toe are in that frame.
-        The ideal plant keeps the point foot; the frictional plant uses this.
+        The frictional plant uses this by default; the ideal plant when the
+        scenario says ``plant.feet = "sole"`` (a foot held in the pose it landed in).
 
         Raises:
             SpecError: The spec has no ``[foot]`` table.
