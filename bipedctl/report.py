@@ -240,8 +240,8 @@ def physics_section(summary: dict[str, Any], traj: Trajectory) -> list[str]:
     if solver and solver["unconverged_steps"]:
         lines.insert(3, (
             f"Contact solver: {solver['unconverged_steps']} of {solver['steps']} steps stopped at"
-            f" the iteration limit short of the {solver['tolerance_Ns']:g} N·s tolerance (worst"
-            f" residual {solver['worst_residual_Ns']:.2g} N·s)."
+            f" the iteration limit short of the solver's {solver['tolerance_Ns']:g} tolerance"
+            f" (worst residual {solver['worst_residual']:.2g})."
         ))  # fmt: skip
     lines += [f"* {_cell(reason)}" for reason in summary["validity_reasons"]]
     names = summary["actuator_names"] or []

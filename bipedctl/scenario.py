@@ -61,11 +61,6 @@ class PlantConfig:
     baumgarte_kd_per_s: float = 40.0
     virtual_ankle_torque: bool = False
 
-    @property
-    def soles(self) -> bool:
-        """Whether the plant's feet are the spec's foot bodies (``feet`` resolved)."""
-        return self.feet == "sole" or (self.feet == "auto" and self.contact == "frictional")
-
 
 @dataclass(frozen=True)
 class ActuationConfig:

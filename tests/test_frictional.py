@@ -153,9 +153,9 @@ def test_a_solve_stopped_at_the_iteration_limit_is_counted_with_its_residual():
         counts[iterations] = solver.unconverged_steps
         assert solver.steps == 50
         if solver.unconverged_steps:
-            assert solver.worst_residual_Ns > settings.tolerance_Ns
+            assert solver.worst_residual > settings.tolerance_Ns
         else:
-            assert solver.worst_residual_Ns == 0.0
+            assert solver.worst_residual == 0.0
     assert counts[3] > 0 and counts[500] == 0
 
 

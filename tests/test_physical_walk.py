@@ -38,7 +38,7 @@ def test_anftsm_walks_the_papers_ten_steps_on_a_physical_floor(physical_walk):
     solver = summary["contact_solver"]
     assert solver["steps"] >= len(traj)
     assert solver["unconverged_steps"] <= 0.001 * solver["steps"]
-    assert solver["worst_residual_Ns"] < 1e-6
+    assert solver["worst_residual"] < 1e-6
 
 
 def test_a_blended_start_begins_at_the_state_and_joins_the_plan():

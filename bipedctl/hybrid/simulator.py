@@ -182,7 +182,8 @@ class Simulator:
             else None
         )
         #: A foot force sensor's touchdown threshold [N].
-        self.touchdown_force_N = sim.touchdown_force_fraction * self.nominal.total_mass_kg * 9.81
+        weight_N = self.nominal.total_mass_kg * self.nominal.gravity_mps2
+        self.touchdown_force_N = sim.touchdown_force_fraction * weight_N
         act = scenario.actuation
         self.feasibility = (
             FeasibilityLayer(
@@ -917,7 +918,7 @@ class _Run:
             return None
         contacts = self.plant.contacts
         return {"steps": contacts.steps, "unconverged_steps": contacts.unconverged_steps,
-                "worst_residual_Ns": contacts.worst_residual_Ns,
+                "worst_residual": contacts.worst_residual,
                 "tolerance_Ns": contacts.settings.tolerance_Ns}  # fmt: skip
 
     def _trajectory(self, wall_time_s: float) -> Trajectory:

@@ -282,7 +282,7 @@ class FootServo:
         inertia = foot.inertia_kgm2 + foot.mass_kg * (foot.com_m[0] ** 2 + foot.com_m[1] ** 2)
         self.kp_Nm_per_rad = inertia * omega**2
         self.kd_Nms_per_rad = 2.0 * inertia * omega
-        self.weight_moment_Nm = foot.mass_kg * 9.81 * foot.com_m[0]
+        self.weight_moment_Nm = foot.mass_kg * robot.gravity_mps2 * foot.com_m[0]
         self._pitch_rows = np.zeros((2, robot.model.nv))
         for row, side in enumerate(SIDES):
             leg = robot.leg(side)
@@ -293,12 +293,11 @@ class FootServo:
                 self._pitch_rows[row, index] = sign
         self._ankles = [robot.actuator_names.index(f"{side}_ankle") for side in SIDES]
 
-    def foot_pitch_rad(self, q: np.ndarray) -> np.ndarray:
-        """World pitch of each foot (left, right) [rad]; 0 is level."""
-        return self._pitch_rows.dot(q)
-
     def torque_Nm(self, q: np.ndarray, v: np.ndarray, side: str) -> float:
-        """Ankle torque (on the shank) holding the foot on ``side`` level and up [N·m]."""
+        """Ankle torque (on the shank) holding the foot on ``side`` level and up [N·m].
+
+        u = k_p φ + k_d φ̇ + m_f g c_x, φ the foot's world pitch (0: level).
+        """
         row = SIDES.index(side)
         pitch, rate = self._pitch_rows[row].dot(q), self._pitch_rows[row].dot(v)
         return self.kp_Nm_per_rad * pitch + self.kd_Nms_per_rad * rate + self.weight_moment_Nm

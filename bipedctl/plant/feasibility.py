@@ -59,7 +59,6 @@ from bipedctl.linalg import solve
 from bipedctl.plant.actuation import allocate_double_support, single_support_torques
 from bipedctl.robot import SIDES, Robot, other_side
 
-GRAVITY_MPS2 = 9.81
 #: A command meeting every constraint to this slack [N, N·m] passes unchanged.
 _FEASIBLE_SLACK = 1e-9
 #: A least-violation answer violating no row by more than this counts as feasible [N]
@@ -151,7 +150,8 @@ class FeasibilityLayer:
         self.limits = np.asarray(torque_limits_Nm, dtype=float)
         self.mu = self.settings.friction_fraction * friction_coefficient
         self.total_mass_kg = robot.total_mass_kg
-        weight_N = self.total_mass_kg * GRAVITY_MPS2
+        self.gravity_mps2 = robot.gravity_mps2
+        weight_N = self.total_mass_kg * self.gravity_mps2
         self.min_normal_N = self.settings.min_normal_force_fraction * weight_N
         names = robot.actuator_names
         self.ankles = {side: names.index(f"{side}_ankle") for side in SIDES}
@@ -162,7 +162,7 @@ class FeasibilityLayer:
         self.sole_length_m = sole.length_m
         #: A foot body's weight moment about its ankle [N·m] (0 for a point foot).
         self.foot_weight_moment_Nm = (
-            foot.mass_kg * GRAVITY_MPS2 * foot.com_m[0] if self.soles and foot else 0.0
+            foot.mass_kg * self.gravity_mps2 * foot.com_m[0] if self.soles and foot else 0.0
         )
         self.ankle_actuated = robot.spec.ankle_actuated
         self._plans: dict[tuple[str, str, tuple[int, ...]], _Plan] = {}
@@ -484,7 +484,7 @@ def _affine_problem(
         front, front0 = solution[5:, :n], solution[5:, n]
     _, com_jacobian, com_drift = coords.center_of_mass(model.theta, model.dtheta)
     mass = coords.moving_mass_kg
-    weight = np.array([0.0, layer.total_mass_kg * GRAVITY_MPS2])
+    weight = np.array([0.0, layer.total_mass_kg * layer.gravity_mps2])
     stance = mass * com_jacobian.dot(G) - front
     stance0 = mass * (com_jacobian.dot(g0) + com_drift) + weight - front0
     return _Problem(D, commanded, G, g0, stance, stance0, front, front0)

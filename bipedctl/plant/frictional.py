@@ -77,11 +77,12 @@ class CoulombContacts:
     :attr:`point_forces_N` (x, z per point: λ/dt, the mean force over the step),
     :attr:`point_status` (:class:`ContactStatus` codes), :attr:`heights_m` (each
     point's height at the step's start), :attr:`point_velocities_mps` (J v⁺, x, y, z
-    per point), :meth:`point_positions_m` (world, at the step's start), :attr:`free_velocity`
+    per point), :attr:`free_velocity`
     (v*), :attr:`iterations` and :attr:`converged`. Over all steps: :attr:`steps`,
     :attr:`unconverged_steps` (the solver hit ``max_iterations`` before the tolerance)
-    and :attr:`worst_residual_Ns` (the largest of their feasibility and
-    complementarity residuals).
+    and :attr:`worst_residual` (the largest of their primal, dual and
+    complementarity residuals: the quantities the solver's absolute tolerance,
+    ``tolerance_Ns``, bounds; they mix impulse and velocity units).
 
     Args:
         model: The Pinocchio model (its own workspace is created here).
@@ -164,7 +165,7 @@ class CoulombContacts:
         self.converged = True
         self.steps = 0
         self.unconverged_steps = 0
-        self.worst_residual_Ns = 0.0
+        self.worst_residual = 0.0
 
     def step(
         self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, dt_s: float
@@ -198,17 +199,13 @@ class CoulombContacts:
             self.unconverged_steps += 1
             residuals = (result.primal_feasibility, result.dual_feasibility,
                          result.complementarity)  # fmt: skip
-            self.worst_residual_Ns = max(self.worst_residual_Ns, *residuals)
+            self.worst_residual = max(self.worst_residual, *residuals)
         impulses = np.asarray(self._result.retrieveConstraintImpulses()).copy()
         v_next = v_free + self._cholesky.getInverseMassMatrix().dot(jacobian.T.dot(impulses))
         self.impulses_Ns, self.free_velocity = impulses, v_free
         self.point_velocities_mps = jacobian.dot(v_next)
         self._record(impulses, dt_s)
         return q + dt_s * v_next, v_next
-
-    def point_positions_m(self) -> np.ndarray:
-        """World (x, y, z) of every point at the last step's start [m]."""
-        return self._positions[:, :3]
 
     def moments_about_joints_Nm(self) -> np.ndarray:
         """Per group of points on one joint: Σ (r − r_joint) × f, y component [N·m].
@@ -258,8 +255,6 @@ class FrictionalPlant(Plant):
         ConfigurationError: A friction coefficient that is not a finite number >= 0.
     """
 
-    contact_model = "frictional"
-
     def __init__(self, robot: Robot, settings: FrictionalSettings | None = None) -> None:
         """Contact points of ``robot`` on the ground z = 0."""
         super().__init__(robot)
@@ -277,7 +272,7 @@ class FrictionalPlant(Plant):
         old, new = self.contacts, plant.contacts
         new.impulses_Ns = old.impulses_Ns.copy()
         new.steps, new.unconverged_steps = old.steps, old.unconverged_steps
-        new.worst_residual_Ns = old.worst_residual_Ns
+        new.worst_residual = old.worst_residual
         return plant
 
     # -- the phase machine's view: contacts are not its to decide ---------------------

@@ -72,8 +72,6 @@ class IdealPlant(Plant):
         baumgarte: Stabilisation gains.
     """
 
-    contact_model = "ideal"
-
     def __init__(self, robot: Robot, baumgarte: BaumgarteGains | None = None) -> None:
         """Create workspaces for ``robot``; no foot is held until :meth:`hold`."""
         super().__init__(robot)
@@ -93,11 +91,6 @@ class IdealPlant(Plant):
         self._weights: dict[float, tuple[np.ndarray, ...]] = {}
 
     # -- held feet -----------------------------------------------------------------
-
-    @property
-    def held_sides(self) -> tuple[str, ...]:
-        """The feet held on the ground, in (left, right) order."""
-        return self._held
 
     def hold(self, q: np.ndarray, sides: Iterable[str]) -> None:
         """Hold the feet on ``sides`` where they are in configuration q (the others are free)."""

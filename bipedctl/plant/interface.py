@@ -26,7 +26,6 @@ from abc import ABC, abstractmethod
 from collections.abc import Iterable
 from dataclasses import dataclass
 from enum import IntEnum
-from typing import ClassVar
 
 import numpy as np
 import pinocchio as pin
@@ -93,8 +92,6 @@ class Plant(ABC):
     Args:
         robot: The plant robot (true parameters).
     """
-
-    contact_model: ClassVar[str] = ""
 
     def __init__(self, robot: Robot) -> None:
         """Kinematic workspaces and the contact points of ``robot``."""

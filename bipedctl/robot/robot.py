@@ -161,6 +161,11 @@ class Robot:
         return float(sum(inertia.mass for inertia in self._model.inertias))
 
     @property
+    def gravity_mps2(self) -> float:
+        """|g| of the model (``model.gravity``, along −z) [m/s²]."""
+        return float(np.linalg.norm(self._model.gravity.linear))
+
+    @property
     def actuator_names(self) -> tuple[str, ...]:
         """Actuator order used for joint torques u everywhere in bipedctl.
 
