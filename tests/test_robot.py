@@ -200,3 +200,33 @@ def test_bad_perturbation_and_payload_arguments(robot):
         robot.with_payload(link="head", mass=1.0)
     with pytest.raises(bc.ConfigurationError, match="mass"):
         robot.with_payload(link="torso", mass=0.0)
+
+
+def test_feet_keep_every_joints_dynamics_data_and_named_configurations():
+    """with_feet() rebuilds the model; each joint's dynamics data goes with it.
+
+    Armature, damping, friction and the named configurations move to the new indices.
+    """
+    robot = bc.load_robot("five_link")  # a fresh instance: its model is edited below
+    model = robot.model
+    model.armature = np.arange(model.nv) * 0.01 + 0.001
+    model.damping = np.arange(model.nv) * 0.1
+    model.friction = np.arange(model.nv) * 0.2
+    model.referenceConfigurations["stand"] = np.arange(model.nq) * 0.1
+    new = robot.with_feet().model
+    configurations = {pair.key(): pair.data() for pair in new.referenceConfigurations}
+    for j in range(1, model.njoints):
+        moved = new.joints[new.getJointId(model.names[j])]
+        old = model.joints[j]
+        for name in ("armature", "damping", "friction"):
+            np.testing.assert_array_equal(
+                getattr(new, name)[moved.idx_v : moved.idx_v + old.nv],
+                getattr(model, name)[old.idx_v : old.idx_v + old.nv],
+            )
+        np.testing.assert_array_equal(
+            configurations["stand"][moved.idx_q : moved.idx_q + old.nq],
+            np.arange(model.nq)[old.idx_q : old.idx_q + old.nq] * 0.1,
+        )
+    for side in ("left", "right"):  # the new ankles: no armature, level
+        ankle = new.joints[new.getJointId(f"{side}_ankle")]
+        assert new.armature[ankle.idx_v] == 0.0 and configurations["stand"][ankle.idx_q] == 0.0

@@ -445,6 +445,23 @@ def _with_ankles(model: pin.Model, ankles: Sequence[_Ankle]) -> pin.Model:
     for ankle in ankles:
         new.addBodyFrame(f"{ankle.side}_sole", added[ankle.side], pin.SE3.Identity(),
                          ankle.parent_frame)  # fmt: skip
+    # Per-dof joint data and named configurations: the old joints' rows moved to their
+    # new indices, the ankles' left at addJoint's defaults (0; gear ratio 1; angle 0).
+    rows_v: list[int] = []
+    rows_q: list[int] = []
+    for j in range(1, model.njoints):
+        moved, old = new.joints[ids[j]], model.joints[j]
+        rows_v += range(moved.idx_v, moved.idx_v + old.nv)
+        rows_q += range(moved.idx_q, moved.idx_q + old.nq)
+    for name in ("armature", "damping", "friction", "rotorInertia", "rotorGearRatio"):
+        values = np.array(getattr(new, name))
+        values[rows_v] = getattr(model, name)
+        setattr(new, name, values)
+    for pair in model.referenceConfigurations:  # a std::map: (key, value) pairs
+        name, q = pair.key(), pair.data()
+        q_new = np.asarray(pin.neutral(new)).copy()
+        q_new[rows_q] = q
+        new.referenceConfigurations[name] = q_new
     return new
 
 
