@@ -9,11 +9,31 @@ A comparison directory holds ``comparison.md``, ``comparison.json``, one
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 from typing import Any
 
 from bipedctl import metrics, report
 from bipedctl.hybrid.trajectory import Trajectory, run_robot
+
+
+def strict_json(value: Any) -> str:
+    """``value`` as indented, standard JSON: a non-finite number becomes null.
+
+    JSON has no Infinity or NaN (Python's json writes them, most readers refuse
+    them): a virtual ankle's unbounded torque limit is written as null.
+    """
+
+    def finite(item: Any) -> Any:
+        if isinstance(item, float) and not math.isfinite(item):
+            return None
+        if isinstance(item, dict):
+            return {key: finite(x) for key, x in item.items()}
+        if isinstance(item, list | tuple):
+            return [finite(x) for x in item]
+        return item
+
+    return json.dumps(finite(value), indent=2, allow_nan=False) + "\n"
 
 
 def write_run(
@@ -43,7 +63,7 @@ def write_run(
     summary = metrics.summarize(traj)
     written = [traj.save(out / "trajectory.npz")]
     metrics_path = out / "metrics.json"
-    metrics_path.write_text(json.dumps(summary, indent=2) + "\n")
+    metrics_path.write_text(strict_json(summary))
     written.append(metrics_path)
     physical_run: tuple[dict[str, Any], Trajectory] | str | None = None
     if isinstance(physical, Trajectory):
@@ -51,7 +71,7 @@ def write_run(
         physical_summary = metrics.summarize(physical)
         written.append(physical.save(out / "physical" / "trajectory.npz"))
         physical_metrics = out / "physical" / "metrics.json"
-        physical_metrics.write_text(json.dumps(physical_summary, indent=2) + "\n")
+        physical_metrics.write_text(strict_json(physical_summary))
         written.append(physical_metrics)
         physical_run = (physical_summary, physical)
     elif isinstance(physical, str):
@@ -99,7 +119,7 @@ def write_comparison(trajectories: dict[str, Trajectory], out: Path) -> str:
     rows, whys = {}, []
     for name, traj in trajectories.items():
         summary = metrics.summarize(traj)
-        (out / f"metrics-{name}.json").write_text(json.dumps(summary, indent=2) + "\n")
+        (out / f"metrics-{name}.json").write_text(strict_json(summary))
         rows[name] = metrics.headline_figures(summary)
         whys += report.failure_lines(name, summary, traj)
     header = "| controller | " + " | ".join(label for label, _ in COMPARISON_COLUMNS) + " |"
@@ -110,7 +130,7 @@ def write_comparison(trajectories: dict[str, Trajectory], out: Path) -> str:
     table = "\n".join(lines)
     if whys:
         table += "\n\nWhy runs failed (which constraint, when):\n\n" + "\n".join(whys)
-    (out / "comparison.json").write_text(json.dumps(rows, indent=2) + "\n")
+    (out / "comparison.json").write_text(strict_json(rows))
     (out / "comparison.md").write_text(
         "# Controller comparison\n\nSums over the five θ_i (ISE), maxima over joints or "
         "actuators (errors, peaks), RMS over actuators, chattering summed over actuators;"

@@ -72,28 +72,49 @@ def test_run_writes_metrics_report_and_figures(tmp_path, capsys):
 
 
 def test_paper_on_a_frictional_floor_ends_honestly_and_says_what_happened(tmp_path, capsys):
+    """Without the layer, the paper's start rolls the stance foot: ANFTSM falls at 0.21 s."""
     out = tmp_path / "physical"
     code = main(["run", "paper", "--plant", "frictional", "--out", str(out), "--no-animation",
                  "--no-figures"])  # fmt: skip
     printed = capsys.readouterr().out.splitlines()
     summary = json.loads((out / "metrics.json").read_text())
     assert summary["contact_model"] == "frictional" and summary["torque_limits_applied"]
-    assert code == (0 if summary["outcome"] == "walked" else 1)
-    verdict = next(line for line in printed if line.startswith("physically valid"))
-    assert printed.index(verdict) == printed.index(verdict.strip()) and "frictional" in verdict
-    assert printed[printed.index(verdict) + 1].strip().startswith("outcome")
+    assert summary["outcome"] == "fell" and code == 1
+    assert summary["sim_time"] == pytest.approx(0.21, abs=0.01)
+    # The verdict comes first, right after the line naming the output folder.
+    notes = [line for line in printed if line.startswith("note:")]
+    assert printed[len(notes)].startswith("bipedctl run:")
+    assert (
+        printed[len(notes) + 1].startswith("physically valid:")
+        and "frictional" in printed[len(notes) + 1]
+    )
     report = (out / "report.md").read_text()
-    assert "## Physics" in report and "frictional" in report
-    if summary["fell"]:
-        assert f"fell ({summary['fall_reason']})" in report
-        assert "What happened, in order" in report
+    assert "## Physics" in report and f"fell ({summary['fall_reason']})" in report
+    assert "What happened, in order" in report and "rolls (a sole point lifts)" in report
 
 
-def test_zero_torque_run_returns_1(tmp_path):
+def test_a_plugin_controller_by_module_path_walks_and_returns_0(tmp_path):
+    """Exit 0 means walked (a fall returns 1: the frictional test above)."""
     code = main(["run", "paper", "--out", str(tmp_path / "r"), "--no-animation", "--no-figures",
                  "--controller", "plugin_controller:MyController"])  # fmt: skip
     summary = json.loads((tmp_path / "r" / "metrics.json").read_text())
-    assert code == (1 if summary["fell"] else 0)
+    assert summary["controller"] == "MyController" and summary["outcome"] == "walked"
+    assert code == 0
+
+
+def test_metrics_files_are_standard_json_without_infinity():
+    """A virtual ankle's unbounded limit is null: strict parsers refuse Infinity and NaN."""
+    from bipedctl.artifacts import strict_json
+
+    def refuse(constant):
+        raise ValueError(f"non-standard JSON constant {constant}")
+
+    text = strict_json({"limits": [150.0, float("inf")], "x": {"y": float("nan")}, "n": 3})
+    assert json.loads(text, parse_constant=refuse) == {
+        "limits": [150.0, None],
+        "x": {"y": None},
+        "n": 3,
+    }
 
 
 def test_compare_writes_one_table_for_all_controllers(tmp_path, capsys):

@@ -10,6 +10,7 @@ import pytest
 import bipedctl as bc
 from bipedctl.hybrid import simulator as simulator_module
 from bipedctl.plant import FrictionalPlant
+from bipedctl.plant.feasibility import FeasibilityStatus
 
 
 @pytest.fixture(scope="module")
@@ -61,8 +62,9 @@ def test_a_blended_start_begins_at_the_state_and_joins_the_plan():
 class _ScriptedForces(FrictionalPlant):
     """The real frictional plant, but the swing foot's force sensor reads a script.
 
-    Right foot normal force [N] by time: a 2 ms brush at 0.30 s, a landing from
-    0.45 s, a 3 ms bounce at 0.47 s, loaded again after.
+    Right foot normal force [N] by time, read at control samples (1 ms): a 2 ms brush
+    at 0.300 s; a landing at 0.450 s that bounces off for the sample at 0.452 s, then
+    stays loaded. (Windows centred between samples: the plant's clock sums dt.)
     """
 
     t_s = 0.0
@@ -74,22 +76,44 @@ class _ScriptedForces(FrictionalPlant):
     def foot_forces_N(self):
         forces = super().foot_forces_N().copy()
         t = self.t_s
-        brush = 0.300 <= t < 0.302
-        down = t >= 0.450 and not 0.470 <= t < 0.473
+        brush = 0.2995 <= t < 0.3015
+        down = t >= 0.4495 and not 0.4515 <= t < 0.4525
         forces[1] = (0.0, 60.0 if (brush or down) else 0.0)
         return forces
 
 
 def test_a_brush_and_a_bounce_do_not_land_twice(monkeypatch):
+    """The force must hold for the whole 3 ms debounce window: 0.453, 0.454, 0.455 s."""
     monkeypatch.setattr(simulator_module, "FrictionalPlant", _ScriptedForces)
-    scenario = bc.load_scenario("paper-physical")
-    scenario = replace(scenario, simulation=replace(scenario.simulation, max_time_s=0.6))
-    traj = bc.simulate(scenario)
+    traj = bc.simulate(bc.load_scenario("paper-physical"))
     touchdowns = traj.events_of("touchdown")
-    assert len(touchdowns) == 1  # not the brush (2 ms < the 3 ms debounce), not the bounce
-    # Sensed at the sample after three loaded samples from 0.450 s.
-    assert touchdowns[0]["t_s"] == pytest.approx(0.453, abs=1.5e-3)
+    assert len(touchdowns) == 1  # not the brush (2 samples < 3)
+    # Not 0.450 (no debounce) nor 0.452 (a debounce blind to the bounce at 0.452).
+    assert touchdowns[0]["t_s"] == pytest.approx(0.455, abs=1e-9)
     assert touchdowns[0]["guard"] == "swing_foot_force_margin_N"
     dsp = traj.t_s[traj.phase == 1]
     assert dsp.min() == pytest.approx(touchdowns[0]["t_s"], abs=1e-9)
     assert np.all(traj.phase[traj.t_s > touchdowns[0]["t_s"]] != 0)  # DSP until the end
+
+
+def test_without_debounce_the_brush_lands_and_the_layer_survives_the_impossible(monkeypatch):
+    """A touchdown sensed in the air: the layer is asked the impossible and goes on.
+
+    The front foot cannot press from the air; the least-violation answer is applied
+    and counted.
+
+    (Its first version weighed the slacks at 1e6 in one QP; quadprog called that
+    problem inconsistent and the run crashed at the brush.)
+    """
+    monkeypatch.setattr(simulator_module, "FrictionalPlant", _ScriptedForces)
+    scenario = bc.load_scenario("paper-physical")
+    scenario = replace(scenario, simulation=replace(scenario.simulation, touchdown_debounce_s=0.0))
+    traj = bc.simulate(scenario)
+    assert [round(e["t_s"], 9) for e in traj.events_of("touchdown")] == [0.3]
+    infeasible = traj.actuation_status == FeasibilityStatus.INFEASIBLE
+    assert infeasible.any()  # the front foot cannot press: it is in the air
+    assert len(traj.events_of("actuation_infeasible")) >= 1
+    limits = np.array(traj.meta["torque_limits_Nm"])
+    assert np.all(np.abs(traj.u_command[infeasible]) <= limits + 1e-9)
+    summary = bc.summarize(traj)
+    assert summary["actuation"]["infeasible_fraction"] == pytest.approx(infeasible.mean())

@@ -40,8 +40,9 @@ without a QP: the command's motion passes unchanged.
 
 **Infeasible** (no u meets them all, e.g. a CoP the sole cannot reach): each
 contact constraint gets a slack s ≥ 0, in newtons (CoP rows divided by the sole's
-length), weighted by ρ ≫ 1: the least-violation answer, with the row that binds
-most named. Torque limits stay hard: a motor cannot exceed them.
+length); the least-violation answer minimises ‖s‖², then the objective with each
+row relaxed by its slack (:meth:`FeasibilityLayer._least_violation`), with the row
+that binds most named. Torque limits stay hard: a motor cannot exceed them.
 """
 
 from __future__ import annotations
@@ -64,8 +65,6 @@ _FEASIBLE_SLACK = 1e-9
 #: A least-violation answer violating no row by more than this counts as feasible [N]
 #: (quadprog can call a problem inconsistent on a constraint that is tight to rounding).
 _INFEASIBLE_SLACK_N = 1e-6
-#: Weight of the constraint slacks against the (scaled) objective.
-_VIOLATION_WEIGHT = 1e6
 
 
 class FeasibilityStatus:
@@ -373,7 +372,7 @@ class FeasibilityLayer:
                 np.concatenate((b, plan.bounds_b)),
             )  # fmt: skip
         except ValueError:  # "constraints are inconsistent, no solution"
-            x, name, violation = self._least_violation(plan, C, b, hessian, linear, scale)
+            x, name, violation = self._least_violation(plan, C, b, hessian, linear)
             u[plan.free] = x
             status = (FeasibilityStatus.INFEASIBLE if violation > _INFEASIBLE_SLACK_N
                       else FeasibilityStatus.MODIFIED)  # fmt: skip
@@ -383,31 +382,40 @@ class FeasibilityLayer:
         return FeasibleTorques(u, FeasibilityStatus.MODIFIED, binding, 0.0)
 
     def _least_violation(
-        self,
-        plan: _Plan,
-        C: np.ndarray,
-        b: np.ndarray,
-        hessian: np.ndarray,
-        linear: np.ndarray,
-        scale: float,
+        self, plan: _Plan, C: np.ndarray, b: np.ndarray, hessian: np.ndarray, linear: np.ndarray
     ) -> tuple[np.ndarray, str, float]:
-        """Slack s ≥ 0 on every contact row (torque limits hard), ρ‖s‖² ≫ the objective."""
+        """The least violation of the contact rows (torque limits hard), then Tθ's closest.
+
+        1. min ‖s‖² + δ‖x‖² s.t. C x + s ≥ b, s ≥ 0, |x| ≤ u_max: the smallest violation
+           in the least-squares sense (δ, 1e-8 of the rows' scale, only makes it
+           strictly convex). A single weighted QP (objective + ρ‖s‖²) would need
+           ρ ≫ 1e6 against ε of the objective and is too ill-conditioned for quadprog.
+        2. min the layer's objective s.t. each row relaxed by its violation from 1: among
+           the torques violating no row more, the motion closest to Tθ's.
+
+        Returns:
+            (x, the row violated most, by how much [N]).
+        """
         n, m = len(plan.free), len(b)
-        weight = _VIOLATION_WEIGHT * scale
-        big_hessian = np.block(
-            [[hessian, np.zeros((n, m))], [np.zeros((m, n)), weight * np.eye(m)]]
-        )
-        big_linear = np.concatenate((linear, np.zeros(m)))
+        delta = 1e-8 * max(float(np.mean(np.sum(C * C, axis=0))), 1e-12)
         rows = np.block([
             [C, np.eye(m)],
             [np.zeros((m, n)), np.eye(m)],
             [plan.bounds_C, np.zeros((2 * n, m))],
         ])  # fmt: skip
         bounds = np.concatenate((b, np.zeros(m), plan.bounds_b))
-        solution = quadprog.solve_qp(big_hessian, big_linear, rows.T, bounds)[0]
-        slack = solution[n:]
-        worst = int(np.argmax(slack))
-        return solution[:n], plan.names[worst], float(slack[worst])
+        weights = np.concatenate((np.full(n, delta), np.ones(m)))
+        solution = quadprog.solve_qp(np.diag(weights), np.zeros(n + m), rows.T, bounds)[0]
+        x, slack = solution[:n], solution[n:]
+        relaxed = b - slack - 1e-9 * (1.0 + np.abs(b))
+        try:
+            x = quadprog.solve_qp(hessian, linear, np.vstack((C, plan.bounds_C)).T,
+                                  np.concatenate((relaxed, plan.bounds_b)))[0]  # fmt: skip
+        except ValueError:  # tight to rounding: keep step 1's torques
+            pass
+        violation = np.maximum(b - C.dot(x), 0.0)
+        worst = int(np.argmax(violation))
+        return x, plan.names[worst], float(violation[worst])
 
 
 class _Plan(NamedTuple):
