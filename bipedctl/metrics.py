@@ -178,6 +178,12 @@ def saturation_fraction(traj: Trajectory) -> np.ndarray:
     return torque_at_limit(traj).mean(axis=0)
 
 
+def _point_columns(traj: Trajectory, side: str) -> list[int]:
+    """Columns of the contact-point arrays that belong to the foot on ``side``."""
+    points = traj.meta.get("contact_points", [])
+    return [k for k, name in enumerate(points) if name.startswith(f"{side}_")]
+
+
 def _intervals(mask: np.ndarray) -> list[tuple[int, int]]:
     """[start, stop) of the runs of True in a boolean vector."""
     edges = np.diff(np.concatenate(([0], mask.astype(int), [0])))
@@ -190,10 +196,9 @@ def slip_distances_m(traj: Trajectory) -> list[float]:
     The slide is the foot frame's horizontal travel over the samples where one of
     its contact points slips (status SLIP); a held ideal foot never slips.
     """
-    points = traj.meta.get("contact_points", [])
     result = []
     for side_index, side in enumerate(("left", "right")):
-        columns = [k for k, name in enumerate(points) if name.startswith(f"{side}_")]
+        columns = _point_columns(traj, side)
         slipping = (traj.contact_point_status[:, columns] == ContactStatus.SLIP).any(axis=1)
         x = traj.feet_position_m[:, side_index, 0]
         travel = np.abs(np.diff(x, append=x[-1:] if len(x) else x))
@@ -258,10 +263,9 @@ def contact_timeline(traj: Trajectory) -> list[tuple[float, str]]:
     leaves the ground (all open), slips, and the first saturation of each actuator.
     """
     events = []
-    points = traj.meta.get("contact_points", [])
     status = traj.contact_point_status
     for side_index, side in enumerate(("left", "right")):
-        columns = [k for k, name in enumerate(points) if name.startswith(f"{side}_")]
+        columns = _point_columns(traj, side)
         down = traj.in_contact[:, side_index]
         opened = status[:, columns] == ContactStatus.OPEN
         checks = [("leaves the ground", opened.all(axis=1)),

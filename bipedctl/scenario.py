@@ -289,6 +289,7 @@ class Scenario:
         return dataclasses.replace(
             moved, name=f"{self.name} on a physical floor", actuation=actuation,
             simulation=simulation,
+            description=f"{self.description} (on a physical floor: soles, friction, motors)",
         )  # fmt: skip
 
     def with_changes(self, **changes: Any) -> Scenario:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import pytest
 
 import bipedctl as bc
@@ -121,3 +123,16 @@ def test_a_plant_the_robot_cannot_have_is_refused_naming_the_key(tmp_path, plant
     with pytest.raises(bc.ScenarioError) as info:
         bc.Simulator(scenario)
     assert named in str(info.value) and "fix:" in str(info.value)
+
+
+@pytest.mark.parametrize(
+    ("ideal", "physical"), [("paper", "paper-physical"), ("paper-walk", "paper-walk-physical")]
+)
+def test_the_shipped_physical_scenarios_are_the_papers_on_a_physical_floor(ideal, physical):
+    """The TOMLs restate Scenario.on_physical_floor(); they must not drift apart."""
+    moved = bc.load_scenario(ideal).on_physical_floor()
+    shipped = bc.load_scenario(physical)
+    differ = {key for key, value in dataclasses.asdict(moved).items()
+              if dataclasses.asdict(shipped)[key] != value}  # fmt: skip
+    assert differ == {"name", "description"}
+    assert moved.description.startswith(bc.load_scenario(ideal).description)

@@ -73,8 +73,7 @@ def support_interval_m(
     feet_x_m: np.ndarray, in_contact: np.ndarray, sole: SoleSpec
 ) -> tuple[np.ndarray, np.ndarray]:
     """(heel, toe) x [m] of the support polygon of each sample: hull of the soles down."""
-    heel = feet_x_m - sole.heel_to_ankle_m
-    toe = heel + sole.length_m
+    heel, toe = sole.support_interval_m(feet_x_m)
     lower = np.where(in_contact, heel, np.inf).min(axis=1)
     upper = np.where(in_contact, toe, -np.inf).max(axis=1)
     return lower, upper

@@ -11,10 +11,15 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import TypeVar
+
+import numpy as np
 
 from bipedctl.config import from_mapping, read_toml
 from bipedctl.errors import RobotNotFoundError, SpecError
 from bipedctl.robot.packages import package_robots_dir
+
+_X = TypeVar("_X", float, np.ndarray)
 
 SIDES: tuple[str, str] = ("left", "right")
 
@@ -62,8 +67,8 @@ class SoleSpec:
         """Height of the sole plane in the foot frame [m] (0: the sole passes through the ankle)."""
         return self.heel_m[1]
 
-    def support_interval_m(self, ankle_x_m: float) -> tuple[float, float]:
-        """Return the sole's (heel, toe) x coordinates for a level foot whose ankle is at x [m]."""
+    def support_interval_m(self, ankle_x_m: _X) -> tuple[_X, _X]:
+        """The sole's (heel, toe) x for a level foot whose ankle is at x [m] (or an array)."""
         return ankle_x_m + self.heel_m[0], ankle_x_m + self.toe_m[0]
 
 
