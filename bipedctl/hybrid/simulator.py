@@ -866,11 +866,12 @@ class _Run:
         """The SSP reference from t; from the initial (θ, θ̇) ``start``, blended in if set."""
         self.phase_start_s = t
         duration = self.params.ssp_duration_s
-        times = self._sample_times(first_sample, duration) - t
-        search = None
+        span, search = duration, None
         if self.senses_forces:  # past the reference's end the swing foot seeks the ground
             extra = int(math.ceil(self.cfg.late_touchdown_limit_s / self.sim.dt_control_s))
-            times = self._sample_times(first_sample, duration + extra * self.sim.dt_control_s) - t
+            span += extra * self.sim.dt_control_s
+        times = self._sample_times(first_sample, span) - t
+        if self.senses_forces:
             search = self.gait.touchdown_search(times[times >= duration] - duration,
                                                 self.cfg.touchdown_search_speed_mps)  # fmt: skip
             times = times[times < duration]
