@@ -7,7 +7,6 @@ is a pure function of the metrics and the trajectory.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -292,7 +291,7 @@ def physical_floor_section(
         " torque limits, the feasibility layer between the law and the motors"
         + (
             "; the robot enters the first step walking (θ̇(0) = θ̇_d(0)): from rest, its COM"
-            " behind the stance heel, lifting the rear foot can only topple it backwards"
+            " behind the stance heel, once the rear foot lifts it topples backwards"
             if ideal.meta.get("initial_velocity") == "zero"
             and traj.meta.get("initial_velocity") == "reference"
             else ""
@@ -303,30 +302,30 @@ def physical_floor_section(
         "|---|---|---|",
     ]
 
-    def outcome(s: dict[str, Any]) -> str:
-        return s["outcome"] + (f" ({_cell(str(s['fall_reason']))})" if s["fell"] else "")
-
-    figures = {id(s): headline_figures(s) for s in (summary, other)}
-
-    def figure(key: str, text: Callable[[Any], str] = _fmt) -> Callable[[dict[str, Any]], str]:
-        return lambda s: text(figures[id(s)][key])
-
-    rows = [
-        ("outcome", outcome),
-        ("steps completed", figure("steps", str)),
-        ("physically valid", lambda s: _cell(validity_verdict(s))),
-        ("ISE e, Σ over θ_i [rad²·s]", figure("ise_total")),
-        ("max abs e [rad]", figure("max_error")),
-        ("max hip z error [cm]", figure("hip_z_error_cm", lambda x: f"{x:.2f}")),
-        ("peak abs u [N·m]", figure("peak_u")),
-        ("min normal force [N]", figure("min_normal")),
-        ("max abs F_x / F_z", figure("friction")),
-        ("torque at its limit (max over motors)", figure("saturated", _percent)),
-        ("command changed by the layer", figure("changed", _percent)),
-    ]
-    lines += [f"| {label} | {cell(summary)} | {cell(other)} |" for label, cell in rows]
+    columns = [_side_by_side_cells(summary), _side_by_side_cells(other)]
+    for (label, ideal_cell), (_, physical_cell) in zip(*columns, strict=True):
+        lines.append(f"| {label} | {ideal_cell} | {physical_cell} |")
     lines += [""] + failure_lines("physical floor", other, traj) + [""]
     return lines
+
+
+def _side_by_side_cells(summary: dict[str, Any]) -> list[tuple[str, str]]:
+    """(row label, cell) of one run for the "On a physical floor" table."""
+    figures = headline_figures(summary)
+    fell = f" ({_cell(str(summary['fall_reason']))})" if summary["fell"] else ""
+    return [
+        ("outcome", summary["outcome"] + fell),
+        ("steps completed", str(figures["steps"])),
+        ("physically valid", _cell(validity_verdict(summary))),
+        ("ISE e, Σ over θ_i [rad²·s]", _fmt(figures["ise_total"])),
+        ("max abs e [rad]", _fmt(figures["max_error"])),
+        ("max hip z error [cm]", f"{figures['hip_z_error_cm']:.2f}"),
+        ("peak abs u [N·m]", _fmt(figures["peak_u"])),
+        ("min normal force [N]", _fmt(figures["min_normal"])),
+        ("max abs F_x / F_z", _fmt(figures["friction"])),
+        ("torque at or over its limit (max over motors)", _percent(figures["saturated"])),
+        ("command changed by the layer", _percent(figures["changed"])),
+    ]
 
 
 def render(
