@@ -1,9 +1,12 @@
 """Run directories: what ``bipedctl run`` and ``bipedctl compare`` write.
 
 A run directory holds ``metrics.json`` (:func:`bipedctl.metrics.summarize`),
-``trajectory.npz``, ``report.md``, ``figures/*.png`` and ``animation.html``.
-A comparison directory holds ``comparison.md``, ``comparison.json``, one
-``metrics-<controller>.json`` per controller and overlay figures.
+``trajectory.npz``, ``scenario.toml`` (the resolved scenario, headed by the
+software versions: ``bipedctl run DIR/scenario.toml`` repeats the run),
+``report.md``, ``figures/*.png`` and ``animation.html``. A comparison directory
+holds ``comparison.md``, ``comparison.json``, one ``metrics-<controller>.json``
+and ``scenario-<controller>.toml`` per controller and overlay figures. Both are
+written atomically (:mod:`bipedctl.run_folder`).
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ from typing import Any
 
 from bipedctl import metrics, report
 from bipedctl.hybrid.trajectory import Trajectory, run_robot
+from bipedctl.run_folder import atomic_folder
 
 
 def strict_json(value: Any) -> str:
@@ -40,6 +44,7 @@ def write_run(
     traj: Trajectory,
     out: Path,
     *,
+    overwrite: bool = False,
     figures: bool = True,
     animation: bool = True,
     animation_rate_hz: float = 30.0,
@@ -49,19 +54,34 @@ def write_run(
 
     Args:
         traj: The run.
-        out: Its folder.
-        figures: Write figures/*.png.
+        out: Its folder: written atomically, it must not exist or be empty.
+        overwrite: Replace an existing non-empty ``out``.
+        figures: Write figures/*.png (not for a run with fewer than two samples).
         animation: Write animation.html.
         animation_rate_hz: The animation's frame rate [Hz].
         physical: The same scenario on a physical floor (written to ``physical/`` and
             compared in the report), or why it could not run.
 
     Raises:
+        RunFolderError: ``out`` is a file, not empty (without ``overwrite``) or not
+            writable.
         BipedctlError: From the visualization when its dependency is missing.
     """
-    out.mkdir(parents=True, exist_ok=True)
+    with atomic_folder(out, overwrite=overwrite) as partial:
+        written = _write_run_files(traj, partial, figures, animation, animation_rate_hz, physical)
+    return [out / path.relative_to(partial) for path in written]
+
+
+def _write_run_files(
+    traj: Trajectory,
+    out: Path,
+    figures: bool,
+    animation: bool,
+    animation_rate_hz: float,
+    physical: Trajectory | str | None,
+) -> list[Path]:
     summary = metrics.summarize(traj)
-    written = [traj.save(out / "trajectory.npz")]
+    written = [traj.save(out / "trajectory.npz"), *_write_scenario(traj, out / "scenario.toml")]
     metrics_path = out / "metrics.json"
     metrics_path.write_text(strict_json(summary))
     written.append(metrics_path)
@@ -70,6 +90,7 @@ def write_run(
         (out / "physical").mkdir(exist_ok=True)
         physical_summary = metrics.summarize(physical)
         written.append(physical.save(out / "physical" / "trajectory.npz"))
+        written += _write_scenario(physical, out / "physical" / "scenario.toml")
         physical_metrics = out / "physical" / "metrics.json"
         physical_metrics.write_text(strict_json(physical_summary))
         written.append(physical_metrics)
@@ -78,13 +99,14 @@ def write_run(
         physical_run = physical
     robot = run_robot(traj)
     figure_names: list[str] = []
-    if figures:
+    drawable = len(traj) >= 2
+    if figures and drawable:
         from bipedctl import plots
 
         paths = plots.write_all(traj, robot, out / "figures")
         written += paths
         figure_names = [p.name for p in paths]
-    if animation:
+    if animation and drawable:
         from bipedctl.visualization import write_html
 
         written.append(write_html(robot, traj, out / "animation.html", rate_hz=animation_rate_hz))
@@ -92,6 +114,15 @@ def write_run(
     report_path.write_text(report.render(summary, traj, figure_names, physical=physical_run))
     written.append(report_path)
     return written
+
+
+def _write_scenario(traj: Trajectory, path: Path) -> list[Path]:
+    """The run's resolved scenario (``meta["scenario_toml"]``), if the trajectory has it."""
+    text = traj.meta.get("scenario_toml")
+    if not text:
+        return []
+    path.write_text(text, encoding="utf-8")
+    return [path]
 
 
 COMPARISON_COLUMNS = (
@@ -111,15 +142,27 @@ COMPARISON_COLUMNS = (
 )
 
 
-def write_comparison(trajectories: dict[str, Trajectory], out: Path) -> str:
-    """Write the comparison directory; returns the Markdown table and, below it, why runs failed."""
+def write_comparison(
+    trajectories: dict[str, Trajectory], out: Path, *, overwrite: bool = False
+) -> str:
+    """Write the comparison directory; returns the Markdown table and, below it, why runs failed.
+
+    A run a controller failed (``meta["outcome"]`` "controller failed") has its row
+    and its reason like any other. The folder is written atomically (see
+    :func:`write_run`).
+    """
+    with atomic_folder(out, overwrite=overwrite) as partial:
+        return _write_comparison_files(trajectories, partial)
+
+
+def _write_comparison_files(trajectories: dict[str, Trajectory], out: Path) -> str:
     from bipedctl import plots
 
-    out.mkdir(parents=True, exist_ok=True)
     rows, whys = {}, []
     for name, traj in trajectories.items():
         summary = metrics.summarize(traj)
         (out / f"metrics-{name}.json").write_text(strict_json(summary))
+        _write_scenario(traj, out / f"scenario-{name}.toml")
         rows[name] = metrics.headline_figures(summary)
         whys += report.failure_lines(name, summary, traj)
     header = "| controller | " + " | ".join(label for label, _ in COMPARISON_COLUMNS) + " |"
@@ -138,8 +181,9 @@ def write_comparison(trajectories: dict[str, Trajectory], out: Path) -> str:
         + table
         + "\n\n![errors](overlay_errors.png)\n\n![torques](overlay_torques.png)\n"
     )
-    plots.overlay(trajectories, out / "overlay_errors.png", "error")
-    plots.overlay(trajectories, out / "overlay_torques.png", "torque")
+    drawable = {name: traj for name, traj in trajectories.items() if len(traj) >= 2}
+    plots.overlay(drawable, out / "overlay_errors.png", "error")
+    plots.overlay(drawable, out / "overlay_torques.png", "torque")
     return table
 
 

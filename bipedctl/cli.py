@@ -9,13 +9,16 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
+import os
 import sys
 import time
+import traceback
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
 
-from bipedctl.errors import BipedctlError
+from bipedctl.errors import BipedctlError, ControllerFailure, RunAborted, RunInterrupted
 
 if TYPE_CHECKING:
     from bipedctl.hybrid.trajectory import Trajectory
@@ -23,7 +26,12 @@ if TYPE_CHECKING:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the command line with ``argv`` (default: ``sys.argv[1:]``); return the exit code."""
+    """Run the command line with ``argv`` (default: ``sys.argv[1:]``); return the exit code.
+
+    Exit codes: 0 success, 1 a run that did not walk, 2 bad input (the error names
+    it and the fix; no traceback), 70 an internal error (a bug: the traceback is
+    printed for the report), 130 Ctrl-C.
+    """
     parser = _parser()
     args = parser.parse_args(argv)
     if not hasattr(args, "func"):
@@ -33,7 +41,33 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(args.func(args))
     except BipedctlError as exc:
         print(f"bipedctl: error: {exc}", file=sys.stderr)
-        return 2
+        return 130 if isinstance(exc, RunInterrupted) else 2
+    except KeyboardInterrupt:
+        print("\nbipedctl: interrupted (Ctrl-C); nothing half-written was left", file=sys.stderr)
+        return 130
+    except BrokenPipeError:  # e.g. `bipedctl gait | head`: the reader left, nothing to say
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0
+    except Exception:
+        traceback.print_exc()
+        print(
+            "bipedctl: internal error: this is a bug in bipedctl, not in your input. Please"
+            " report it with the command and the traceback above.",
+            file=sys.stderr,
+        )
+        return 70
+
+
+def _positive_float(text: str) -> float:
+    """A finite number > 0 (an argparse type)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"{text} is not a finite number > 0")
+    return value
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -49,6 +83,8 @@ def _parser() -> argparse.ArgumentParser:
     run = sub.add_parser("run", help="run a scenario and write metrics, figures, report")
     run.add_argument("scenario", nargs="?", default="paper", help="shipped name or TOML path")
     run.add_argument("--out", type=Path, help="output folder (default: runs/<scenario>-<time>)")
+    run.add_argument("--overwrite", action="store_true",
+                     help="replace a non-empty --out (once the new run is written)")  # fmt: skip
     run.add_argument("--controller", help="override the scenario's controller (name or mod:Class)")
     run.add_argument("--robot", help="override the scenario's robot (name or spec path)")
     run.add_argument("--steps", type=int, help="override the number of steps")
@@ -64,6 +100,8 @@ def _parser() -> argparse.ArgumentParser:
     compare.add_argument("--controllers", default="anftsm,nftsm,smc,ctc,pd",
                          help="comma-separated names (default: %(default)s)")  # fmt: skip
     compare.add_argument("--out", type=Path, help="output folder (default: runs/compare-...)")
+    compare.add_argument("--overwrite", action="store_true",
+                         help="replace a non-empty --out once written")  # fmt: skip
     compare.add_argument("--plant", choices=("ideal", "frictional"),
                          help="contact model for every run (default: the scenario's)")  # fmt: skip
     compare.set_defaults(func=compare_command)
@@ -86,7 +124,8 @@ def _parser() -> argparse.ArgumentParser:
     )
     view.add_argument("--open", action="store_true", help="open the viewer in the browser")
     view.add_argument("--loop", action="store_true", help="replay until Ctrl-C")
-    view.add_argument("--rate", type=float, default=30.0, help="frames per second [Hz]")
+    view.add_argument("--rate", type=_positive_float, default=30.0,
+                      help="frames per second [Hz] (at most the run's control rate)")  # fmt: skip
     view.add_argument("--no-ghost", action="store_true", help="hide the reference posture")
     view.set_defaults(func=view_command)
 
@@ -106,10 +145,11 @@ def _parser() -> argparse.ArgumentParser:
 def _load_with_overrides(args: argparse.Namespace) -> Scenario:
     from dataclasses import replace
 
+    from bipedctl.controllers import controller_class
     from bipedctl.scenario import ControllerConfig, check_scenario, load_scenario
 
     scenario = load_scenario(args.scenario)
-    if getattr(args, "controller", None):
+    if getattr(args, "controller", None) is not None:
         scenario = replace(scenario, controller=ControllerConfig(name=args.controller))
     if getattr(args, "robot", None):
         scenario = _on_robot(scenario, args.robot)
@@ -118,6 +158,7 @@ def _load_with_overrides(args: argparse.Namespace) -> Scenario:
     if getattr(args, "plant", None):
         scenario = on_plant(scenario, args.plant)
     check_scenario(scenario, f"scenario '{scenario.name}' with the command-line options")
+    controller_class(scenario.controller.name)  # an unknown controller fails before the run
     return scenario
 
 
@@ -148,45 +189,50 @@ def on_plant(scenario: Scenario, contact: Literal["ideal", "frictional"]) -> Sce
     return moved
 
 
-def _default_out(label: str) -> Path:
-    """runs/<label>-<date>-<time>, with a counter if that folder exists (nothing is overwritten)."""
-    base = Path("runs") / f"{label}-{time.strftime('%Y%m%d-%H%M%S')}"
-    out, count = base, 1
-    while out.exists():
-        count += 1
-        out = base.with_name(f"{base.name}-{count}")
-    return out
-
-
 def _progress(t_s: float, t_end_s: float) -> None:
     print(f"\r  simulated {t_s:6.2f} s (limit {t_end_s:.2f} s)", end="", file=sys.stderr)
 
 
 def run_command(args: argparse.Namespace) -> int:
-    """``bipedctl run``: simulate, then write metrics.json, trajectory.npz, figures, report."""
+    """``bipedctl run``: simulate, then write metrics, trajectory, scenario, figures, report.
+
+    The output folder is checked (or claimed) before the run and written
+    atomically after it. A run stopped by its controller or by Ctrl-C is still
+    written, marked incomplete, and the command exits 2 or 130.
+    """
     from bipedctl.artifacts import write_run
     from bipedctl.hybrid import simulate
+    from bipedctl.run_folder import claim_run_folder
 
     scenario = _load_with_overrides(args)
-    out = args.out or _default_out(scenario.name)
+    out = claim_run_folder(args.out, scenario.name, overwrite=args.overwrite)
     print(f"bipedctl run: scenario '{scenario.name}' → {out}")
     interactive = sys.stderr.isatty()
-    traj = simulate(scenario, progress=_progress if interactive else None)
-    if interactive:
-        print(file=sys.stderr)
+    stopped: RunAborted | None = None
+    try:
+        traj = simulate(scenario, progress=_progress if interactive else None)
+    except RunAborted as exc:
+        stopped, traj = exc, exc.trajectory  # type: ignore[assignment]
+    finally:
+        if interactive:
+            print(file=sys.stderr)
     outputs = scenario.outputs
-    physical = _physical_companion(scenario) if outputs.physical_floor else None
+    companion = outputs.physical_floor and stopped is None
+    physical = _physical_companion(scenario) if companion else None
     written = write_run(
         traj,
         out,
+        overwrite=args.overwrite,
         figures=outputs.figures and not args.no_figures,
         animation=outputs.animation and not args.no_animation,
         animation_rate_hz=outputs.animation_rate_hz,
         physical=physical,
     )
     summary = json.loads((out / "metrics.json").read_text())
-    print(_summary_table(summary))
+    print(summary_table(summary))
     print("wrote: " + ", ".join(str(p.relative_to(out)) for p in written))
+    if stopped is not None:
+        raise stopped
     return 0 if summary["outcome"] == "walked" else 1
 
 
@@ -203,25 +249,38 @@ def _physical_companion(scenario: Scenario) -> Trajectory | str | None:
         return str(exc).replace("\n", " ")
 
 
-def _summary_table(summary: dict[str, Any]) -> str:
-    def vec(values: list[float]) -> str:
-        return " ".join(f"{v:9.3g}" for v in values)
+def summary_table(summary: dict[str, Any]) -> str:
+    """The run's verdict and headline numbers; per-joint and per-actuator rows under headers."""
+    coordinates = [f"θ{i}" for i in range(1, len(summary["ise_error"]) + 1)]
+    actuators = summary.get("actuator_names") or [
+        f"u{i}" for i in range(1, len(summary["peak_joint_torque"]) + 1)
+    ]
 
+    def row(label: str, values: list[float], scale: float = 1.0) -> str:
+        return f"  {label:20s}" + "".join(f"{v * scale:>12.4g}" for v in values)
+
+    def header(names: list[str]) -> str:
+        return f"  {'':20s}" + "".join(f"{name:>12s}" for name in names)
+
+    outcome = summary["outcome"] + (f" ({summary['fall_reason']})" if summary["fell"] else "")
+    if summary.get("stop_reason"):
+        outcome += f" ({summary['stop_reason']}; incomplete)"
     lines = [
         physics_verdict(summary),
-        f"  outcome           {summary['outcome']}"
-        + (f" ({summary['fall_reason']})" if summary["fell"] else ""),
-        f"  steps completed   {summary['steps_completed']}",
-        f"  sim / wall time   {summary['sim_time']:.3f} s / {summary['wall_time']:.3f} s",
-        f"  mean speed        {summary['mean_speed']:.3f} m/s",
-        f"  ISE e [rad²·s]    {vec(summary['ise_error'])}",
-        f"  max |e| [rad]     {vec(summary['max_abs_error'])}",
-        f"  max hip z error   {summary['max_hip_height_error_m'] * 100:.2f} cm",
-        f"  peak |u| [N·m]    {vec(summary['peak_joint_torque'])}",
-        f"  chattering [N·m/s]{vec(summary['chattering'])}",
-        f"  min normal force  {_number(summary['min_normal_force'], '.1f')} N,"
+        f"  outcome             {outcome}",
+        f"  steps completed     {summary['steps_completed']}",
+        f"  sim / wall time     {summary['sim_time']:.3f} s / {summary['wall_time']:.3f} s",
+        f"  mean speed          {summary['mean_speed']:.3f} m/s",
+        f"  max hip z error     {summary['max_hip_height_error_m'] * 100:.2f} cm",
+        f"  min normal force    {_number(summary['min_normal_force'], '.1f')} N,"
         f" max friction ratio {_number(summary['max_friction_ratio'], '.3g')}",
-        f"  at limit [%]      {vec([100 * f for f in summary['saturation_fraction']])}",
+        header(coordinates),
+        row("ISE e [rad²·s]", summary["ise_error"]),
+        row("max |e| [rad]", summary["max_abs_error"]),
+        header(actuators),
+        row("peak |u| [N·m]", summary["peak_joint_torque"]),
+        row("chattering [N·m/s]", summary["chattering"]),
+        row("at limit [%]", summary["saturation_fraction"], 100.0),
     ]
     return "\n".join(lines)
 
@@ -245,31 +304,57 @@ def _number(value: float | None, spec: str) -> str:
 
 
 def compare_command(args: argparse.Namespace) -> int:
-    """``bipedctl compare``: the same scenario per controller, one table, overlay plots."""
+    """``bipedctl compare``: the same scenario per controller, one table, overlay plots.
+
+    A controller that fails mid-run (raises, returns NaN) gets its row and its
+    reason; the others still run.
+    """
     from dataclasses import replace
 
     from bipedctl.artifacts import write_comparison
     from bipedctl.controllers import controller_class
     from bipedctl.hybrid import simulate
+    from bipedctl.run_folder import claim_run_folder
     from bipedctl.scenario import ControllerConfig, load_scenario
 
     scenario = load_scenario(args.scenario)
     if args.plant:
         scenario = on_plant(scenario, args.plant)
-    names = [name.strip() for name in args.controllers.split(",") if name.strip()]
+    names = _controller_names(args.controllers)
     for name in names:  # every name checked before any run starts
         controller_class(name)
-    out = args.out or _default_out(f"compare-{scenario.name}")
+    out = claim_run_folder(args.out, f"compare-{scenario.name}", overwrite=args.overwrite)
     print(f"bipedctl compare: scenario '{scenario.name}', controllers {names} → {out}")
-    trajectories = {}
+    trajectories: dict[str, Trajectory] = {}
     for index, name in enumerate(names, start=1):
         print(f"  [{index}/{len(names)}] {name} ...", end="", flush=True)
         started = time.perf_counter()
-        trajectories[name] = simulate(replace(scenario, controller=ControllerConfig(name=name)))
-        print(f" {time.perf_counter() - started:.1f} s")
-    table = write_comparison(trajectories, out)
+        try:
+            trajectories[name] = simulate(replace(scenario, controller=ControllerConfig(name=name)))
+            print(f" {time.perf_counter() - started:.1f} s")
+        except ControllerFailure as exc:
+            trajectories[name] = exc.trajectory  # type: ignore[assignment]
+            print(f" failed: {exc.problem}")
+    table = write_comparison(trajectories, out, overwrite=args.overwrite)
     print(table)
     return 0
+
+
+def _controller_names(text: str) -> list[str]:
+    """The comma-separated controller names of ``--controllers``, each once."""
+    names = [name.strip() for name in text.split(",") if name.strip()]
+    if not names:
+        raise BipedctlError(
+            f"--controllers {text!r} names no controller",
+            "give comma-separated names, e.g. --controllers anftsm,ctc (bipedctl controllers)",
+        )
+    repeated = sorted({name for name in names if names.count(name) > 1})
+    if repeated:
+        raise BipedctlError(
+            f"--controllers names {', '.join(repeated)} more than once",
+            "give each controller once",
+        )
+    return names
 
 
 # -- listings -------------------------------------------------------------------------

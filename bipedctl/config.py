@@ -14,6 +14,7 @@ of tables) and ``Any`` (passed through, for tables validated elsewhere).
 from __future__ import annotations
 
 import dataclasses
+import json
 import tomllib
 import types
 import typing
@@ -147,3 +148,70 @@ def _convert(tp: Any, value: Any, key: str, error: type[BipedctlError], prefix: 
             )
         return value
     raise TypeError(f"config field type {tp!r} of '{key}' is not supported")  # pragma: no cover
+
+
+def to_toml(instance: Any, header: str = "") -> str:
+    """The TOML text of a frozen config dataclass: :func:`from_mapping` reads it back equal.
+
+    Fields set to None are left out (None means "the default rule"); nested
+    dataclasses become tables, tuples of dataclasses arrays of tables, tuples
+    arrays. Floats are written with ``repr`` (the shortest text that reads back as
+    the same double), so a value survives the round trip bit for bit.
+
+    Args:
+        instance: A dataclass instance built by :func:`from_mapping` or by code.
+        header: Comment lines written first (each prefixed with ``# ``).
+    """
+    lines = [f"# {line}".rstrip() for line in header.splitlines()]
+    _write_table(lines, "", _as_mapping(instance), array=False)
+    return "\n".join(lines).lstrip("\n") + "\n"
+
+
+def _as_mapping(instance: Any) -> Any:
+    if dataclasses.is_dataclass(instance) and not isinstance(instance, type):
+        return {
+            f.name: _as_mapping(getattr(instance, f.name)) for f in dataclasses.fields(instance)
+        }
+    if isinstance(instance, tuple | list):
+        return [_as_mapping(x) for x in instance]
+    if isinstance(instance, dict):
+        return {key: _as_mapping(value) for key, value in instance.items()}
+    return instance
+
+
+def _is_table_array(value: Any) -> bool:
+    return isinstance(value, list) and bool(value) and all(isinstance(x, dict) for x in value)
+
+
+def _write_table(lines: list[str], where: str, table: dict[str, Any], *, array: bool) -> None:
+    scalars = {k: v for k, v in table.items()
+               if v is not None and not isinstance(v, dict) and not _is_table_array(v)}  # fmt: skip
+    if where:
+        lines += ["", f"[[{where}]]" if array else f"[{where}]"]
+    lines += [f"{_key(k)} = {_value(v)}" for k, v in scalars.items()]
+    for key, value in table.items():
+        name = _join(where, _key(key))
+        if isinstance(value, dict):
+            _write_table(lines, name, value, array=False)
+        elif _is_table_array(value):
+            for item in value:
+                _write_table(lines, name, item, array=True)
+
+
+def _key(key: str) -> str:
+    bare = key and all(c.isalnum() or c in "-_" for c in key) and key.isascii()
+    return key if bare else json.dumps(key, ensure_ascii=False)
+
+
+def _value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, float):
+        return repr(value) if value == value else "nan"
+    if isinstance(value, str):
+        return json.dumps(value, ensure_ascii=False)
+    if isinstance(value, list):
+        return "[" + ", ".join(_value(x) for x in value) + "]"
+    raise TypeError(f"cannot write {value!r} ({type(value).__name__}) as TOML")

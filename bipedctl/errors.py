@@ -68,8 +68,34 @@ class ControllerError(BipedctlError):
     """A controller cannot be found, built or run: unknown name, bad parameter, bad plug-in."""
 
 
+class RunAborted(BipedctlError):
+    """A run stopped before its end; :attr:`trajectory` holds the samples logged so far.
+
+    Its ``meta["outcome"]`` says why ("controller failed", "interrupted") and
+    ``meta["complete"]`` is false.
+
+    Args:
+        problem: What stopped the run, when and in which phase.
+        fix: What to do about it.
+        trajectory: The partial run (``bipedctl.Trajectory``).
+    """
+
+    def __init__(self, problem: str, fix: str | None = None, *, trajectory: object) -> None:
+        """Keep the partial trajectory for the caller to save."""
+        super().__init__(problem, fix)
+        self.trajectory = trajectory
+
+
+class RunInterrupted(RunAborted):
+    """Ctrl-C (KeyboardInterrupt) stopped a run; the samples so far are kept."""
+
+
 class ControllerContractError(ControllerError, AssertionError):
     """A controller breaks the contract checked by ``check_controller`` (shape, reset, ...)."""
+
+
+class ControllerFailure(RunAborted, ControllerError):
+    """A controller raised or returned a bad command mid-run; the samples so far are kept."""
 
 
 class ActuationError(BipedctlError):

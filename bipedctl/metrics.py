@@ -311,6 +311,12 @@ def mean_speed_mps(traj: Trajectory) -> float:
     return float((hip_x[-1] - hip_x[0]) / (traj.t_s[-1] - traj.t_s[0]))
 
 
+def stop_reason(traj: Trajectory) -> str | None:
+    """Why an incomplete run stopped (a failing controller, Ctrl-C); None for a complete run."""
+    stops = traj.events_of("controller_failed") + traj.events_of("interrupted")
+    return str(stops[-1]["reason"]) if stops else None
+
+
 def summarize(traj: Trajectory) -> dict[str, Any]:
     """The metrics of a run as a JSON-ready dict (the content of metrics.json).
 
@@ -334,6 +340,8 @@ def summarize(traj: Trajectory) -> dict[str, Any]:
         "contact_model": traj.meta.get("contact_model", "ideal"),
         "friction_coefficient": traj.meta.get("friction_coefficient"),
         "outcome": traj.outcome,
+        "complete": bool(traj.meta.get("complete", True)),
+        "stop_reason": stop_reason(traj),
         "fell": traj.fell,
         "fall_reason": traj.meta.get("fall_reason"),
         "steps_completed": int(traj.meta.get("steps_completed", 0)),

@@ -188,7 +188,8 @@ def failure_lines(name: str, summary: dict[str, Any], traj: Trajectory) -> list[
         lines.append(f"* **{name}** fell at t = {summary['sim_time']:.3f} s:"
                      f" {_cell(str(summary['fall_reason']))}")  # fmt: skip
     elif summary["outcome"] != "walked":
-        lines.append(f"* **{name}** {summary['outcome']} at t = {summary['sim_time']:.3f} s")
+        why = f": {summary['stop_reason']}" if summary.get("stop_reason") else ""
+        lines.append(f"* **{name}** {summary['outcome']} at t = {summary['sim_time']:.3f} s{why}")
     lines += [f"* **{name}** not physical: {_cell(reason)}" for reason in
               summary["validity_reasons"]]  # fmt: skip
     if lines:
@@ -348,6 +349,11 @@ def render(
         "|---|---|",
         f"| outcome | {summary['outcome']}"
         + (f" ({summary['fall_reason']})" if summary["fell"] else "")
+        + (
+            f" ({_cell(summary['stop_reason'])}; the run is incomplete)"
+            if summary.get("stop_reason")
+            else ""
+        )
         + " |",
         "| physically valid | " + ("yes" if summary["physically_valid"] else "no") + " |",
         f"| steps completed | {summary['steps_completed']} of {meta.get('steps_requested')} |",

@@ -17,7 +17,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
 
-from bipedctl.config import from_mapping, read_toml
+from bipedctl.config import from_mapping, read_toml, to_toml
 from bipedctl.errors import BipedctlError
 from bipedctl.gait import GaitParameters
 from bipedctl.plant import DEFAULT_PLANT_DT_S
@@ -185,6 +185,10 @@ class SimulationConfig:
             default half the robot's leg length.
         fall_torso_pitch_rad: |torso pitch| beyond this is a fall [rad].
         max_time_s: Hard stop [s]; default: the planned duration plus 1 s.
+        max_samples: Most control samples a run may log; the log is allocated up
+            front (about 1.2 kB per sample for the seed robot), so a run longer than
+            this is refused before it starts. Raise it for longer runs if the memory
+            is there.
     """
 
     steps: int = 1
@@ -202,6 +206,7 @@ class SimulationConfig:
     fall_hip_height_m: float | None = None
     fall_torso_pitch_rad: float = 1.2
     max_time_s: float | None = None
+    max_samples: int = 2_000_000
 
 
 @dataclass(frozen=True)
@@ -297,6 +302,25 @@ class Scenario:
         return dataclasses.replace(self, **changes)
 
 
+def scenario_toml(scenario: Scenario) -> str:
+    """The scenario as TOML that :func:`load_scenario` reads back equal (every key written).
+
+    A robot given as a spec path that exists is written as an absolute path, so the
+    file reproduces the run from any folder. The header names the software versions.
+    """
+    from bipedctl.provenance import versions
+
+    robot_path = Path(scenario.robot)
+    if robot_path.suffix in (".toml", ".urdf") and robot_path.is_file():
+        scenario = dataclasses.replace(scenario, robot=str(robot_path.resolve()))
+    header = (
+        f"Scenario '{scenario.name}' as run, every key resolved: `bipedctl run <this file>`"
+        " repeats the run bit for bit.\nRun with "
+        + ", ".join(f"{name} {value}" for name, value in versions().items())
+    )
+    return to_toml(scenario, header)
+
+
 def shipped_scenarios() -> dict[str, Path]:
     """``{name: path}`` of the scenarios shipped with bipedctl."""
     folder = Path(str(resources.files("bipedctl.scenarios")))
@@ -329,14 +353,20 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
 def check_scenario(scenario: Scenario, source: str = "scenario") -> None:
     """Check the values the schema cannot (ranges, ratios); for edited scenarios too.
 
+    Every number is checked against the range in :data:`_RANGES` (and must be
+    finite), the plant step must divide the control period, and every event must
+    start at t >= 0 and last at least one control period.
+
     Raises:
-        ScenarioError: Naming the key and the fix.
+        ScenarioError: Naming the key, its value, the allowed range and the fix.
     """
+    for key, value, within, fix in _numbers(scenario):
+        bad_number = isinstance(value, float) and not math.isfinite(value)
+        if bad_number or not within(value):
+            raise ScenarioError(f"{source}: {key} = {value!r} is out of range", fix)
     sim = scenario.simulation
     ratio = 1.0 / (sim.control_rate_hz * sim.plant_dt_s)
-    if sim.steps < 1:
-        raise ScenarioError(f"{source}: simulation.steps = {sim.steps}", "walk at least 1 step")
-    if sim.control_rate_hz <= 0 or sim.plant_dt_s <= 0 or abs(ratio - round(ratio)) > 1e-9:
+    if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
         raise ScenarioError(
             f"{source}: simulation.plant_dt_s = {sim.plant_dt_s} s does not divide the control"
             f" period 1/{sim.control_rate_hz} s",
@@ -348,31 +378,11 @@ def check_scenario(scenario: Scenario, source: str = "scenario") -> None:
             " some",
             "remove the [gait] table, or use gait_rule = 'as_given'",
         )
-    act = scenario.actuation
-    ranges = [  # (key, value, within range, fix)
-        ("plant.friction_coefficient", scenario.plant.friction_coefficient,
-         lambda x: x >= 0, "give the floor's Coulomb coefficient, e.g. 0.7 (rubber on concrete"
-         " 0.6-0.9)"),
-        ("actuation.min_normal_force_fraction", act.min_normal_force_fraction,
-         lambda x: 0 <= x < 1, "give a fraction of the robot's weight in [0, 1), e.g. 0.03"),
-        ("actuation.friction_fraction", act.friction_fraction, lambda x: 0 < x <= 1,
-         "give a fraction of the floor's μ in (0, 1], e.g. 0.9"),
-        ("actuation.cop_margin_m", act.cop_margin_m, lambda x: x >= 0,
-         "give a distance in metres >= 0, e.g. 0.01"),
-        ("actuation.foot_servo_hz", act.foot_servo_hz, lambda x: x > 0,
-         "give a bandwidth in Hz > 0, e.g. 20"),
-        ("simulation.reference_blend_s", sim.reference_blend_s, lambda x: x >= 0,
-         "give 0 (the paper's start) or a blend time in seconds, within the first SSP"),
-        ("simulation.touchdown_search_speed_mps", sim.touchdown_search_speed_mps,
-         lambda x: x > 0, "give a descent speed in m/s, e.g. 0.05"),
-        ("simulation.touchdown_debounce_s", sim.touchdown_debounce_s, lambda x: x >= 0,
-         "give a time in seconds >= 0, e.g. 0.003"),
-        ("simulation.touchdown_force_fraction", sim.touchdown_force_fraction,
-         lambda x: 0 < x < 1, "give a fraction of the robot's weight in (0, 1), e.g. 0.05"),
-    ]  # fmt: skip
-    for key, value, within, fix in ranges:
-        if not (math.isfinite(value) and within(value)):
-            raise ScenarioError(f"{source}: {key} = {value} is out of range", fix)
+    if not scenario.controller.name.strip() or scenario.controller.name.strip(":") == "":
+        raise ScenarioError(
+            f"{source}: controller.name = {scenario.controller.name!r} names no controller",
+            "give a registered name (bipedctl controllers) or 'package.module:Class'",
+        )
     period_s = 1.0 / sim.control_rate_hz
     for index, torque in enumerate(scenario.events.torques):
         if not torque.duration_s >= period_s - 1e-12:
@@ -381,9 +391,96 @@ def check_scenario(scenario: Scenario, source: str = "scenario") -> None:
                 f" than the control period {period_s:g} s (torques start and stop at samples)",
                 "give a duration of at least one control period, or raise control_rate_hz",
             )
+    if scenario.outputs.animation_rate_hz > sim.control_rate_hz:
+        raise ScenarioError(
+            f"{source}: outputs.animation_rate_hz = {scenario.outputs.animation_rate_hz} Hz is"
+            f" above the control rate {sim.control_rate_hz} Hz (frames would repeat samples)",
+            "give at most the control rate; 30 Hz plays smoothly",
+        )
+
+
+#: Largest seed numpy's generators take (a 64-bit unsigned integer).
+_MAX_SEED = 2**64 - 1
+
+
+def _numbers(scenario: Scenario) -> list[tuple[str, Any, Any, str]]:
+    """(key, value, within range, fix) for every number of a scenario."""
+    plant, act, sim = scenario.plant, scenario.actuation, scenario.simulation
+    noise, out = scenario.events.sensor_noise, scenario.outputs
+    positive, non_negative = (lambda x: x > 0), (lambda x: x >= 0)
+    rows: list[tuple[str, Any, Any, str]] = [
+        ("seed", scenario.seed, lambda x: 0 <= x <= _MAX_SEED,
+         "give a whole number in [0, 2**64 - 1], e.g. 0"),
+        ("plant.friction_coefficient", plant.friction_coefficient, non_negative,
+         "give the floor's Coulomb coefficient, e.g. 0.7 (rubber on concrete 0.6-0.9)"),
+        ("plant.mass_scale", plant.mass_scale, positive, "give a factor > 0, e.g. 1.2 for +20 %"),
+        ("plant.inertia_scale", plant.inertia_scale, positive,
+         "give a factor > 0, e.g. 1.2 for +20 %"),
+        ("plant.baumgarte_kp_per_s2", plant.baumgarte_kp_per_s2, non_negative,
+         "give a gain >= 0 in 1/s², e.g. 400"),
+        ("plant.baumgarte_kd_per_s", plant.baumgarte_kd_per_s, non_negative,
+         "give a gain >= 0 in 1/s, e.g. 40"),
+        ("actuation.min_normal_force_fraction", act.min_normal_force_fraction,
+         lambda x: 0 <= x < 1, "give a fraction of the robot's weight in [0, 1), e.g. 0.03"),
+        ("actuation.friction_fraction", act.friction_fraction, lambda x: 0 < x <= 1,
+         "give a fraction of the floor's μ in (0, 1], e.g. 0.9"),
+        ("actuation.cop_margin_m", act.cop_margin_m, non_negative,
+         "give a distance in metres >= 0, e.g. 0.01"),
+        ("actuation.foot_servo_hz", act.foot_servo_hz, positive,
+         "give a bandwidth in Hz > 0, e.g. 20"),
+        ("events.sensor_noise.theta_rad", noise.theta_rad, non_negative,
+         "give a standard deviation >= 0 in rad, e.g. 0.001 (0: no noise)"),
+        ("events.sensor_noise.dtheta_rad_s", noise.dtheta_rad_s, non_negative,
+         "give a standard deviation >= 0 in rad/s, e.g. 0.01 (0: no noise)"),
+        ("simulation.steps", sim.steps, lambda x: x >= 1, "walk at least 1 step"),
+        ("simulation.control_rate_hz", sim.control_rate_hz, positive,
+         "give a rate in Hz > 0, e.g. 1000"),
+        ("simulation.plant_dt_s", sim.plant_dt_s, positive,
+         "give a step in seconds > 0 that divides the control period, e.g. 0.0005"),
+        ("simulation.max_samples", sim.max_samples, lambda x: x >= 1,
+         "give the largest number of control samples to log, e.g. 2000000"),
+        ("simulation.reference_blend_s", sim.reference_blend_s, non_negative,
+         "give 0 (the paper's start) or a blend time in seconds, within the first SSP"),
+        ("simulation.touchdown_tolerance_m", sim.touchdown_tolerance_m, non_negative,
+         "give a height in metres >= 0, e.g. 0.005"),
+        ("simulation.touchdown_arm_height_m", sim.touchdown_arm_height_m, non_negative,
+         "give a height in metres >= 0, e.g. 0.01"),
+        ("simulation.touchdown_time_tolerance_s", sim.touchdown_time_tolerance_s, positive,
+         "give a time in seconds > 0, e.g. 1e-9"),
+        ("simulation.touchdown_force_fraction", sim.touchdown_force_fraction,
+         lambda x: 0 < x < 1, "give a fraction of the robot's weight in (0, 1), e.g. 0.05"),
+        ("simulation.touchdown_debounce_s", sim.touchdown_debounce_s, non_negative,
+         "give a time in seconds >= 0, e.g. 0.003"),
+        ("simulation.touchdown_search_speed_mps", sim.touchdown_search_speed_mps, positive,
+         "give a descent speed in m/s, e.g. 0.05"),
+        ("simulation.late_touchdown_limit_s", sim.late_touchdown_limit_s, non_negative,
+         "give a time in seconds >= 0, e.g. 0.2"),
+        ("simulation.fall_torso_pitch_rad", sim.fall_torso_pitch_rad,
+         lambda x: 0 < x <= math.pi, "give an angle in (0, π] rad, e.g. 1.2"),
+        ("outputs.animation_rate_hz", out.animation_rate_hz, positive,
+         "give a frame rate in Hz > 0, e.g. 30"),
+    ]  # fmt: skip
+    optional = [
+        ("simulation.fall_hip_height_m", sim.fall_hip_height_m, non_negative,
+         "give a height in metres >= 0, or leave it out (half the leg length)"),
+        ("simulation.max_time_s", sim.max_time_s, positive,
+         "give a time in seconds > 0, or leave it out (the planned duration + 1 s)"),
+    ]  # fmt: skip
+    rows += [row for row in optional if row[1] is not None]
     for index, payload in enumerate(scenario.events.payloads):
-        if payload.mass_kg <= 0:
-            raise ScenarioError(
-                f"{source}: events.payloads[{index}].mass_kg = {payload.mass_kg}",
-                "give a positive mass in kg",
-            )
+        key = f"events.payloads[{index}]"
+        rows += [
+            (f"{key}.t_s", payload.t_s, non_negative, "give a time in seconds >= 0"),
+            (f"{key}.mass_kg", payload.mass_kg, positive, "give a positive mass in kg"),
+        ]
+        rows += [(f"{key}.offset_m[{i}]", x, lambda x: True, "give a finite offset in metres")
+                 for i, x in enumerate(payload.offset_m)]  # fmt: skip
+    for index, torque in enumerate(scenario.events.torques):
+        key = f"events.torques[{index}]"
+        rows += [
+            (f"{key}.t_s", torque.t_s, non_negative, "give a start time in seconds >= 0"),
+            (f"{key}.duration_s", torque.duration_s, positive,
+             "give a finite duration in seconds (a torque held to the end: the run's length)"),
+            (f"{key}.torque_Nm", torque.torque_Nm, lambda x: True, "give a finite torque in N·m"),
+        ]  # fmt: skip
+    return rows

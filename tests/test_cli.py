@@ -202,15 +202,12 @@ def test_command_line_overrides_are_checked_before_anything_runs(tmp_path, capsy
 
 
 def test_default_output_folders_never_overwrite_a_previous_run(tmp_path, monkeypatch):
-    from bipedctl import cli
+    from bipedctl import run_folder
 
-    monkeypatch.chdir(tmp_path)
-    monkeypatch.setattr(cli.time, "strftime", lambda fmt: "20261213-040000")  # the same second
-    _default_out = cli._default_out
-    first = _default_out("paper")
-    first.mkdir(parents=True)
-    second = _default_out("paper")
-    assert second == first.with_name(first.name + "-2")
+    monkeypatch.setattr(run_folder.time, "strftime", lambda fmt: "20261213-040000")  # same second
+    first = run_folder.claim_run_folder(None, "paper", root=tmp_path)
+    second = run_folder.claim_run_folder(None, "paper", root=tmp_path)
+    assert first.is_dir() and second == first.with_name(first.name + "-2")
 
 
 def test_report_tables_keep_their_columns(tmp_path):

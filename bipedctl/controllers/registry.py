@@ -72,6 +72,11 @@ def controller_class(name_or_path: str) -> type[Controller]:
             module that does not import, a missing attribute, or a class that is
             not a concrete Controller subclass.
     """
+    if not isinstance(name_or_path, str) or not name_or_path.strip():
+        raise ControllerError(
+            f"controller name {name_or_path!r} is empty",
+            f"use one of: {', '.join(available_controllers())}; or 'package.module:Class'",
+        )
     if ":" not in name_or_path:
         try:
             return _CONTROLLERS[name_or_path]
@@ -81,6 +86,13 @@ def controller_class(name_or_path: str) -> type[Controller]:
                 f"use one of: {', '.join(available_controllers())}; or 'package.module:Class'",
             ) from None
     module_name, _, class_name = name_or_path.partition(":")
+    if not module_name.strip() or not class_name.strip():
+        raise ControllerError(
+            f"controller '{name_or_path}' is not 'package.module:Class' (empty"
+            f" {'module' if not module_name.strip() else 'class'} name)",
+            "give both parts, e.g. 'my_package.my_law:MyLaw', or a registered name:"
+            f" {', '.join(available_controllers())}",
+        )
     try:
         module = importlib.import_module(module_name)
     except ImportError as exc:
@@ -123,7 +135,15 @@ def make_controller(name_or_path: str, **params: Any) -> Controller:
                 f"controller '{name_or_path}' has no parameter(s) {', '.join(unknown)}",
                 f"valid parameters: {', '.join(valid) or 'none'}",
             )
-    return cls(**params)
+    try:
+        return cls(**params)
+    except ControllerError:
+        raise
+    except Exception as exc:  # a plug-in's constructor may raise anything on bad values
+        raise ControllerError(
+            f"controller '{name_or_path}' could not be built with parameters {params}: {exc!r}",
+            "check the values of [controller.params] against the controller's docstring",
+        ) from exc
 
 
 def constructor_parameters(cls: type[Controller]) -> list[str] | None:

@@ -63,6 +63,8 @@ class Outcome(StrEnum):
     WALKED = "walked"  #: every requested step completed
     FELL = "fell"  #: the FALLEN phase was entered (the reason is logged)
     TRUNCATED = "truncated"  #: the time limit came first, without a fall
+    CONTROLLER_FAILED = "controller failed"  #: the controller raised or returned a bad Tθ
+    INTERRUPTED = "interrupted"  #: stopped by Ctrl-C (KeyboardInterrupt)
 
 
 @dataclass(frozen=True)

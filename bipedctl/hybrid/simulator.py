@@ -29,13 +29,13 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import asdict
-from typing import Any, NamedTuple
+from typing import Any, NamedTuple, NoReturn
 
 import numpy as np
 
 from bipedctl.controllers import Controller, NominalModel, Observation, make_controller
 from bipedctl.coordinates import StanceCoordinates
-from bipedctl.errors import ControllerError
+from bipedctl.errors import ControllerFailure, RunInterrupted
 from bipedctl.gait import PaperGait
 from bipedctl.gait.paper_gait import StepKinematics
 from bipedctl.gait.polynomials import blend_offset
@@ -50,8 +50,9 @@ from bipedctl.plant.actuation import (
     single_support_torques,
 )
 from bipedctl.plant.feasibility import FeasibilityLayer, FeasibilitySettings, FeasibilityStatus
+from bipedctl.provenance import versions
 from bipedctl.robot import SIDES, Robot, load_robot, other_side
-from bipedctl.scenario import Scenario, ScenarioError
+from bipedctl.scenario import Scenario, ScenarioError, check_scenario, scenario_toml
 
 #: A function of (q, v) whose downward zero crossing is the event.
 Guard = Callable[[np.ndarray, np.ndarray], float]
@@ -154,6 +155,7 @@ class Simulator:
         progress: ProgressCallback | None = None,
     ) -> None:
         """Load the robots, plan and check the gait, build the controller."""
+        check_scenario(scenario, f"scenario '{scenario.name}'")
         self.scenario = scenario
         sim, plant = scenario.simulation, scenario.plant
         self.contact_model = plant.contact
@@ -170,6 +172,17 @@ class Simulator:
         self.substeps = round(self.dt_control_s / sim.plant_dt_s)
         self.dt_plant_s = self.dt_control_s / self.substeps
         self.t_end_s = sim.max_time_s or sim.steps * self.gait.step_duration_s + 1.0
+        #: Control samples the log holds (allocated when the run starts).
+        self.max_log_samples = int(math.ceil(self.t_end_s / self.dt_control_s)) + 1
+        if self.max_log_samples > sim.max_samples:
+            raise ScenarioError(
+                f"scenario '{scenario.name}': {sim.steps} steps of {self.gait.step_duration_s:g} s"
+                f" at {sim.control_rate_hz:g} Hz need {self.max_log_samples:,} control samples,"
+                f" more than simulation.max_samples = {sim.max_samples:,} (the log is"
+                " allocated before the run starts)",
+                "walk fewer steps or lower the control rate; for a longer run raise"
+                " simulation.max_samples (about 1.2 kB of memory per sample)",
+            )
         self._gains = BaumgarteGains(plant.baumgarte_kp_per_s2, plant.baumgarte_kd_per_s)
         self.plant_robot = self.nominal.perturbed(
             mass_scale=plant.mass_scale, inertia_scale=plant.inertia_scale
@@ -330,8 +343,9 @@ class _Run:
         #: The frictional plant's touchdown is sensed (a foot force sensor); the ideal
         #: plant's is its state guard, and its free swing foot carries no force.
         self.senses_forces = sim.contact_model == "frictional"
-        n_max = int(math.ceil(sim.t_end_s / sim.dt_control_s)) + 1
-        self.log = _Log(n_max, self.plant.model.nq, self.plant.model.nv, len(self.plant.points))
+        self.log = _Log(
+            sim.max_log_samples, self.plant.model.nq, self.plant.model.nv, len(self.plant.points)
+        )
         self.fall_reason: str | None = None
         self.outcome = Outcome.FELL
         leg = sim.nominal.leg("left")
@@ -388,8 +402,31 @@ class _Run:
     # -- main loop -----------------------------------------------------------------
 
     def execute(self) -> Trajectory:
+        """Run the loop; a Ctrl-C or a failing controller raises with the samples so far.
+
+        Raises:
+            ControllerFailure: The controller raised, or returned a Tθ that is not
+                five finite numbers; its ``trajectory`` ends at the last good sample.
+            RunInterrupted: KeyboardInterrupt; its ``trajectory`` holds the samples so far.
+        """
+        self.wall_start_s = time.perf_counter()
+        self.t_now_s = 0.0
+        try:
+            return self._loop()
+        except KeyboardInterrupt:
+            self.outcome = Outcome.INTERRUPTED
+            self.end_time_s = self.t_now_s
+            reason = f"interrupted (Ctrl-C) at t = {self.t_now_s:.4f} s"
+            self.events.append({"kind": "interrupted", "t_s": self.t_now_s, "reason": reason})
+            raise RunInterrupted(
+                f"scenario '{self.sim.scenario.name}': {reason} ({self.phase.value}, step"
+                f" {self.step_index}); the samples so far are kept, marked incomplete",
+                "run it again to completion; or look at the partial run",
+                trajectory=self._trajectory(time.perf_counter() - self.wall_start_s),
+            ) from None
+
+    def _loop(self) -> Trajectory:
         sim = self.sim
-        wall_start = time.perf_counter()
         q, v = self.initial()
         self.stance: str = self.params.first_stance
         self.swing = other_side(self.stance)
@@ -405,7 +442,7 @@ class _Run:
         n = 0
         next_progress = 0.1
         while not self.done:
-            t = n * sim.dt_control_s
+            t = self.t_now_s = n * sim.dt_control_s
             if t > sim.t_end_s + 1e-12:
                 self._truncate(t)
                 break
@@ -427,9 +464,7 @@ class _Run:
                 ddtheta_d=reference.ddtheta,
                 model=NominalModel(coords, measured[0], measured[1]),
             )
-            T_theta = np.asarray(sim.controller.compute(observation), dtype=float)
-            if T_theta.shape != (5,) or not np.isfinite(T_theta).all():
-                self._bad_command(T_theta, t)
+            T_theta = self._command(observation)
             u_command = self._joint_torques(observation, T_theta, q, v)
             if not np.isfinite(u_command).all():  # a finite Tθ can overflow in the maps
                 self._bad_command(T_theta, t, u_command)
@@ -451,7 +486,7 @@ class _Run:
             if sim.progress is not None and t >= next_progress:
                 sim.progress(t, sim.t_end_s)
                 next_progress += 0.1
-        return self._trajectory(time.perf_counter() - wall_start)
+        return self._trajectory(time.perf_counter() - self.wall_start_s)
 
     def _measure(self, theta: np.ndarray, dtheta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         noise = self.noise
@@ -491,24 +526,47 @@ class _Run:
             return allocate_double_support(coords, observation.theta, T_theta, jacobian=jacobian)
         return single_support_torques(coords, T_theta, swing_ankle)
 
+    def _command(self, observation: Observation) -> np.ndarray:
+        """The controller's Tθ for ``observation``, checked to be five finite numbers."""
+        try:
+            command = self.sim.controller.compute(observation)
+            T_theta = np.asarray(command, dtype=float)
+        except Exception as exc:  # a plug-in may raise anything
+            self._controller_failed(observation.t_s, f"raised {exc!r}", exc)
+        if T_theta.shape != (5,) or not np.isfinite(T_theta).all():
+            self._bad_command(T_theta, observation.t_s)
+        return T_theta
+
     def _bad_command(
         self, T_theta: np.ndarray, t: float, u_command: np.ndarray | None = None
-    ) -> None:
+    ) -> NoReturn:
         """Stop before the plant sees a command that is not five finite numbers.
 
         Also when Tθ is finite but its joint torques are not (an overflow in the maps).
         """
-        name = self.sim.controller.name or type(self.sim.controller).__name__
-        what = "not five finite numbers"
+        what = f"shape {T_theta.shape}, not five numbers" if T_theta.shape != (5,) else (
+            "not five finite numbers")  # fmt: skip
         if u_command is not None:
             what = f"its joint torques {np.array2string(u_command, precision=4)} are not finite"
-        raise ControllerError(
-            f"controller '{name}' returned Tθ = {np.array2string(T_theta, precision=4)} at"
-            f" t = {t:.4f} s ({self.phase.value}, step {self.step_index}, stance"
-            f" {self.stance}): {what}; the plant was not given it",
+        self._controller_failed(
+            t, f"returned Tθ = {np.array2string(T_theta, precision=4)}: {what}; the plant was"
+            " not given it",
+        )  # fmt: skip
+
+    def _controller_failed(self, t: float, what: str, cause: Exception | None = None) -> NoReturn:
+        """Stop the run: a :class:`ControllerFailure` naming the controller, time and phase."""
+        name = self.sim.controller.name or type(self.sim.controller).__name__
+        self.outcome = Outcome.CONTROLLER_FAILED
+        self.end_time_s = t
+        problem = (f"controller '{name}' {what} at t = {t:.4f} s ({self.phase.value}, step"
+                   f" {self.step_index}, stance {self.stance})")  # fmt: skip
+        self.events.append({"kind": "controller_failed", "t_s": t, "reason": problem})
+        raise ControllerFailure(
+            problem + f"; the {self.log.count} samples before it are kept",
             "fix the controller's compute() (check_controller exercises it on the contract's"
             " states)",
-        )
+            trajectory=self._trajectory(time.perf_counter() - self.wall_start_s),
+        ) from cause
 
     def _update_external_torque(self) -> None:
         """Sum of the active external torques' generalized forces (changes only at events)."""
@@ -911,7 +969,11 @@ class _Run:
         moments = plant.foot_moments_Nm() + self.ground_moment_map.dot(self.u_applied)
         row += [plant.foot_forces_N().ravel(), moments, plant.point_forces_N.ravel(),
                 plant.point_status]  # fmt: skip
-        self.log.record(n, row, self.sim.controller.internals())
+        try:
+            internals = self.sim.controller.internals()
+        except Exception as exc:  # a plug-in may raise anything
+            self._controller_failed(self.t_now_s, f"internals() raised {exc!r}", exc)
+        self.log.record(n, row, internals)
 
     def _contact_solver_record(self) -> dict[str, float] | None:
         """The frictional contact solver's steps, unconverged steps and worst residual."""
@@ -968,6 +1030,9 @@ class _Run:
                 list(sim.nominal.spec.paper_limits.theta_upper_rad),
             ],  # fmt: skip
             "total_mass_kg": sim.nominal.total_mass_kg,
+            "complete": self.outcome in (Outcome.WALKED, Outcome.FELL, Outcome.TRUNCATED),
+            "scenario_toml": scenario_toml(scenario),
+            "versions": versions(),
         }
         return Trajectory(
             t_s=header[:, 0].copy(),

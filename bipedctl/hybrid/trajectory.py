@@ -11,6 +11,8 @@ step). Feet and contact forces are in world axes; rows of per-foot arrays are
 from __future__ import annotations
 
 import json
+import os
+import zipfile
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -125,13 +127,23 @@ class Trajectory:
         return [event for event in self.events if event["kind"] == kind]
 
     def save(self, path: str | Path) -> Path:
-        """Write a compressed ``.npz``; returns the path written."""
+        """Write a compressed ``.npz``; returns the path written.
+
+        Written to a temporary file beside ``path`` and renamed onto it, so a crash
+        or Ctrl-C mid-write never leaves a truncated file under the final name.
+        """
         path = Path(path)
         arrays = {f.name: getattr(self, f.name) for f in fields(self) if _is_array_field(f.name)}
         arrays.update({f"internals/{k}": value for k, value in self.internals.items()})
         arrays["events_json"] = np.array(json.dumps(self.events, default=_json_default))
         arrays["meta_json"] = np.array(json.dumps(self.meta, default=_json_default))
-        np.savez_compressed(path, **arrays)
+        partial = path.with_name(f".{path.name}.partial-{os.getpid()}")
+        try:
+            with partial.open("wb") as stream:
+                np.savez_compressed(stream, **arrays)
+            os.replace(partial, path)
+        finally:
+            partial.unlink(missing_ok=True)
         return path
 
     @classmethod
@@ -139,7 +151,8 @@ class Trajectory:
         """Read a trajectory written by :meth:`save`.
 
         Raises:
-            TrajectoryFileError: The file is missing or lacks an array.
+            TrajectoryFileError: The file is missing, damaged, not a ``.npz`` or
+                lacks an array.
         """
         path = Path(path)
         if not path.is_file():
@@ -147,6 +160,16 @@ class Trajectory:
                 f"trajectory file '{path}' does not exist",
                 "give the trajectory.npz written by 'bipedctl run'",
             )
+        try:
+            return cls._read(path)
+        except (OSError, EOFError, ValueError, zipfile.BadZipFile, json.JSONDecodeError) as exc:
+            raise TrajectoryFileError(
+                f"'{path}' is not a readable bipedctl trajectory ({type(exc).__name__}: {exc})",
+                "the file is damaged or not a trajectory: re-run the scenario to write it again",
+            ) from exc
+
+    @classmethod
+    def _read(cls, path: Path) -> Trajectory:
         with np.load(path, allow_pickle=False) as data:
             names = [f.name for f in fields(cls) if _is_array_field(f.name)]
             missing = [n for n in (*names, "events_json", "meta_json") if n not in data]

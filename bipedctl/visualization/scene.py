@@ -193,7 +193,11 @@ def build_scene(robot: Robot, viewer: Any, *, ghost: bool = True) -> Scene:
     return Scene(robot=robot, viewer=viewer, visualizer=visualizer, ghost=ghost_visualizer)
 
 
-def frame_indices(t_s: np.ndarray, rate_hz: float) -> np.ndarray:
+#: Most frames an animation or a live replay computes (each frame holds every node's pose).
+MAX_FRAMES = 20_000
+
+
+def frame_indices(t_s: np.ndarray, rate_hz: float, max_frames: int = MAX_FRAMES) -> np.ndarray:
     """Sample index shown at each frame k, at time ``t_s[0] + k / rate_hz``.
 
     Each frame shows the last sample at or before its time (the log is a
@@ -201,7 +205,9 @@ def frame_indices(t_s: np.ndarray, rate_hz: float) -> np.ndarray:
     times are, and the animation plays at real speed.
 
     Raises:
-        ConfigurationError: ``rate_hz`` is not a positive number.
+        ConfigurationError: ``rate_hz`` is not a positive number, or the run at
+            that rate needs more than ``max_frames`` frames (checked before any
+            frame is computed).
     """
     if not (math.isfinite(rate_hz) and rate_hz > 0):
         raise ConfigurationError(
@@ -211,6 +217,13 @@ def frame_indices(t_s: np.ndarray, rate_hz: float) -> np.ndarray:
         return np.zeros(0, dtype=int)
     duration_s = float(t_s[-1] - t_s[0])
     count = int(math.floor(duration_s * rate_hz + _TIME_TOLERANCE_S)) + 1
+    if count > max_frames:
+        raise ConfigurationError(
+            f"{duration_s:.3g} s at {rate_hz:g} frames/s is {count:,} frames, more than the"
+            f" {max_frames:,} an animation may hold",
+            f"lower the rate to at most {max_frames / max(duration_s, 1e-9):.4g} Hz (30 Hz"
+            " plays smoothly), or pass a larger max_frames to compute_frames",
+        )
     times = t_s[0] + np.arange(count) / rate_hz
     indices = np.searchsorted(t_s, times + _TIME_TOLERANCE_S, side="right") - 1
     return np.clip(indices, 0, len(t_s) - 1)
@@ -252,12 +265,14 @@ class Frames:
         return int(self.indices.shape[0])
 
 
-def compute_frames(scene: Scene, traj: Trajectory, rate_hz: float = 30.0) -> Frames:
+def compute_frames(
+    scene: Scene, traj: Trajectory, rate_hz: float = 30.0, max_frames: int = MAX_FRAMES
+) -> Frames:
     """Every node's transform and visibility at each frame of ``traj`` (see module doc).
 
     Raises:
-        ConfigurationError: ``rate_hz`` is not positive, or ``traj.q`` does not fit
-            the scene's robot.
+        ConfigurationError: ``rate_hz`` is not positive or asks for more than
+            ``max_frames`` frames, or ``traj.q`` does not fit the scene's robot.
     """
     robot = scene.robot
     if traj.q.ndim != 2 or traj.q.shape[1] != robot.model.nq:
@@ -266,7 +281,7 @@ def compute_frames(scene: Scene, traj: Trajectory, rate_hz: float = 30.0) -> Fra
             f" has nq = {robot.model.nq}",
             "draw a trajectory with the robot that produced it (meta['robot_source'])",
         )
-    indices = frame_indices(traj.t_s, rate_hz)
+    indices = frame_indices(traj.t_s, rate_hz, max_frames)
     frames = Frames(rate_hz=rate_hz, indices=indices, times_s=traj.t_s[indices])
     count = len(indices)
     frames.nodes.update(_robot_tracks(scene.visualizer, traj.q[indices]))

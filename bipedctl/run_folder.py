@@ -1,0 +1,165 @@
+"""Run folders that never mix: claimed before the run, written atomically after it.
+
+A run folder is written into a hidden sibling ``.<name>.partial-<pid>`` and
+renamed onto its final name only once every file is complete, so a crash, a
+kill or Ctrl-C while writing leaves either the previous folder or the complete
+new one, never a mixture or a truncated file under its final name. An existing
+non-empty folder is refused unless the caller asks to overwrite it, and default
+names are claimed with an atomic ``mkdir`` so concurrent runs never share one.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+from bipedctl.errors import BipedctlError
+
+#: Prefix of the temporary sibling a folder is written into.
+_PARTIAL = ".partial-"
+
+
+class RunFolderError(BipedctlError):
+    """An output folder cannot be used: it is a file, not empty, or not writable."""
+
+
+def claim_run_folder(
+    out: Path | None, label: str, *, overwrite: bool = False, root: Path = Path("runs")
+) -> Path:
+    """The folder a run will write, checked before the run starts.
+
+    Args:
+        out: The folder asked for, or None for ``runs/<label>-<date>-<time>``
+            (with ``-2``, ``-3`` ... if taken), which is created empty right away
+            so that no other run, even a concurrent one, can take it.
+        label: Name stem of a default folder (the scenario's name).
+        overwrite: Accept an existing non-empty ``out`` (replaced when the run is
+            written, not before).
+        root: Where default folders go.
+
+    Raises:
+        RunFolderError: ``out`` is a file, a non-empty folder without
+            ``overwrite``, or its parent cannot be created or written.
+    """
+    if out is None:
+        return _claim_default(root, label)
+    check_run_folder(out, overwrite=overwrite)
+    return out
+
+
+def check_run_folder(out: Path, *, overwrite: bool = False) -> None:
+    """Raise :class:`RunFolderError` if ``out`` cannot take a new run (:func:`claim_run_folder`)."""
+    if out.exists() and not out.is_dir():
+        raise RunFolderError(
+            f"output folder '{out}' is an existing file", "give a folder path with --out"
+        )
+    if out.is_dir() and any(out.iterdir()) and not overwrite:
+        raise RunFolderError(
+            f"output folder '{out}' exists and is not empty (an earlier run?)",
+            "give another --out, or add --overwrite to replace it (its files are deleted"
+            " once the new run is written)",
+        )
+    parent = _existing_ancestor(out.parent.absolute())
+    try:  # a real attempt: permission bits do not tell for root, read-only mounts, /proc
+        probe = Path(tempfile.mkdtemp(prefix=f".{out.name}.probe-", dir=parent))
+        probe.rmdir()
+    except OSError as exc:
+        raise RunFolderError(
+            f"cannot write output folder '{out}': creating a folder in '{parent}' failed"
+            f" ({exc.strerror or exc})",
+            "give an --out in a folder you can write",
+        ) from exc
+
+
+@contextmanager
+def atomic_folder(out: Path, *, overwrite: bool = False) -> Iterator[Path]:
+    """Write a folder atomically: yield a temporary sibling; on success it becomes ``out``.
+
+    On an exception (Ctrl-C included) the temporary folder is deleted and ``out``
+    is left as it was. With ``overwrite`` an existing ``out`` is replaced once the
+    new folder is complete. Temporary folders of killed writers are removed.
+
+    Raises:
+        RunFolderError: As :func:`check_run_folder`.
+    """
+    check_run_folder(out, overwrite=overwrite)
+    partial = out.parent / f".{out.name}{_PARTIAL}{os.getpid()}"
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        _remove_stale_partials(out)
+        if partial.exists():
+            shutil.rmtree(partial)
+        partial.mkdir()
+    except OSError as exc:
+        raise RunFolderError(f"cannot create '{partial}': {exc}", _WRITE_FIX) from exc
+    try:
+        yield partial
+        _move_into_place(partial, out)
+    except OSError as exc:
+        shutil.rmtree(partial, ignore_errors=True)
+        raise RunFolderError(f"writing output folder '{out}' failed: {exc}", _WRITE_FIX) from exc
+    except BaseException:
+        shutil.rmtree(partial, ignore_errors=True)
+        raise
+
+
+_WRITE_FIX = "check the disk has space and the folder is writable, then run again"
+
+
+def _move_into_place(partial: Path, out: Path) -> None:
+    """Rename the complete ``partial`` onto ``out``, replacing what was there."""
+    if out.is_dir() and any(out.iterdir()):
+        old = out.parent / f".{out.name}.old-{os.getpid()}"
+        out.rename(old)
+        partial.rename(out)
+        shutil.rmtree(old)
+    else:
+        os.replace(partial, out)  # an empty folder (a claimed default) is replaced
+
+
+def _claim_default(root: Path, label: str) -> Path:
+    """Create and return ``root/<label>-<date>-<time>[-n]``, the first name not taken."""
+    root.mkdir(parents=True, exist_ok=True)
+    base = root / f"{_safe(label)}-{time.strftime('%Y%m%d-%H%M%S')}"
+    out, count = base, 1
+    while True:
+        try:
+            out.mkdir()
+            return out
+        except FileExistsError:
+            count += 1
+            out = base.with_name(f"{base.name}-{count}")
+
+
+def _safe(label: str) -> str:
+    """``label`` usable as a folder name (path separators and spaces replaced)."""
+    return "".join(c if c.isalnum() or c in "-_." else "-" for c in label).strip(".") or "run"
+
+
+def _existing_ancestor(path: Path) -> Path:
+    while not path.exists() and path != path.parent:
+        path = path.parent
+    return path
+
+
+def _remove_stale_partials(out: Path) -> None:
+    """Delete ``.<name>.partial-<pid>`` siblings whose writer process is gone."""
+    for partial in out.parent.glob(f".{out.name}{_PARTIAL}*"):
+        pid = partial.name.rsplit("-", 1)[-1]
+        if pid.isdigit() and not _alive(int(pid)):
+            shutil.rmtree(partial, ignore_errors=True)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
