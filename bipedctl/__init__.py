@@ -5,13 +5,17 @@ The curated public API::
     import bipedctl as bc
     robot = bc.load_robot("five_link")                # shipped robot, or a URDF path (+ spec=)
     plant = robot.perturbed(mass_scale=1.2, inertia_scale=1.2)
-    coords = bc.StanceCoordinates(robot, stance="left")
-    D, h = coords.dynamics(theta, dtheta)             # D θ̈ + h = Tθ, paper coordinates
     gait = bc.PaperGait()                             # reading R1 defaults
-    ref = gait.reference(t)
+    ref = gait.reference(0.25)
+    coords = bc.StanceCoordinates(robot, stance="left")
+    D, h = coords.dynamics(ref.theta, ref.dtheta)     # D θ̈ + h = Tθ, paper coordinates
     ctrl = bc.make_controller("anftsm")
-    traj = bc.simulate(bc.load_scenario("paper"))
+    traj = bc.simulate(bc.load_scenario("paper"), controller=ctrl)
     summary = bc.summarize(traj)
+
+A run a controller or Ctrl-C stops raises :class:`ControllerFailure` or
+:class:`RunInterrupted` (both :class:`RunAborted`), whose ``trajectory`` holds
+the samples so far.
 """
 
 from bipedctl.controllers import (
@@ -28,8 +32,11 @@ from bipedctl.errors import (
     BipedctlError,
     ConfigurationError,
     ControllerError,
+    ControllerFailure,
     GaitInfeasible,
     RobotNotFoundError,
+    RunAborted,
+    RunInterrupted,
     SpecError,
     URDFError,
 )
@@ -46,12 +53,15 @@ __all__ = [
     "ConfigurationError",
     "Controller",
     "ControllerError",
+    "ControllerFailure",
     "GaitInfeasible",
     "Observation",
     "PaperGait",
     "Reference",
     "Robot",
     "RobotNotFoundError",
+    "RunAborted",
+    "RunInterrupted",
     "Scenario",
     "ScenarioError",
     "Simulator",

@@ -200,12 +200,17 @@ def run_command(args: argparse.Namespace) -> int:
     atomically after it. A run stopped by its controller or by Ctrl-C is still
     written, marked incomplete, and the command exits 2 or 130.
     """
-    from bipedctl.artifacts import write_run
-    from bipedctl.hybrid import simulate
-    from bipedctl.run_folder import claim_run_folder
+    from bipedctl.run_folder import claimed_run_folder
 
     scenario = _load_with_overrides(args)
-    out = claim_run_folder(args.out, scenario.name, overwrite=args.overwrite)
+    with claimed_run_folder(args.out, scenario.name, overwrite=args.overwrite) as out:
+        return _run_into(scenario, out, args)
+
+
+def _run_into(scenario: Scenario, out: Path, args: argparse.Namespace) -> int:
+    from bipedctl.artifacts import write_run
+    from bipedctl.hybrid import simulate
+
     print(f"bipedctl run: scenario '{scenario.name}' → {out}")
     interactive = sys.stderr.isatty()
     stopped: RunAborted | None = None
@@ -314,7 +319,7 @@ def compare_command(args: argparse.Namespace) -> int:
     from bipedctl.artifacts import write_comparison
     from bipedctl.controllers import controller_class
     from bipedctl.hybrid import simulate
-    from bipedctl.run_folder import claim_run_folder
+    from bipedctl.run_folder import claimed_run_folder
     from bipedctl.scenario import ControllerConfig, load_scenario
 
     scenario = load_scenario(args.scenario)
@@ -323,20 +328,21 @@ def compare_command(args: argparse.Namespace) -> int:
     names = _controller_names(args.controllers)
     for name in names:  # every name checked before any run starts
         controller_class(name)
-    out = claim_run_folder(args.out, f"compare-{scenario.name}", overwrite=args.overwrite)
-    print(f"bipedctl compare: scenario '{scenario.name}', controllers {names} → {out}")
-    trajectories: dict[str, Trajectory] = {}
-    for index, name in enumerate(names, start=1):
-        print(f"  [{index}/{len(names)}] {name} ...", end="", flush=True)
-        started = time.perf_counter()
-        try:
-            trajectories[name] = simulate(replace(scenario, controller=ControllerConfig(name=name)))
-            print(f" {time.perf_counter() - started:.1f} s")
-        except ControllerFailure as exc:
-            trajectories[name] = exc.trajectory  # type: ignore[assignment]
-            print(f" failed: {exc.problem}")
-    table = write_comparison(trajectories, out, overwrite=args.overwrite)
-    print(table)
+    with claimed_run_folder(args.out, f"compare-{scenario.name}", overwrite=args.overwrite) as out:
+        print(f"bipedctl compare: scenario '{scenario.name}', controllers {names} → {out}")
+        trajectories: dict[str, Trajectory] = {}
+        for index, name in enumerate(names, start=1):
+            print(f"  [{index}/{len(names)}] {name} ...", end="", flush=True)
+            started = time.perf_counter()
+            try:
+                trajectories[name] = simulate(
+                    replace(scenario, controller=ControllerConfig(name=name))
+                )
+                print(f" {time.perf_counter() - started:.1f} s")
+            except ControllerFailure as exc:
+                trajectories[name] = exc.trajectory  # type: ignore[assignment]
+                print(f" failed: {exc.problem}")
+        print(write_comparison(trajectories, out, overwrite=args.overwrite))
     return 0
 
 

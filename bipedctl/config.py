@@ -162,20 +162,24 @@ def to_toml(instance: Any, header: str = "") -> str:
         instance: A dataclass instance built by :func:`from_mapping` or by code.
         header: Comment lines written first (each prefixed with ``# ``).
     """
+    return mapping_toml(to_mapping(instance), header)
+
+
+def mapping_toml(table: dict[str, Any], header: str = "") -> str:
+    """TOML text of a mapping as ``tomllib`` parses it (the writer behind :func:`to_toml`)."""
     lines = [f"# {line}".rstrip() for line in header.splitlines()]
-    _write_table(lines, "", _as_mapping(instance), array=False)
+    _write_table(lines, "", table, array=False)
     return "\n".join(lines).lstrip("\n") + "\n"
 
 
-def _as_mapping(instance: Any) -> Any:
+def to_mapping(instance: Any) -> Any:
+    """A config dataclass as the plain tables and lists TOML holds (tuples become lists)."""
     if dataclasses.is_dataclass(instance) and not isinstance(instance, type):
-        return {
-            f.name: _as_mapping(getattr(instance, f.name)) for f in dataclasses.fields(instance)
-        }
+        return {f.name: to_mapping(getattr(instance, f.name)) for f in dataclasses.fields(instance)}
     if isinstance(instance, tuple | list):
-        return [_as_mapping(x) for x in instance]
+        return [to_mapping(x) for x in instance]
     if isinstance(instance, dict):
-        return {key: _as_mapping(value) for key, value in instance.items()}
+        return {key: to_mapping(value) for key, value in instance.items()}
     return instance
 
 

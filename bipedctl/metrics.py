@@ -384,6 +384,7 @@ def summarize(traj: Trajectory) -> dict[str, Any]:
             for event in touchdowns
         ],
         "actuator_names": traj.meta.get("actuator_names"),
+        "versions": traj.meta.get("versions"),
     }
     reasons = validity_reasons(traj, summary)
     summary["physically_valid"] = not reasons

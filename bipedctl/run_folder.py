@@ -28,6 +28,22 @@ class RunFolderError(BipedctlError):
     """An output folder cannot be used: it is a file, not empty, or not writable."""
 
 
+@contextmanager
+def claimed_run_folder(out: Path | None, label: str, *, overwrite: bool = False) -> Iterator[Path]:
+    """:func:`claim_run_folder` for the length of a ``with`` block.
+
+    A default folder claimed here is removed again if the block raises before
+    anything was written into it, so a failed run leaves no empty folder behind.
+    """
+    path = claim_run_folder(out, label, overwrite=overwrite)
+    try:
+        yield path
+    except BaseException:
+        if out is None and path.is_dir() and not any(path.iterdir()):
+            path.rmdir()
+        raise
+
+
 def claim_run_folder(
     out: Path | None, label: str, *, overwrite: bool = False, root: Path = Path("runs")
 ) -> Path:

@@ -17,7 +17,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
 
-from bipedctl.config import from_mapping, read_toml, to_toml
+from bipedctl.config import from_mapping, mapping_toml, read_toml, to_mapping
 from bipedctl.errors import BipedctlError
 from bipedctl.gait import GaitParameters
 from bipedctl.plant import DEFAULT_PLANT_DT_S
@@ -206,7 +206,7 @@ class SimulationConfig:
     fall_hip_height_m: float | None = None
     fall_torso_pitch_rad: float = 1.2
     max_time_s: float | None = None
-    max_samples: int = 2_000_000
+    max_samples: int = 1_000_000
 
 
 @dataclass(frozen=True)
@@ -318,7 +318,10 @@ def scenario_toml(scenario: Scenario) -> str:
         " repeats the run bit for bit.\nRun with "
         + ", ".join(f"{name} {value}" for name, value in versions().items())
     )
-    return to_toml(scenario, header)
+    table = to_mapping(scenario)
+    if scenario.gait_rule == "leg_length":
+        del table["gait"]  # derived from the robot; load_scenario refuses a [gait] table here
+    return mapping_toml(table, header)
 
 
 def shipped_scenarios() -> dict[str, Path]:
@@ -345,7 +348,14 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
                 f"'{text}' is neither a shipped scenario nor a file",
                 f"use one of: {', '.join(shipped)}, or the path of a scenario TOML",
             )
-    scenario = from_mapping(Scenario, read_toml(path, ScenarioError), "", ScenarioError, str(path))
+    data = read_toml(path, ScenarioError)
+    scenario = from_mapping(Scenario, data, "", ScenarioError, str(path))
+    if scenario.gait_rule == "leg_length" and "gait" in data:  # even [gait] at its defaults
+        raise ScenarioError(
+            f"{path}: gait_rule = 'leg_length' derives every gait parameter, but the file has"
+            " a [gait] table",
+            "remove the [gait] table, or use gait_rule = 'as_given'",
+        )
     check_scenario(scenario, str(path))
     return scenario
 
@@ -438,7 +448,7 @@ def _numbers(scenario: Scenario) -> list[tuple[str, Any, Any, str]]:
         ("simulation.plant_dt_s", sim.plant_dt_s, positive,
          "give a step in seconds > 0 that divides the control period, e.g. 0.0005"),
         ("simulation.max_samples", sim.max_samples, lambda x: x >= 1,
-         "give the largest number of control samples to log, e.g. 2000000"),
+         "give the largest number of control samples to log, e.g. 1000000"),
         ("simulation.reference_blend_s", sim.reference_blend_s, non_negative,
          "give 0 (the paper's start) or a blend time in seconds, within the first SSP"),
         ("simulation.touchdown_tolerance_m", sim.touchdown_tolerance_m, non_negative,

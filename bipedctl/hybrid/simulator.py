@@ -160,6 +160,9 @@ class Simulator:
         sim, plant = scenario.simulation, scenario.plant
         self.contact_model = plant.contact
         self.nominal = nominal_robot(scenario)
+        events = scenario.events
+        for link in [e.link for e in events.payloads] + [e.link for e in events.torques]:
+            self.nominal.resolve_link(link)  # an unknown link fails now, not mid-run
         self.gait = PaperGait(self.nominal, **_given_gait_parameters(scenario, self.nominal))
         self.gait.check(self.nominal)
         self.controller = controller or make_controller(

@@ -642,7 +642,17 @@ def _axis_sign(model: pin.Model, data: pin.Data, joint_id: int) -> float:
 
 
 def _check_model(model: pin.Model, spec: RobotSpec) -> None:
-    """Checks that need the kinematic model: axes along ±y, one shared hip point."""
+    """Checks that need the kinematic model: 1-DOF revolute joints, axes along ±y, one hip."""
+    for name in spec.actuated_joints():
+        joint = model.joints[model.getJointId(name)]
+        if joint.nq != 1 or joint.nv != 1:
+            raise URDFError(
+                f"joint '{name}' is a {joint.shortname()} with nq = {joint.nq}, nv = {joint.nv}"
+                " (a URDF 'continuous' joint is unbounded and stored as cos/sin), not a"
+                " revolute joint",
+                f"make '{name}' type=\"revolute\" with <limit lower=.. upper=.. effort=..>"
+                " in the URDF (bipedctl models bounded hinges)",
+            )
     data = model.createData()
     pin.framesForwardKinematics(model, data, pin.neutral(model))
     for name in spec.actuated_joints():

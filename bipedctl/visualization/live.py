@@ -29,7 +29,13 @@ from typing import Any
 from bipedctl.hybrid.trajectory import Trajectory, TrajectoryFileError, run_robot
 from bipedctl.robot import Robot
 from bipedctl.visualization._deps import ViewerError, require
-from bipedctl.visualization.scene import Scene, build_scene, compute_frames, show_frame
+from bipedctl.visualization.scene import (
+    Scene,
+    build_scene,
+    compute_frames,
+    frame_indices,
+    show_frame,
+)
 
 #: How long the server may take to start, and to stop once terminated [s].
 SERVER_START_TIMEOUT_S = 30.0
@@ -317,6 +323,7 @@ def view_command(
     with _StopSignals() as signals:
         try:
             robot, traj = load_run(target)
+            frame_indices(traj.t_s, rate_hz)  # a bad rate fails before the server starts
             with signals.deferred():
                 viewer = start_viewer()
             scene = build_scene(robot, viewer, ghost=ghost)
