@@ -14,6 +14,7 @@ of tables) and ``Any`` (passed through, for tables validated elsewhere).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import json
 import tomllib
 import types
@@ -59,8 +60,7 @@ def from_mapping(
             f"{prefix}'{where}' must be a table, got {type(data).__name__}",
             f"write it as a [{where}] table of key = value lines",
         )
-    hints = get_type_hints(cls)
-    fields = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    hints, fields = _schema(cls)  # type: ignore[arg-type]
     unknown = sorted(set(data) - set(fields))
     if unknown:
         raise error(
@@ -80,6 +80,13 @@ def from_mapping(
             continue
         values[name] = _convert(hints[name], data[name], key, error, prefix)
     return cls(**values)
+
+
+@functools.cache
+def _schema(cls: type) -> tuple[dict[str, Any], dict[str, dataclasses.Field[Any]]]:
+    """A dataclass's resolved type hints and fields (resolving hints is the slow part)."""
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    return get_type_hints(cls), fields
 
 
 def _join(where: str, name: str) -> str:
@@ -173,9 +180,14 @@ def mapping_toml(table: dict[str, Any], header: str = "") -> str:
 
 
 def to_mapping(instance: Any) -> Any:
-    """A config dataclass as the plain tables and lists TOML holds (tuples become lists)."""
+    """A config dataclass as the plain tables and lists :func:`from_mapping` reads back.
+
+    Tuples become lists; fields set to None are left out (None means "the default
+    rule", which an absent key gives too).
+    """
     if dataclasses.is_dataclass(instance) and not isinstance(instance, type):
-        return {f.name: to_mapping(getattr(instance, f.name)) for f in dataclasses.fields(instance)}
+        values = {f.name: getattr(instance, f.name) for f in dataclasses.fields(instance)}
+        return {name: to_mapping(value) for name, value in values.items() if value is not None}
     if isinstance(instance, tuple | list):
         return [to_mapping(x) for x in instance]
     if isinstance(instance, dict):

@@ -298,8 +298,21 @@ class Scenario:
         )  # fmt: skip
 
     def with_changes(self, **changes: Any) -> Scenario:
-        """A copy with top-level fields replaced (e.g. controller=ControllerConfig(...))."""
-        return dataclasses.replace(self, **changes)
+        """A copy with top-level fields replaced (e.g. controller=ControllerConfig(...)).
+
+        Raises:
+            ScenarioError: A name that is not a top-level field (the message lists
+                them), or a value :func:`check_scenario` refuses.
+        """
+        fields = [f.name for f in dataclasses.fields(self)]
+        unknown = sorted(set(changes) - set(fields))
+        if unknown:
+            raise ScenarioError(
+                f"Scenario has no field '{unknown[0]}'", f"change one of: {', '.join(fields)}"
+            )
+        changed = dataclasses.replace(self, **changes)
+        check_scenario(changed, f"scenario '{self.name}' with_changes({', '.join(changes)})")
+        return changed
 
 
 def scenario_toml(scenario: Scenario) -> str:
@@ -367,9 +380,18 @@ def check_scenario(scenario: Scenario, source: str = "scenario") -> None:
     finite), the plant step must divide the control period, and every event must
     start at t >= 0 and last at least one control period.
 
+    A scenario built in code (``with_changes``, ``dataclasses.replace``) is first
+    type-checked like a file: every field is read back through :func:`from_mapping`.
+
     Raises:
         ScenarioError: Naming the key, its value, the allowed range and the fix.
     """
+    if not isinstance(scenario, Scenario):
+        raise ScenarioError(
+            f"{source}: {scenario!r} is not a Scenario",
+            "pass bc.load_scenario(name_or_path), or a Scenario built from one",
+        )
+    from_mapping(Scenario, to_mapping(scenario), "", ScenarioError, source)
     for key, value, within, fix in _numbers(scenario):
         bad_number = isinstance(value, float) and not math.isfinite(value)
         if bad_number or not within(value):

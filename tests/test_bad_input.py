@@ -10,12 +10,14 @@ and ``bipedctl run FILE`` exits 2 naming the key. Command-line cases give argv.
 
 from __future__ import annotations
 
+import dataclasses
 import subprocess
 import sys
 import tomllib
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 
 import bipedctl as bc
@@ -24,6 +26,7 @@ from bipedctl.config import mapping_toml
 from bipedctl.errors import ControllerError, URDFError
 from bipedctl.hybrid.trajectory import TrajectoryFileError
 from bipedctl.scenario import ScenarioError, shipped_scenarios
+from bipedctl.visualization.scene import frame_indices
 
 PAPER = tomllib.loads(shipped_scenarios()["paper"].read_text())
 NAN, INF = float("nan"), float("inf")
@@ -260,3 +263,47 @@ def test_a_plugin_whose_constructor_refuses_a_value_is_named():
     with pytest.raises(ControllerError, match="failing_controller:Failing") as info:
         bc.make_controller("failing_controller:Failing", mode="explode")
     assert "mode 'explode'" in str(info.value)
+
+
+PAPER_SCENARIO = bc.load_scenario("paper")
+
+#: (id, library call, error class, text the message must contain).
+LIBRARY_CASES = [
+    ("controller-name-not-instance", lambda: bc.simulate(PAPER_SCENARIO, controller="anftsm"),
+     ControllerError, "not a Controller instance"),
+    ("progress-not-callable", lambda: bc.simulate(PAPER_SCENARIO, progress=3),
+     bc.ConfigurationError, "progress=3"),
+    ("scenario-a-string", lambda: bc.simulate("paper"), ScenarioError, "not a Scenario"),
+    ("with-changes-unknown-field", lambda: PAPER_SCENARIO.with_changes(sead=3), ScenarioError,
+     "no field 'sead'"),
+    ("with-changes-wrong-type", lambda: PAPER_SCENARIO.with_changes(seed="x"), ScenarioError,
+     "'seed' must be of type int"),
+    ("replace-wrong-type", lambda: bc.simulate(dataclasses.replace(PAPER_SCENARIO, seed=1.5)),
+     ScenarioError, "'seed' must be of type int"),
+    ("initial-state-shape", lambda: bc.Simulator(PAPER_SCENARIO, initial_state=([0.0] * 3,
+                                                                               [0.0] * 5)),
+     bc.ConfigurationError, "initial_state has shapes (3,)"),
+    ("initial-state-nan", lambda: bc.Simulator(PAPER_SCENARIO, initial_state=([NAN] * 5,
+                                                                             [0.0] * 5)),
+     bc.ConfigurationError, "not finite"),
+    ("perturbed-zero-mass", lambda: bc.load_robot("five_link").perturbed(mass_scale=0.0),
+     bc.ConfigurationError, "mass_scale = 0.0"),
+    ("stance-side", lambda: bc.StanceCoordinates(bc.load_robot("five_link"), stance="middle"),
+     bc.ConfigurationError, "'middle'"),
+    ("controller-parameter", lambda: bc.make_controller("anftsm", gain=1), ControllerError,
+     "gain"),
+    ("gait-time-nan", lambda: bc.PaperGait().reference(NAN), bc.ConfigurationError, "t = nan"),
+    ("gait-parameter-inf", lambda: bc.PaperGait(step_length_m=INF), bc.ConfigurationError,
+     "step_length_m = inf"),
+    ("frames-too-many", lambda: frame_indices(np.linspace(0, 100, 1001), 1e3),
+     bc.ConfigurationError, "100,001 frames"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    "call, error, needle", [c[1:] for c in LIBRARY_CASES], ids=[c[0] for c in LIBRARY_CASES]
+)
+def test_bad_library_argument_is_named(call, error, needle):
+    with pytest.raises(error) as info:
+        call()
+    assert needle in str(info.value) and "fix:" in str(info.value)

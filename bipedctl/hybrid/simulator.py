@@ -35,7 +35,12 @@ import numpy as np
 
 from bipedctl.controllers import Controller, NominalModel, Observation, make_controller
 from bipedctl.coordinates import StanceCoordinates
-from bipedctl.errors import ControllerFailure, RunInterrupted
+from bipedctl.errors import (
+    ConfigurationError,
+    ControllerError,
+    ControllerFailure,
+    RunInterrupted,
+)
 from bipedctl.gait import PaperGait
 from bipedctl.gait.paper_gait import StepKinematics
 from bipedctl.gait.polynomials import blend_offset
@@ -155,7 +160,17 @@ class Simulator:
         progress: ProgressCallback | None = None,
     ) -> None:
         """Load the robots, plan and check the gait, build the controller."""
-        check_scenario(scenario, f"scenario '{scenario.name}'")
+        check_scenario(scenario, f"scenario '{getattr(scenario, 'name', scenario)}'")
+        if controller is not None and not isinstance(controller, Controller):
+            raise ControllerError(
+                f"controller={controller!r} is not a Controller instance",
+                "pass bc.make_controller(name, **params), or an instance of your Controller"
+                " subclass",
+            )
+        if progress is not None and not callable(progress):
+            raise ConfigurationError(
+                f"progress={progress!r} is not callable", "pass a function progress(t_s, t_end_s)"
+            )
         self.scenario = scenario
         sim, plant = scenario.simulation, scenario.plant
         self.contact_model = plant.contact
@@ -168,6 +183,19 @@ class Simulator:
         self.controller = controller or make_controller(
             scenario.controller.name, **scenario.controller.params
         )
+        if initial_state is not None:
+            theta0, dtheta0 = (np.asarray(x, dtype=float) for x in initial_state)
+            if theta0.shape != (5,) or dtheta0.shape != (5,):
+                raise ConfigurationError(
+                    f"initial_state has shapes {theta0.shape} and {dtheta0.shape}",
+                    "give (θ, θ̇) as two arrays of 5 numbers (paper coordinates)",
+                )
+            if not (np.isfinite(theta0).all() and np.isfinite(dtheta0).all()):
+                raise ConfigurationError(
+                    f"initial_state ({theta0}, {dtheta0}) is not finite",
+                    "give finite angles [rad] and rates [rad/s]",
+                )
+            initial_state = (theta0, dtheta0)
         self.initial_state = initial_state
         self.progress = progress
         self.coords = {side: StanceCoordinates(self.nominal, side) for side in SIDES}
