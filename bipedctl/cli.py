@@ -222,8 +222,12 @@ def _run_into(scenario: Scenario, out: Path, args: argparse.Namespace) -> int:
         if interactive:
             print(file=sys.stderr)
     outputs = scenario.outputs
-    companion = outputs.physical_floor and stopped is None
-    physical = _physical_companion(scenario) if companion else None
+    physical: Trajectory | str | None = None
+    if outputs.physical_floor and stopped is None:
+        try:
+            physical = _physical_companion(scenario)
+        except RunInterrupted as exc:  # the main run is complete: write it, then stop
+            stopped, physical = exc, "interrupted (Ctrl-C) before it finished"
     written = write_run(
         traj,
         out,
@@ -250,6 +254,8 @@ def _physical_companion(scenario: Scenario) -> Trajectory | str | None:
     print("  and on a physical floor (Scenario.on_physical_floor) ...", file=sys.stderr)
     try:
         return simulate(scenario.on_physical_floor())
+    except RunInterrupted:
+        raise  # Ctrl-C is the user's, not the floor's
     except BipedctlError as exc:
         return str(exc).replace("\n", " ")
 
@@ -342,6 +348,11 @@ def compare_command(args: argparse.Namespace) -> int:
             except ControllerFailure as exc:
                 trajectories[name] = exc.trajectory  # type: ignore[assignment]
                 print(f" failed: {exc.problem}")
+            except RunInterrupted as exc:  # keep the runs done; the rest are not started
+                trajectories[name] = exc.trajectory  # type: ignore[assignment]
+                print(" interrupted (Ctrl-C)")
+                print(write_comparison(trajectories, out, overwrite=args.overwrite))
+                raise
         print(write_comparison(trajectories, out, overwrite=args.overwrite))
     return 0
 

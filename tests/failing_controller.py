@@ -45,3 +45,11 @@ class Failing(Controller):
         de = observation.dtheta - observation.dtheta_d
         model = observation.model
         return model.h + model.D.dot(observation.ddtheta_d - 400.0 * e - 40.0 * de)
+
+
+class Interrupting(Failing):
+    """:class:`Failing` that raises KeyboardInterrupt (Ctrl-C) at 0.3 s."""
+
+    def __init__(self, *, at_s: float = 0.3, mode: str = "interrupt") -> None:
+        """Ctrl-C at ``at_s``."""
+        super().__init__(at_s=at_s, mode=mode)

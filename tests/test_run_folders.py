@@ -234,3 +234,15 @@ def test_compare_records_a_failing_controller_and_goes_on(tmp_path, capsys):
     assert "deliberate failure" in table  # the reason, under the table
     assert (out / "scenario-ctc.toml").is_file() and "failed:" in printed
     assert os.path.getsize(out / "overlay_errors.png") > 0
+
+
+def test_ctrl_c_during_compare_keeps_the_runs_done(tmp_path, capsys):
+    out = tmp_path / "cmp"
+    code = main(["compare", "paper", "--controllers", "ctc,failing_controller:Interrupting,pd",
+                 "--out", str(out)])  # fmt: skip
+    assert code == 130
+    table = (out / "comparison.md").read_text()
+    assert (
+        "| ctc | walked |" in table and "| failing_controller:Interrupting | interrupted |" in table
+    )
+    assert "| pd |" not in table  # not started after Ctrl-C
