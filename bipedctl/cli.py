@@ -136,6 +136,10 @@ def _parser() -> argparse.ArgumentParser:
     from bipedctl.robot.table_cli import add_urdf_parser
 
     add_urdf_parser(sub)
+
+    from bipedctl.sweep.sweep_cli import add_sweep_parser
+
+    add_sweep_parser(sub)
     return parser
 
 

@@ -95,7 +95,7 @@ class PayloadEvent:
     Attributes:
         t_s: When [s]; applied at the first control sample at or after it.
         link: URDF link carrying it.
-        mass_kg: Mass [kg].
+        mass_kg: Mass [kg] (0: none, so that a sweep can draw "no payload").
         offset_m: Position from the link's COM in the link frame [m].
     """
 
@@ -161,6 +161,8 @@ class SimulationConfig:
         control_rate_hz: Controller rate; its output is held between samples [Hz].
         plant_dt_s: RK4 step of the plant [s]; a divisor of the control period.
         initial_velocity: "zero" (the paper: θ̇(0) = 0) or "reference" (θ̇(0) = θ̇_d(0)).
+        initial_offset_rad: The run starts at θ(0) = θ_d(0) + this offset (θ1..θ5) [rad]:
+            an initial-state perturbation.
         reference_blend_s: 0: the paper's reference from t = 0 (with θ̇(0) = 0 the run
             starts with a velocity error). > 0: the first SSP's reference starts at
             the initial state and blends into the planned one over this time (a
@@ -195,6 +197,7 @@ class SimulationConfig:
     control_rate_hz: float = 1000.0
     plant_dt_s: float = DEFAULT_PLANT_DT_S
     initial_velocity: Literal["zero", "reference"] = "zero"
+    initial_offset_rad: tuple[float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0)
     reference_blend_s: float = 0.0
     touchdown_tolerance_m: float = 0.005
     touchdown_arm_height_m: float = 0.01
@@ -499,11 +502,19 @@ def _numbers(scenario: Scenario) -> list[tuple[str, Any, Any, str]]:
          "give a time in seconds > 0, or leave it out (the planned duration + 1 s)"),
     ]  # fmt: skip
     rows += [row for row in optional if row[1] is not None]
+    offsets = enumerate(sim.initial_offset_rad)
+    rows += [(f"simulation.initial_offset_rad[{i}]", x, lambda x: abs(x) <= math.pi,
+              "give an angle offset in [-π, π] rad") for i, x in offsets]  # fmt: skip
     for index, payload in enumerate(scenario.events.payloads):
         key = f"events.payloads[{index}]"
         rows += [
             (f"{key}.t_s", payload.t_s, non_negative, "give a time in seconds >= 0"),
-            (f"{key}.mass_kg", payload.mass_kg, positive, "give a positive mass in kg"),
+            (
+                f"{key}.mass_kg",
+                payload.mass_kg,
+                non_negative,
+                "give a mass in kg >= 0 (0: no payload)",
+            ),
         ]
         rows += [(f"{key}.offset_m[{i}]", x, lambda x: True, "give a finite offset in metres")
                  for i, x in enumerate(payload.offset_m)]  # fmt: skip

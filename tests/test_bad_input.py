@@ -57,7 +57,7 @@ SCENARIO_CASES: list[tuple[str, Any, type[Exception], str, str]] = [
     ("events.sensor_noise.theta_rad", NAN, ScenarioError, "sensor_noise.theta_rad", "load"),
     ("events.sensor_noise.dtheta_rad_s", INF, ScenarioError, "dtheta_rad_s = inf", "load"),
     ("events.payloads.0.t_s", -0.5, ScenarioError, "events.payloads[0].t_s = -0.5", "load"),
-    ("events.payloads.0.mass_kg", 0.0, ScenarioError, "payloads[0].mass_kg = 0.0", "load"),
+    ("events.payloads.0.mass_kg", -1.0, ScenarioError, "payloads[0].mass_kg = -1.0", "load"),
     ("events.payloads.0.offset_m", [0.0, 0.0, NAN], ScenarioError, "offset_m[2]", "load"),
     ("events.payloads.0.offset_m", [0.0, 0.0], ScenarioError, "must have 3 entries", "load"),
     ("events.payloads.0.link", "wing", URDFError, "wing", "run"),

@@ -424,6 +424,8 @@ class _Run:
             theta, dtheta = (np.asarray(x, dtype=float) for x in sim.initial_state)
         else:
             theta = reference.theta[0]
+            if any(self.cfg.initial_offset_rad):
+                theta = theta + np.asarray(self.cfg.initial_offset_rad)
             zero_start = self.cfg.initial_velocity == "zero"
             dtheta = np.zeros(5) if zero_start else reference.dtheta[0]
         # The stance sole on the ground z = 0: a foot body's ankle is above its sole.
@@ -627,6 +629,8 @@ class _Run:
         eps = _EVENT_EPS_S
         while self.pending_payloads and self.pending_payloads[0].t_s <= t + eps:
             event = self.pending_payloads.pop(0)
+            if event.mass_kg == 0.0:  # a sweep's "no payload" draw
+                continue
             self.plant_robot = self.plant_robot.with_payload(
                 link=event.link, mass=event.mass_kg, offset=event.offset_m
             )

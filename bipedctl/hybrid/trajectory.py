@@ -15,7 +15,7 @@ import os
 import zipfile
 from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, BinaryIO
 
 import numpy as np
 
@@ -133,18 +133,22 @@ class Trajectory:
         or Ctrl-C mid-write never leaves a truncated file under the final name.
         """
         path = Path(path)
-        arrays = {f.name: getattr(self, f.name) for f in fields(self) if _is_array_field(f.name)}
-        arrays.update({f"internals/{k}": value for k, value in self.internals.items()})
-        arrays["events_json"] = np.array(json.dumps(self.events, default=_json_default))
-        arrays["meta_json"] = np.array(json.dumps(self.meta, default=_json_default))
         partial = path.with_name(f".{path.name}.partial-{os.getpid()}")
         try:
             with partial.open("wb") as stream:
-                np.savez_compressed(stream, **arrays)
+                self.write_npz(stream)
             os.replace(partial, path)
         finally:
             partial.unlink(missing_ok=True)
         return path
+
+    def write_npz(self, stream: BinaryIO) -> None:
+        """Write the compressed ``.npz`` of :meth:`save` to an open binary stream."""
+        arrays = {f.name: getattr(self, f.name) for f in fields(self) if _is_array_field(f.name)}
+        arrays.update({f"internals/{k}": value for k, value in self.internals.items()})
+        arrays["events_json"] = np.array(json.dumps(self.events, default=_json_default))
+        arrays["meta_json"] = np.array(json.dumps(self.meta, default=_json_default))
+        np.savez_compressed(stream, **arrays)
 
     @classmethod
     def load(cls, path: str | Path) -> Trajectory:

@@ -1,0 +1,86 @@
+"""Robustness studies: a scenario over thousands of perturbed runs, on Dask.
+
+::
+
+    import bipedctl as bc
+    table = bc.sweep("paper-robustness", "runs/robustness", samples=50)  # a pyarrow.Table
+    table.to_pandas()                                                      # if pandas is there
+
+Modules: :mod:`~bipedctl.sweep.spec` (sweep files and their draws),
+:mod:`~bipedctl.sweep.runner` (Dask execution, resume, failures),
+:mod:`~bipedctl.sweep.store` (the Parquet results), :mod:`~bipedctl.sweep.report`
+(success rates, quantiles, figures). ``docs/sweeps.md`` has the details.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from bipedctl.sweep.spec import SweepError, SweepSpec, load_sweep, shipped_sweeps
+
+if TYPE_CHECKING:
+    import pyarrow as pa
+
+__all__ = ["SweepError", "SweepSpec", "load_sweep", "report_sweep", "shipped_sweeps", "sweep"]
+
+
+def sweep(
+    spec: str | Path | SweepSpec,
+    out: str | Path,
+    *,
+    samples: int | None = None,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    progress: bool = False,
+    overwrite: bool = False,
+    report: bool = True,
+) -> pa.Table:
+    """Run (or resume) a sweep into the results folder ``out``; return its table.
+
+    Args:
+        spec: A shipped sweep's name, a sweep TOML path, or a :class:`SweepSpec`.
+        out: The results folder (resumed if it holds the same sweep).
+        samples: Override the sweep's number of draws.
+        workers: Worker processes of the local cluster (default: one per core).
+        scheduler: Address of an existing Dask scheduler instead of a local cluster.
+        progress: Show a progress bar.
+        overwrite: Delete a folder holding another sweep's results.
+        report: Also write ``summary.md`` and ``figures/``.
+
+    Returns:
+        One row per run (``pyarrow.Table``; ``.to_pandas()`` for a DataFrame).
+    """
+    from bipedctl.sweep.report import write_report
+    from bipedctl.sweep.runner import execute
+
+    resolved = spec if isinstance(spec, SweepSpec) else load_sweep(spec)
+    if samples is not None:
+        resolved = resolved.with_samples(samples)
+    store = execute(resolved, Path(out), scheduler=scheduler, workers=workers,
+                    progress=progress, overwrite=overwrite)  # fmt: skip
+    table = store.table()
+    if report:
+        write_report(table, resolved, Path(out))
+    return table
+
+
+def report_sweep(out: str | Path, map_over: tuple[str, str] | None = None) -> Path:
+    """Rebuild ``summary.md`` and ``figures/`` of a results folder from its store alone.
+
+    Raises:
+        SweepError: ``out`` holds no sweep.toml.
+    """
+    from bipedctl.sweep.report import write_report
+    from bipedctl.sweep.spec import read_spec_toml
+    from bipedctl.sweep.store import ResultStore
+
+    folder = Path(out)
+    marker = folder / "sweep.toml"
+    if not marker.is_file():
+        raise SweepError(
+            f"'{folder}' holds no sweep.toml: not a sweep's results folder",
+            "give the --out folder of a `bipedctl sweep` run",
+        )
+    spec = read_spec_toml(marker.read_text(), str(marker))
+    return write_report(ResultStore(folder, spec).table(), spec, folder, map_over)

@@ -1,0 +1,236 @@
+"""What a sweep's results say: success rates with confidence intervals, quantiles, figures.
+
+Everything here is a pure function of the stored table (``bipedctl sweep
+--report DIR`` rebuilds it from the store alone). A run is a **success** when it
+walked every requested step and was physically valid on its plant
+(``metrics.json``'s ``physically_valid``). Rates carry Wilson score intervals at
+95 %: for k successes in n runs, with z = 1.96,
+
+    p̂ = k/n,  centre = (p̂ + z²/2n) / (1 + z²/n),
+    half-width = z √(p̂(1 − p̂)/n + z²/4n²) / (1 + z²/n),
+
+which stays inside [0, 1] and is honest at 0 and n successes (unlike p̂ ± z√(p̂(1−p̂)/n)).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pyarrow as pa
+
+from bipedctl.sweep.spec import SweepSpec
+
+#: z of a two-sided 95 % interval.
+Z_95 = 1.959963984540054
+
+#: Quantiles reported per metric.
+QUANTILES = (0.05, 0.5, 0.95)
+
+
+def wilson_interval(successes: int, runs: int, z: float = Z_95) -> tuple[float, float]:
+    """Wilson score interval (low, high) of a success probability; (0, 1) for no runs."""
+    if runs == 0:
+        return 0.0, 1.0
+    p = successes / runs
+    denominator = 1 + z * z / runs
+    centre = (p + z * z / (2 * runs)) / denominator
+    half = z * math.sqrt(p * (1 - p) / runs + z * z / (4 * runs * runs)) / denominator
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def groups(table: pa.Table, spec: SweepSpec) -> list[tuple[str, dict[str, Any], np.ndarray]]:
+    """(label, {column: value}, row mask) per controller, and per choice/grid level."""
+    columns = table.to_pydict()
+    controllers = np.array(columns["controller"], dtype=object)
+    levelled = [p.name for p in spec.parameters if p.kind in ("choice", "grid")]
+    result = []
+    for controller in spec.controllers:
+        mask = controllers == controller
+        result.append((controller, {"controller": controller}, mask))
+        for name in levelled:
+            values = np.array(columns[name], dtype=object)
+            for level in sorted(set(columns[name]), key=str):
+                result.append((f"{controller}, {name} = {level}", {"controller": controller,
+                               name: level}, mask & (values == level)))  # fmt: skip
+    return result
+
+
+def success_rates(table: pa.Table, spec: SweepSpec) -> list[dict[str, Any]]:
+    """Per group: runs, walked and success counts, success rate and its 95 % interval."""
+    columns = table.to_pydict()
+    success = np.array(columns["success"], dtype=bool)
+    walked = np.array(columns["walked"], dtype=bool)
+    errors = np.array([e is not None for e in columns["error"]], dtype=bool)
+    rows = []
+    for label, _, mask in groups(table, spec):
+        n, k = int(mask.sum()), int(success[mask].sum())
+        low, high = wilson_interval(k, n)
+        rows.append({"group": label, "runs": n, "walked": int(walked[mask].sum()),
+                     "success": k, "rate": k / n if n else math.nan, "low": low, "high": high,
+                     "errors": int(errors[mask].sum())})  # fmt: skip
+    return rows
+
+
+def metric_quantiles(table: pa.Table, spec: SweepSpec) -> dict[str, dict[str, list[float]]]:
+    """{controller: {metric: [q05, q50, q95]}} over the runs that produced the metric."""
+    columns = table.to_pydict()
+    controllers = np.array(columns["controller"], dtype=object)
+    result: dict[str, dict[str, list[float]]] = {}
+    for controller in spec.controllers:
+        mask = controllers == controller
+        result[controller] = {}
+        for metric in spec.metrics:
+            values = _finite(columns[metric], mask)
+            result[controller][metric] = (
+                [float(q) for q in np.quantile(values, QUANTILES)] if len(values) else []
+            )
+    return result
+
+
+def _finite(column: list[Any], mask: np.ndarray) -> np.ndarray:
+    values = np.array([np.nan if v is None else float(v) for v in column])[mask]
+    return values[np.isfinite(values)]
+
+
+def summary_markdown(table: pa.Table, spec: SweepSpec, figures: list[str]) -> str:
+    """``summary.md``: the success table, the quantiles, the failures and the figures."""
+    lines = [
+        f"# Sweep {spec.name}: {spec.description}",
+        "",
+        f"{table.num_rows} runs: {spec.samples} draws (seed {spec.seed}) of base scenario"
+        f" '{spec.base}' under {len(spec.controllers)} controllers. A success walked every"
+        " step and was physically valid; intervals are Wilson 95 %.",
+        "",
+        "| group | runs | walked | success | success rate [95 % CI] | errors |",
+        "|---|---|---|---|---|---|",
+    ]
+    for row in success_rates(table, spec):
+        rate = _rate(row)
+        lines.append(f"| {row['group']} | {row['runs']} | {row['walked']} | {row['success']} |"
+                     f" {rate} | {row['errors']} |")  # fmt: skip
+    lines += ["", "Metric quantiles (5 %, 50 %, 95 %) per controller, over runs with a value:", ""]
+    lines += ["| controller | " + " | ".join(spec.metrics) + " |",
+              "|---|" + "---|" * len(spec.metrics)]  # fmt: skip
+    for controller, metrics in metric_quantiles(table, spec).items():
+        cells = [" / ".join(f"{q:.3g}" for q in metrics[m]) if metrics[m] else "—"
+                 for m in spec.metrics]  # fmt: skip
+        lines.append(f"| {controller} | " + " | ".join(cells) + " |")
+    causes = _top_causes(table)
+    if causes:
+        lines += ["", "Most frequent reasons a run was not a success:", ""]
+        lines += [f"* {count} × {cause}" for cause, count in causes]
+    lines += [""] + [f"![{name}](figures/{name})" for name in figures]
+    return "\n".join(lines) + "\n"
+
+
+def _rate(row: dict[str, Any]) -> str:
+    """A success_rates row as "rate % [low, high]"."""
+    if not row["runs"]:
+        return "—"
+    return f"{100 * row['rate']:.1f} % [{100 * row['low']:.1f}, {100 * row['high']:.1f}]"
+
+
+def _top_causes(table: pa.Table, count: int = 8) -> list[tuple[str, int]]:
+    """The most frequent causes, with numbers stripped so that like causes group."""
+    import re
+
+    columns = table.to_pydict()
+    tally: dict[str, int] = {}
+    for success, cause, error in zip(columns["success"], columns["cause"], columns["error"],
+                                     strict=True):  # fmt: skip
+        if success:
+            continue
+        text = (error or cause or "unknown").split(";")[0]
+        key = re.sub(r"-?\d+(\.\d+)?(e-?\d+)?", "#", text)
+        tally[key] = tally.get(key, 0) + 1
+    return sorted(tally.items(), key=lambda item: -item[1])[:count]
+
+
+def numeric_parameters(spec: SweepSpec) -> list[str]:
+    """Swept parameters with numeric values (those a success map can be drawn over)."""
+    return [p.name for p in spec.parameters if p.kind in ("uniform", "normal") or (
+        p.kind in ("choice", "grid") and all(isinstance(v, int | float) and not isinstance(
+            v, bool) for v in p.values))]  # fmt: skip
+
+
+def write_figures(
+    table: pa.Table, spec: SweepSpec, folder: Path, map_over: tuple[str, str] | None = None
+) -> list[str]:
+    """Success-rate maps over two swept parameters per controller, metric distributions.
+
+    Args:
+        table: The results.
+        spec: The sweep.
+        folder: Where the PNGs go.
+        map_over: The two parameters of the maps (default: the first two numeric ones).
+
+    Returns:
+        The file names written.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    folder.mkdir(parents=True, exist_ok=True)
+    columns = table.to_pydict()
+    controllers = np.array(columns["controller"], dtype=object)
+    written = []
+    numeric = numeric_parameters(spec)
+    pair = map_over or (tuple(numeric[:2]) if len(numeric) >= 2 else None)
+    if pair is not None and table.num_rows:
+        x_name, y_name = pair
+        x, y = (np.array(columns[n], dtype=float) for n in pair)
+        success = np.array(columns["success"], dtype=float)
+        bins = 8
+        x_edges = np.linspace(np.nanmin(x), np.nanmax(x), bins + 1)
+        y_edges = np.linspace(np.nanmin(y), np.nanmax(y), bins + 1)
+        width = 3.2 * len(spec.controllers)
+        figure, axes = plt.subplots(1, len(spec.controllers), squeeze=False,
+                                    figsize=(width, 3.2), sharey=True)  # fmt: skip
+        for axis, controller in zip(axes[0], spec.controllers, strict=True):
+            mask = controllers == controller
+            total, _, _ = np.histogram2d(x[mask], y[mask], [x_edges, y_edges])
+            hits, _, _ = np.histogram2d(x[mask], y[mask], [x_edges, y_edges],
+                                        weights=success[mask])  # fmt: skip
+            with np.errstate(invalid="ignore", divide="ignore"):
+                rate = np.where(total > 0, hits / total, np.nan)
+            image = axis.pcolormesh(x_edges, y_edges, rate.T, vmin=0, vmax=1, cmap="RdYlGn")
+            axis.set_title(controller)
+            axis.set_xlabel(x_name)
+        axes[0][0].set_ylabel(y_name)
+        figure.colorbar(image, ax=axes[0].tolist(), label="success rate")
+        name = f"success_map_{x_name}_{y_name}.png"
+        figure.savefig(folder / name, dpi=90)
+        plt.close(figure)
+        written.append(name)
+    if table.num_rows:
+        metrics = list(spec.metrics)
+        cols = 4
+        rows = math.ceil(len(metrics) / cols)
+        figure, axes = plt.subplots(rows, cols, squeeze=False, figsize=(4 * cols, 2.8 * rows))
+        for axis, metric in zip(axes.flat, metrics, strict=False):
+            data = [_finite(columns[metric], controllers == c) for c in spec.controllers]
+            axis.boxplot([d if len(d) else [np.nan] for d in data], showfliers=True)
+            axis.set_xticks(range(1, len(spec.controllers) + 1), spec.controllers, fontsize=7)
+            axis.set_title(metric, fontsize=9)
+        for axis in list(axes.flat)[len(metrics) :]:
+            axis.set_visible(False)
+        figure.tight_layout()
+        figure.savefig(folder / "metric_distributions.png", dpi=80)
+        plt.close(figure)
+        written.append("metric_distributions.png")
+    return written
+
+
+def write_report(
+    table: pa.Table, spec: SweepSpec, out: Path, map_over: tuple[str, str] | None = None
+) -> Path:
+    """Write ``summary.md`` and ``figures/`` of a results folder; returns summary.md's path."""
+    figures = write_figures(table, spec, out / "figures", map_over)
+    path = out / "summary.md"
+    path.write_text(summary_markdown(table, spec, figures), encoding="utf-8")
+    return path

@@ -1,0 +1,367 @@
+"""Sweep files: a base scenario, controllers and perturbations drawn from distributions.
+
+A sweep is strict TOML like a scenario (unknown keys rejected with the key
+named). Each ``[[parameters]]`` entry sets one or more scenario keys, named as
+dotted paths into the scenario (``plant.mass_scale``,
+``events.payloads.0.mass_kg``, ``simulation.initial_offset_rad.1``), to values
+drawn from a distribution; the pseudo-key ``physical_floor`` (true/false) moves
+the run to :meth:`~bipedctl.scenario.Scenario.on_physical_floor`. Every draw
+runs under every controller (paired samples: the controllers meet the same
+perturbations), so a sweep is ``samples × len(controllers)`` runs, times the
+points of any ``grid`` parameters. Draws depend only on ``seed`` and the sample
+index: a resumed or re-run sweep meets the same perturbations.
+
+Every key and its meaning: ``docs/sweeps.md``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import itertools
+import math
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+
+from bipedctl.config import from_mapping, mapping_toml, read_toml, to_mapping
+from bipedctl.errors import BipedctlError
+from bipedctl.scenario import Scenario, check_scenario, load_scenario
+
+#: The pseudo-key moving a run onto a physical floor (Scenario.on_physical_floor).
+PHYSICAL_FLOOR = "physical_floor"
+
+#: Scalar metrics a sweep can keep per run (``metrics.headline_figures`` and more).
+METRICS = (
+    "ise_total", "max_error", "hip_z_error_cm", "peak_u", "rms_u", "chattering", "work",
+    "min_normal", "friction", "saturated", "changed", "steps", "mean_speed", "sim_time",
+)  # fmt: skip
+
+
+class SweepError(BipedctlError):
+    """A sweep file is malformed, names something that does not exist, or its DIR conflicts."""
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """One swept quantity: the scenario keys it sets and the distribution it is drawn from.
+
+    Attributes:
+        name: Column name in the results.
+        keys: Dotted scenario keys set to the drawn value (e.g. ``plant.mass_scale``
+            and ``plant.inertia_scale`` for one scale on both), or ``physical_floor``.
+        kind: "uniform" on [low, high), "normal" (mean, std), "choice" (one of
+            ``values`` with equal probability) or "grid" (every one of ``values``,
+            crossed with the other grids).
+        low, high: Bounds of "uniform".
+        mean, std: Of "normal".
+        values: Of "choice" and "grid": numbers, strings or booleans.
+    """
+
+    name: str
+    keys: tuple[str, ...]
+    kind: Literal["uniform", "normal", "choice", "grid"]
+    low: float | None = None
+    high: float | None = None
+    mean: float | None = None
+    std: float | None = None
+    values: Any = None
+
+
+@dataclass(frozen=True)
+class TrajectoryPolicy:
+    """Which runs keep their ``trajectory.npz`` (every run keeps its metrics row).
+
+    Attributes:
+        falls: Keep the trajectory of every run that fell or failed.
+        outliers: Keep the trajectories of this many runs with the largest
+            ``outlier_metric`` (re-simulated at the end: runs are deterministic).
+        outlier_metric: The metric ranking outliers (one of :data:`METRICS`).
+    """
+
+    falls: bool = True
+    outliers: int = 5
+    outlier_metric: str = "ise_total"
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """One robustness study.
+
+    Attributes:
+        name: Short name.
+        seed: Seed of every draw.
+        base: The scenario perturbed (a shipped name or a TOML path).
+        controllers: Registry names or ``module:Class`` paths; every draw runs under each.
+        samples: Number of draws (per grid point).
+        description: One line.
+        metrics: Which scalar metrics each row keeps (:data:`METRICS`).
+        parameters: The swept quantities.
+        trajectories: Which trajectories are kept.
+    """
+
+    name: str
+    seed: int
+    base: str
+    controllers: tuple[str, ...]
+    samples: int = 100
+    description: str = ""
+    metrics: tuple[str, ...] = METRICS
+    parameters: tuple[Parameter, ...] = ()
+    trajectories: TrajectoryPolicy = field(default_factory=TrajectoryPolicy)
+
+    @property
+    def fingerprint(self) -> str:
+        """A hash of everything that decides the runs (not ``samples``: more can be added)."""
+        table = to_mapping(dataclasses.replace(self, samples=0, description=""))
+        return hashlib.sha256(mapping_toml(table).encode()).hexdigest()[:16]
+
+    def with_samples(self, samples: int) -> SweepSpec:
+        """A copy with another sample count (``--samples``)."""
+        if samples < 1:
+            raise SweepError(f"--samples {samples}", "give at least 1 sample")
+        return dataclasses.replace(self, samples=samples)
+
+
+@dataclass(frozen=True)
+class Run:
+    """One run of a sweep: its id, draw, controller and parameter values."""
+
+    run_id: int
+    sample: int
+    controller: str
+    values: dict[str, Any]
+
+
+def shipped_sweeps() -> dict[str, Path]:
+    """``{name: path}`` of the sweeps shipped with bipedctl."""
+    folder = Path(str(resources.files("bipedctl.sweep")))
+    return {path.stem: path for path in sorted(folder.glob("*.toml"))}
+
+
+def load_sweep(name_or_path: str | Path) -> SweepSpec:
+    """Load a shipped sweep by name, or a sweep TOML file, and check it against its base.
+
+    Raises:
+        SweepError: Unknown name or file, malformed TOML, an unknown key or wrong
+            type, a parameter naming no scenario key, a distribution without its
+            bounds, or bounds the base scenario refuses.
+    """
+    shipped = shipped_sweeps()
+    text = str(name_or_path)
+    if text in shipped:
+        path = shipped[text]
+    else:
+        path = Path(text)
+        if not path.is_file():
+            raise SweepError(
+                f"'{text}' is neither a shipped sweep nor a file",
+                f"use one of: {', '.join(shipped)}, or the path of a sweep TOML",
+            )
+    spec = from_mapping(SweepSpec, read_toml(path, SweepError), "", SweepError, str(path))
+    check_sweep(spec, str(path))
+    return spec
+
+
+def check_sweep(spec: SweepSpec, source: str = "sweep") -> None:
+    """Check what the schema cannot: names, distributions, and their bounds on the base.
+
+    Raises:
+        SweepError: Naming the key and the fix.
+    """
+    from bipedctl.controllers import controller_class
+
+    if spec.samples < 1:
+        raise SweepError(f"{source}: samples = {spec.samples}", "give at least 1 sample")
+    if not spec.controllers:
+        raise SweepError(f"{source}: controllers is empty", 'list some, e.g. ["anftsm", "ctc"]')
+    for name in spec.controllers:
+        controller_class(name)
+    unknown = [m for m in spec.metrics if m not in METRICS]
+    if unknown:
+        raise SweepError(
+            f"{source}: metrics names '{unknown[0]}'", f"use some of: {', '.join(METRICS)}"
+        )
+    if spec.trajectories.outlier_metric not in METRICS:
+        raise SweepError(
+            f"{source}: trajectories.outlier_metric = '{spec.trajectories.outlier_metric}'",
+            f"use one of: {', '.join(METRICS)}",
+        )
+    base = load_base(spec)
+    names = [p.name for p in spec.parameters]
+    reserved = {"run_id", "sample", "controller", "error", "cause", *METRICS}
+    for index, parameter in enumerate(spec.parameters):
+        where = f"{source}: parameters[{index}] ('{parameter.name}')"
+        if names.count(parameter.name) > 1 or parameter.name in reserved:
+            raise SweepError(f"{where}: the name is taken", "give each parameter its own name")
+        if not parameter.keys:
+            raise SweepError(
+                f"{where}: keys is empty",
+                'name the scenario keys it sets, e.g. ["plant.mass_scale"]',
+            )
+        for value in _extremes(parameter, where):
+            apply_values(base, {parameter.name: value}, spec, where)
+
+
+def load_base(spec: SweepSpec) -> Scenario:
+    """The sweep's base scenario.
+
+    Raises:
+        ScenarioError: From :func:`~bipedctl.scenario.load_scenario`.
+    """
+    return load_scenario(spec.base)
+
+
+def apply_values(
+    base: Scenario, values: dict[str, Any], spec: SweepSpec, where: str = "sweep"
+) -> Scenario:
+    """``base`` with every parameter's keys set to its drawn value, checked.
+
+    The scenario is edited as its TOML table (the mechanism of scenario files), so
+    a key that does not exist or a value of the wrong type fails as in a file.
+
+    Raises:
+        SweepError: A key naming nothing in the scenario, or a value it refuses.
+    """
+    from bipedctl.scenario import ScenarioError
+
+    table = to_mapping(base)
+    floor = False
+    for parameter in spec.parameters:
+        if parameter.name not in values:
+            continue
+        value = values[parameter.name]
+        for key in parameter.keys:
+            if key == PHYSICAL_FLOOR:
+                floor = bool(value)
+            else:
+                _set(table, key, _plain(value), f"{where}: key '{key}'")
+    try:
+        scenario = from_mapping(Scenario, table, "", ScenarioError, where)
+        if floor:
+            scenario = scenario.on_physical_floor()
+        check_scenario(scenario, where)
+    except ScenarioError as exc:
+        raise SweepError(str(exc.problem), exc.fix) from exc
+    return scenario
+
+
+def runs(spec: SweepSpec) -> list[Run]:
+    """Every run of the sweep in id order: sample, then grid point, then controller.
+
+    Random draws come from ``numpy.random.default_rng([seed, sample])`` per sample,
+    parameters in file order, so a run's id and values do not depend on the
+    number of samples: more samples add runs, they do not move the old ones.
+    """
+    random = [p for p in spec.parameters if p.kind != "grid"]
+    grids = [p for p in spec.parameters if p.kind == "grid"]
+    points = list(itertools.product(*[list(p.values) for p in grids])) or [()]
+    result: list[Run] = []
+    for sample in range(spec.samples):
+        rng = np.random.default_rng([spec.seed, sample])
+        drawn = {p.name: _draw(p, rng) for p in random}
+        for point in points:
+            values = {**drawn, **{p.name: _plain(v) for p, v in zip(grids, point, strict=True)}}
+            for controller in spec.controllers:
+                result.append(Run(len(result), sample, controller, values))
+    return result
+
+
+def _draw(parameter: Parameter, rng: np.random.Generator) -> Any:
+    if parameter.kind == "uniform":
+        return float(rng.uniform(float(parameter.low), float(parameter.high)))  # type: ignore[arg-type]
+    if parameter.kind == "normal":
+        return float(rng.normal(float(parameter.mean), float(parameter.std)))  # type: ignore[arg-type]
+    return _plain(parameter.values[int(rng.integers(len(parameter.values)))])
+
+
+def _extremes(parameter: Parameter, where: str) -> list[Any]:
+    """The values that bound a distribution (checked on the base before any run)."""
+    needs = {"uniform": ("low", "high"), "normal": ("mean", "std"),
+             "choice": ("values",), "grid": ("values",)}[parameter.kind]  # fmt: skip
+    missing = [k for k in needs if getattr(parameter, k) is None]
+    if missing:
+        raise SweepError(f"{where}: kind = '{parameter.kind}' needs {missing[0]}",
+                         f"give {' and '.join(needs)}")  # fmt: skip
+    if parameter.kind == "uniform":
+        low, high = float(parameter.low), float(parameter.high)  # type: ignore[arg-type]
+        if not (math.isfinite(low) and math.isfinite(high) and low < high):
+            raise SweepError(f"{where}: low = {low}, high = {high}", "give finite low < high")
+        return [low, high]
+    if parameter.kind == "normal":
+        mean, std = float(parameter.mean), float(parameter.std)  # type: ignore[arg-type]
+        if not (math.isfinite(mean) and math.isfinite(std) and std > 0):
+            raise SweepError(f"{where}: mean = {mean}, std = {std}", "give a finite mean, std > 0")
+        return [mean]
+    values = parameter.values
+    ok = (
+        isinstance(values, list)
+        and values
+        and all(isinstance(v, bool | int | float | str) for v in values)
+    )
+    if not ok:
+        raise SweepError(
+            f"{where}: values = {values!r}",
+            "give a non-empty array of numbers, strings or booleans",
+        )
+    return list(values)
+
+
+def _plain(value: Any) -> Any:
+    """A value as plain Python (TOML tables hold no numpy scalars)."""
+    return value.item() if isinstance(value, np.generic) else value
+
+
+def _set(table: dict[str, Any], key: str, value: Any, where: str) -> None:
+    """Set the dotted ``key`` (integer parts index arrays) in a scenario table.
+
+    A last part that is not a field is caught when the table is read back (the
+    scenario's own unknown-key error).
+    """
+    *parents, last = key.split(".")
+    node: Any = table
+    for part in parents:
+        node = _child(node, part, key, where)
+    if isinstance(node, list):
+        node[_index(node, last, key, where)] = value
+    elif isinstance(node, dict):
+        node[last] = value
+    else:
+        raise SweepError(f"{where}: '{key}' goes inside a value", "name a scenario key")
+
+
+def _child(node: Any, part: str, key: str, where: str) -> Any:
+    if isinstance(node, list):
+        return node[_index(node, part, key, where)]
+    if not isinstance(node, dict) or part not in node:
+        raise SweepError(
+            f"{where}: '{part}' of '{key}' is not a table of the scenario",
+            "name a scenario key as in its TOML, e.g. plant.mass_scale or"
+            " events.payloads.0.mass_kg (docs/scenarios.md)",
+        )
+    return node[part]
+
+
+def _index(node: list[Any], part: str, key: str, where: str) -> int:
+    if not part.isdigit() or int(part) >= len(node):
+        raise SweepError(
+            f"{where}: '{part}' of '{key}' is not an index into an array of {len(node)}",
+            "give an index the base scenario has (its events are listed in its TOML)",
+        )
+    return int(part)
+
+
+def spec_toml(spec: SweepSpec) -> str:
+    """The sweep as TOML that :func:`load_sweep` reads back equal."""
+    return mapping_toml(
+        to_mapping(spec), f"Sweep '{spec.name}' as run (fingerprint {spec.fingerprint})"
+    )
+
+
+def read_spec_toml(text: str, source: str) -> SweepSpec:
+    """A sweep from :func:`spec_toml` text (a results folder's ``sweep.toml``)."""
+    return from_mapping(SweepSpec, tomllib.loads(text), "", SweepError, source)

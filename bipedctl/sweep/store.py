@@ -1,0 +1,106 @@
+"""The results store: a Parquet dataset of one row per run, written in atomic part files.
+
+A results folder holds ``sweep.toml`` (the sweep as run), ``runs/part-*.parquet``
+(each written to a temporary name and renamed, so a killed sweep leaves only
+complete parts), ``trajectories/run-<id>.npz`` for falls and outliers,
+``summary.md`` and ``figures/``. Reading the store keeps the first row of every
+run id, so a run a lost worker's retry repeated is counted once.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+import uuid
+from pathlib import Path
+from typing import Any
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from bipedctl.sweep.spec import SweepSpec
+
+#: Columns every row has besides the parameters and the kept metrics.
+BASE_COLUMNS: list[tuple[str, pa.DataType]] = [
+    ("run_id", pa.int64()),
+    ("sample", pa.int64()),
+    ("controller", pa.string()),
+    ("outcome", pa.string()),
+    ("walked", pa.bool_()),
+    ("fell", pa.bool_()),
+    ("physically_valid", pa.bool_()),
+    ("success", pa.bool_()),
+    ("cause", pa.string()),
+    ("error", pa.string()),
+    ("run_s", pa.float64()),
+    ("simulate_s", pa.float64()),
+]
+
+
+def schema(spec: SweepSpec) -> pa.Schema:
+    """The table's columns: run fields, then each parameter, then the kept metrics."""
+    columns = list(BASE_COLUMNS)
+    for parameter in spec.parameters:
+        columns.append((parameter.name, _parameter_type(parameter.kind, parameter.values)))
+    columns += [(name, pa.int64() if name == "steps" else pa.float64()) for name in spec.metrics]
+    return pa.schema(columns)
+
+
+def _parameter_type(kind: str, values: Any) -> pa.DataType:
+    if kind in ("uniform", "normal"):
+        return pa.float64()
+    if all(isinstance(v, bool) for v in values):
+        return pa.bool_()
+    if all(isinstance(v, str) for v in values):
+        return pa.string()
+    return pa.float64()
+
+
+class ResultStore:
+    """The Parquet part files of one results folder.
+
+    Args:
+        folder: The results folder (its ``runs/`` holds the parts).
+        spec: The sweep (its columns).
+    """
+
+    def __init__(self, folder: Path, spec: SweepSpec) -> None:
+        """Nothing is read until asked."""
+        self.folder = folder
+        self.parts = folder / "runs"
+        self.schema = schema(spec)
+        self._count = 0
+
+    def append(self, rows: list[dict[str, Any]]) -> Path | None:
+        """Write ``rows`` as one new part file (temporary name, then rename); None if empty."""
+        if not rows:
+            return None
+        self.parts.mkdir(parents=True, exist_ok=True)
+        self._count += 1  # the time orders parts; the random suffix keeps any two apart
+        stamp = time.strftime("%Y%m%d-%H%M%S")
+        name = f"part-{stamp}-{self._count:05d}-{uuid.uuid4().hex[:12]}.parquet"
+        path = self.parts / name
+        partial = self.parts / f".{name}.partial"
+        columns = {field.name: [row.get(field.name) for row in rows] for field in self.schema}
+        pq.write_table(pa.table(columns, schema=self.schema), partial)
+        os.replace(partial, path)
+        return path
+
+    def table(self) -> pa.Table:
+        """Every stored run, one row per run id (the first written), sorted by run id."""
+        files = sorted(self.parts.glob("part-*.parquet")) if self.parts.is_dir() else []
+        if not files:
+            return self.schema.empty_table()
+        table = pa.concat_tables(
+            [pq.read_table(f).select(self.schema.names).cast(self.schema) for f in files]
+        )
+        ids = table.column("run_id").to_pylist()
+        first: dict[int, int] = {}
+        for row, run_id in enumerate(ids):
+            first.setdefault(run_id, row)
+        table = table.take(sorted(first.values()))
+        return table.sort_by("run_id")
+
+    def done_ids(self) -> set[int]:
+        """Run ids with a stored row."""
+        return set(self.table().column("run_id").to_pylist())

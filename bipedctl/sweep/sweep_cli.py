@@ -1,0 +1,83 @@
+"""``bipedctl sweep``: run, resume or report a robustness study."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+
+def add_sweep_parser(sub: Any) -> None:
+    """Register ``bipedctl sweep`` on the command line's subparsers."""
+    sweep = sub.add_parser("sweep", help="run a robustness study on Dask (docs/sweeps.md)")
+    sweep.add_argument("sweep", nargs="?", help="shipped sweep name or sweep TOML path")
+    sweep.add_argument("--out", type=Path, help="results folder (default: runs/sweep-<name>)")
+    sweep.add_argument("--samples", type=int, help="override the number of draws")
+    sweep.add_argument("--workers", type=int, help="local worker processes (default: cores)")
+    sweep.add_argument("--scheduler", help="address of a running Dask scheduler, e.g."
+                       " tcp://10.0.0.5:8786 (default: a local cluster)")  # fmt: skip
+    sweep.add_argument("--overwrite", action="store_true",
+                       help="delete results of another sweep in --out")  # fmt: skip
+    sweep.add_argument("--report", type=Path, metavar="DIR",
+                       help="only rebuild summary.md and figures/ of a results folder")  # fmt: skip
+    sweep.add_argument("--map", help="the two parameters of the success maps, e.g. a,b")
+    sweep.set_defaults(func=sweep_command)
+
+
+def sweep_command(args: argparse.Namespace) -> int:
+    """Run or resume the sweep, then write its summary; or only the summary (``--report``)."""
+    from bipedctl.sweep import SweepError, load_sweep, report_sweep, shipped_sweeps
+    from bipedctl.sweep.report import success_rates, write_report
+    from bipedctl.sweep.runner import execute
+    from bipedctl.sweep.spec import runs
+
+    map_over = _pair(args.map)
+    if args.report is not None:
+        path = report_sweep(args.report, map_over)
+        print(path.read_text().split("\n\n", 2)[2].split("\n\n", 1)[0])
+        print(f"wrote {path} and {path.parent / 'figures'}")
+        return 0
+    if args.sweep is None:
+        print("shipped sweeps: " + ", ".join(shipped_sweeps()))
+        print("usage: bipedctl sweep SWEEP [--out DIR] [--samples N] [--workers N]"
+              " [--scheduler ADDRESS] | bipedctl sweep --report DIR")  # fmt: skip
+        return 2
+    spec = load_sweep(args.sweep)
+    if args.samples is not None:
+        spec = spec.with_samples(args.samples)
+    if args.workers is not None and args.workers < 1:
+        raise SweepError(f"--workers {args.workers}", "give at least 1 worker process")
+    out = args.out or Path("runs") / f"sweep-{spec.name}"
+    where = args.scheduler or f"a local cluster ({args.workers or 'one per core'} workers)"
+    print(f"bipedctl sweep: '{spec.name}', {len(runs(spec))} runs on {where} → {out}",
+          flush=True)  # fmt: skip
+    try:
+        store = execute(spec, out, scheduler=args.scheduler, workers=args.workers,
+                        progress=sys.stderr.isatty(), overwrite=args.overwrite)  # fmt: skip
+    except KeyboardInterrupt:
+        print(f"\nbipedctl sweep: interrupted; the finished runs are stored in {out}. Run the"
+              " same command again to resume.", file=sys.stderr)  # fmt: skip
+        return 130
+    table = store.table()
+    write_report(table, spec, out, map_over)
+    for row in success_rates(table, spec):
+        if "," in row["group"]:
+            continue
+        print(
+            f"  {row['group']:12s} success {row['success']:5d}/{row['runs']:<5d}"
+            f" {100 * row['rate']:5.1f} % [{100 * row['low']:.1f}, {100 * row['high']:.1f}]"
+        )
+    print(f"wrote {out / 'summary.md'}, {out / 'figures'}, {out / 'runs'}")
+    return 0
+
+
+def _pair(text: str | None) -> tuple[str, str] | None:
+    from bipedctl.sweep import SweepError
+
+    if text is None:
+        return None
+    names = [name.strip() for name in text.split(",")]
+    if len(names) != 2 or not all(names):
+        raise SweepError(f"--map {text!r}", "give two parameter names, e.g. --map a,b")
+    return names[0], names[1]

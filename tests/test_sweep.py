@@ -1,0 +1,262 @@
+"""Sweeps on a real Dask cluster: equal to serial runs, resumable, surviving a killed worker.
+
+The sweeps here are small (a few runs of the one-step paper scenario) so that
+each test takes seconds; the 1000-sample study is ``benchmarks/bench_sweep.py``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pytest
+
+import bipedctl as bc
+from bipedctl.cli import main
+from bipedctl.config import mapping_toml
+from bipedctl.metrics import headline_figures, summarize
+from bipedctl.scenario import ControllerConfig
+from bipedctl.sweep import SweepError, load_sweep, report_sweep
+from bipedctl.sweep import runner as sweep_runner
+from bipedctl.sweep.report import wilson_interval
+from bipedctl.sweep.spec import apply_values, load_base, runs
+from bipedctl.sweep.store import ResultStore
+
+SMALL = {
+    "name": "small",
+    "seed": 7,
+    "base": "paper",
+    "controllers": ["ctc", "pd"],
+    "samples": 3,
+    "parameters": [
+        {"name": "scale", "keys": ["plant.mass_scale", "plant.inertia_scale"],
+         "kind": "uniform", "low": 0.9, "high": 1.4},
+        {"name": "push_Nm", "keys": ["events.torques.0.torque_Nm"], "kind": "normal",
+         "mean": 5.0, "std": 10.0},
+        {"name": "noise", "keys": ["events.sensor_noise.theta_rad"], "kind": "choice",
+         "values": [0.0, 0.002]},
+    ],
+    "trajectories": {"falls": True, "outliers": 1, "outlier_metric": "ise_total"},
+}  # fmt: skip
+#: Columns that measure this machine, not the run.
+TIMINGS = ("run_s", "simulate_s")
+
+
+def _sweep_file(tmp_path: Path, **changes: object) -> Path:
+    path = tmp_path / "sweep.toml"
+    path.write_text(mapping_toml({**SMALL, **changes}))
+    return path
+
+
+def _without_timings(table: pa.Table) -> dict[str, list[object]]:
+    return {k: v for k, v in table.to_pydict().items() if k not in TIMINGS}
+
+
+def test_draws_do_not_depend_on_the_sample_count(tmp_path):
+    spec = load_sweep(_sweep_file(tmp_path))
+    fewer, more = runs(spec.with_samples(2)), runs(spec.with_samples(5))
+    assert fewer == more[: len(fewer)] and len(more) == 5 * 2
+    assert [r.controller for r in more[:4]] == ["ctc", "pd", "ctc", "pd"]
+    assert more[0].values == more[1].values  # paired: both laws meet the same draw
+
+
+def test_a_local_cluster_sweep_equals_serial_simulate_calls_bitwise(tmp_path):
+    spec = load_sweep(_sweep_file(tmp_path))
+    table = sweep_runner.execute(spec, tmp_path / "out", workers=2, progress=False).table()
+    assert table.column("run_id").to_pylist() == list(range(6))
+    base = load_base(spec)
+    columns = table.to_pydict()
+    for row, run in enumerate(runs(spec)):
+        scenario = apply_values(base, run.values, spec).with_changes(
+            controller=ControllerConfig(name=run.controller)
+        )
+        figures = headline_figures(summarize(bc.simulate(scenario)))
+        for metric in spec.metrics:
+            expected = figures.get(metric)
+            if metric in ("mean_speed", "sim_time"):
+                continue  # not headline figures: checked below through the summary
+            assert columns[metric][row] == expected, (run.run_id, metric)
+        assert columns["scale"][row] == run.values["scale"]
+    summary_md = tmp_path / "out" / "summary.md"
+    assert not summary_md.exists()  # execute stores; the report is separate
+    report_sweep(tmp_path / "out")
+    written = summary_md.read_text()
+    summary_md.unlink()
+    report_sweep(tmp_path / "out")  # rebuilt from the store alone: the same text
+    assert summary_md.read_text() == written and "| ctc | 3 |" in written
+
+
+def test_an_interrupted_sweep_resumes_running_only_the_missing_runs(tmp_path, monkeypatch):
+    spec = load_sweep(_sweep_file(tmp_path))
+    out = tmp_path / "out"
+    calls = []
+    real_run_one = sweep_runner.run_one
+
+    def interrupted(run, spec, keep_trajectory=False):
+        if len(calls) == 4:
+            raise KeyboardInterrupt
+        calls.append(run.run_id)
+        return real_run_one(run, spec, keep_trajectory)
+
+    monkeypatch.setattr(sweep_runner, "run_one", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        sweep_runner.execute_serial(spec, out)
+    monkeypatch.undo()
+    store = ResultStore(out, spec)
+    assert store.done_ids() == {0, 1, 2, 3}  # the rows done before Ctrl-C were kept
+    parts_before = set((out / "runs").glob("part-*.parquet"))
+    final = sweep_runner.execute(spec, out, workers=2, progress=False).table()
+    new_parts = set((out / "runs").glob("part-*.parquet")) - parts_before
+    new_ids = sorted(i for p in new_parts for i in pa.parquet.read_table(p)["run_id"].to_pylist())
+    assert new_ids == [4, 5]  # nothing run twice
+    assert final.column("run_id").to_pylist() == list(range(6))
+    reference = sweep_runner.execute_serial(spec, tmp_path / "serial").table()
+    assert _without_timings(final) == _without_timings(reference)
+
+
+def test_more_samples_extend_a_finished_sweep(tmp_path):
+    spec = load_sweep(_sweep_file(tmp_path, samples=1, controllers=["pd"]))
+    out = tmp_path / "out"
+    sweep_runner.execute_serial(spec, out)
+    table = sweep_runner.execute_serial(spec.with_samples(2), out).table()
+    assert table.column("run_id").to_pylist() == [0, 1]
+
+
+def test_killing_a_worker_mid_sweep_still_gives_every_run_once(tmp_path):
+    spec = load_sweep(_sweep_file(tmp_path, samples=5))
+    killed: list[int] = []
+
+    def kill_one_worker(client):
+        pids = sorted(client.run(os.getpid).values())
+
+        def kill():
+            time.sleep(1.0)  # the tasks are running by then
+            os.kill(pids[0], signal.SIGKILL)
+            killed.append(pids[0])
+
+        threading.Thread(target=kill, daemon=True).start()
+
+    table = sweep_runner.execute(spec, tmp_path / "out", workers=2, progress=False,
+                                 on_client=kill_one_worker).table()  # fmt: skip
+    assert killed, "no worker was killed"
+    with pytest.raises(ProcessLookupError):
+        os.kill(killed[0], 0)
+    assert table.column("run_id").to_pylist() == list(range(10))
+    assert table.column("error").to_pylist() == [None] * 10
+    reference = sweep_runner.execute_serial(spec, tmp_path / "serial").table()
+    assert _without_timings(table) == _without_timings(reference)
+
+
+def test_an_existing_scheduler_gives_the_same_table_as_a_local_cluster(tmp_path):
+    spec = load_sweep(_sweep_file(tmp_path, samples=2))
+    scheduler_file = tmp_path / "scheduler.json"
+    dask = [sys.executable, "-m", "distributed.cli.dask_scheduler"]
+    scheduler = subprocess.Popen(
+        [*dask, "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+         "--scheduler-file", str(scheduler_file)],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    )  # fmt: skip
+    worker = None
+    try:
+        deadline = time.monotonic() + 60
+        while not scheduler_file.exists():
+            assert time.monotonic() < deadline and scheduler.poll() is None
+            time.sleep(0.1)
+        address = json.loads(scheduler_file.read_text())["address"]
+        assert address.startswith("tcp://127.0.0.1:")
+        worker = subprocess.Popen(
+            [sys.executable, "-m", "distributed.cli.dask_worker", address, "--nthreads", "1",
+             "--no-dashboard"],
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        )  # fmt: skip
+        remote = sweep_runner.execute(spec, tmp_path / "remote", scheduler=address,
+                                      progress=False).table()  # fmt: skip
+    finally:
+        for process in (worker, scheduler):
+            if process is not None:
+                process.terminate()
+                process.wait(timeout=30)
+    local = sweep_runner.execute(spec, tmp_path / "local", workers=1, progress=False).table()
+    assert _without_timings(remote) == _without_timings(local)
+
+
+def test_the_command_line_runs_and_reports(tmp_path, capsys):
+    path = _sweep_file(tmp_path, samples=1, controllers=["pd"])
+    out = tmp_path / "out"
+    assert main(["sweep", str(path), "--out", str(out), "--workers", "1"]) == 0
+    printed = capsys.readouterr().out
+    assert "pd " in printed and "success" in printed
+    assert (out / "summary.md").is_file() and (
+        out / "figures" / "metric_distributions.png"
+    ).is_file()
+    assert main(["sweep", "--report", str(out)]) == 0
+    other = _sweep_file(tmp_path, seed=8, samples=1, controllers=["pd"])
+    assert main(["sweep", str(other), "--out", str(out)]) == 2
+    assert "another sweep" in capsys.readouterr().err
+
+
+def test_a_failing_run_is_recorded_and_the_sweep_goes_on(tmp_path):
+    path = _sweep_file(tmp_path, samples=2, controllers=["failing_controller:Failing", "pd"],
+                       trajectories={"falls": True, "outliers": 0})  # fmt: skip
+    table = sweep_runner.execute_serial(load_sweep(path), tmp_path / "out").table().to_pydict()
+    assert table["outcome"] == ["controller failed", "walked"] * 2
+    assert "deliberate failure" in table["error"][0] and table["error"][1] is None
+    assert (tmp_path / "out" / "trajectories" / "run-0.npz").is_file()  # failures keep theirs
+
+
+def test_wilson_interval_closed_forms():
+    z2 = 1.959963984540054**2
+    assert wilson_interval(0, 10) == (0.0, pytest.approx(z2 / (10 + z2)))  # k = 0
+    low, high = wilson_interval(10, 10)
+    assert high == pytest.approx(1.0) and low == pytest.approx(10 / (10 + z2))
+    low, high = wilson_interval(50, 100)
+    assert (low + high) / 2 == pytest.approx(0.5) and high - low == pytest.approx(
+        2 * 1.959963984540054 * np.sqrt(0.25 / 100 + z2 / 40000) / (1 + z2 / 100)
+    )
+
+
+#: (change to the sweep file, text the error must contain).
+BAD_SWEEPS = [
+    ({"sample_count": 3}, "unknown key 'sample_count'"),
+    ({"controllers": ["ctc", "nope"]}, "no controller named 'nope'"),
+    ({"controllers": []}, "controllers is empty"),
+    ({"base": "no-such-scenario"}, "no-such-scenario"),
+    ({"samples": 0}, "samples = 0"),
+    ({"metrics": ["ise_total", "speed"]}, "metrics names 'speed'"),
+    ({"parameters": [{"name": "x", "keys": ["plant.mass_scal"], "kind": "uniform", "low": 1.0,
+                      "high": 2.0}]}, "unknown key 'plant.mass_scal'"),
+    ({"parameters": [{"name": "x", "keys": ["events.payloads.3.mass_kg"], "kind": "uniform",
+                      "low": 1.0, "high": 2.0}]}, "not an index"),
+    ({"parameters": [{"name": "x", "keys": ["plant.mass_scale"], "kind": "uniform",
+                      "low": -1.0, "high": 2.0}]}, "plant.mass_scale = -1.0"),
+    ({"parameters": [{"name": "x", "keys": ["plant.mass_scale"], "kind": "uniform",
+                      "low": 2.0}]}, "needs high"),
+    ({"parameters": [{"name": "x", "keys": ["plant.mass_scale"], "kind": "triangular"}]},
+     "'parameters[0].kind' = 'triangular'"),
+    ({"parameters": [{"name": "x", "keys": ["plant.contact"], "kind": "choice",
+                      "values": ["ideal", "icy"]}]}, "'plant.contact' = 'icy'"),
+    ({"parameters": [{"name": "steps", "keys": ["simulation.steps"], "kind": "grid",
+                      "values": [1, 2]}]}, "the name is taken"),
+    ({"trajectories": {"outliers": 2, "outlier_metric": "beauty"}}, "outlier_metric"),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize("change, needle", BAD_SWEEPS, ids=[n for _, n in BAD_SWEEPS])
+def test_bad_sweep_files_fail_naming_the_key(tmp_path, capsys, change, needle):
+    path = _sweep_file(tmp_path, **change)
+    with pytest.raises(bc.BipedctlError) as info:
+        load_sweep(path)
+    assert needle in str(info.value), str(info.value)
+    assert main(["sweep", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert needle in err and "Traceback" not in err
+    assert not (tmp_path / "out").exists()
+    assert isinstance(info.value, SweepError | bc.ScenarioError | bc.ControllerError)
