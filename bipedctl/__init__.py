@@ -41,7 +41,7 @@ from bipedctl.errors import (
     URDFError,
 )
 from bipedctl.gait import PaperGait, Reference
-from bipedctl.hybrid import Simulator, Trajectory, simulate
+from bipedctl.hybrid import ClosedLoop, Simulator, Trajectory, closed_loop, simulate
 from bipedctl.metrics import summarize
 from bipedctl.robot import Robot, load_robot, shipped_robot_specs
 from bipedctl.scenario import Scenario, ScenarioError, load_scenario, shipped_scenarios
@@ -50,6 +50,7 @@ __version__ = "0.1.0"
 
 __all__ = [
     "BipedctlError",
+    "ClosedLoop",
     "ConfigurationError",
     "Controller",
     "ControllerError",
@@ -72,6 +73,7 @@ __all__ = [
     "__version__",
     "available_controllers",
     "check_controller",
+    "closed_loop",
     "load_entry_point_controllers",
     "load_robot",
     "load_scenario",

@@ -18,7 +18,6 @@ import numpy as np
 import bipedctl as bc
 from bipedctl.controllers import (
     Controller,
-    NominalModel,
     Observation,
     check_controller,
     computed_torque,
@@ -26,7 +25,6 @@ from bipedctl.controllers import (
     make_controller,
     register_controller,
 )
-from bipedctl.plant import IdealPlant
 
 
 @register_controller("ctc_integral")
@@ -34,7 +32,8 @@ class IntegralCTC(Controller):
     r"""Computed torque with integral action.
 
     Tθ = D₀ v + h₀ (h̄₀ in DSP) with v = θ̈_d − K_d ė − K_p e − K_i ∫e dt. The
-    integral is advanced by explicit Euler between the controller's own samples.
+    integral is advanced by explicit Euler over each sample period
+    (``observation.dt_s``). ``parameters()`` comes from the base class.
 
     Args:
         kp_per_s2: K_p, scalar or per joint [1/s²].
@@ -56,16 +55,14 @@ class IntegralCTC(Controller):
         self.reset()
 
     def reset(self) -> None:
-        """Zero the integral and forget the previous sample."""
+        """Zero the integral and forget the previous error."""
         self._integral_rad_s = np.zeros(5)
-        self._previous: tuple[float, np.ndarray] | None = None
+        self._error_prev_rad = np.zeros(5)
 
     def compute(self, observation: Observation) -> np.ndarray:
         """Tθ [N·m] for this sample."""
-        if self._previous is not None:
-            t_prev_s, error_prev = self._previous
-            self._integral_rad_s = self._integral_rad_s + (observation.t_s - t_prev_s) * error_prev
-        self._previous = (observation.t_s, observation.error.copy())
+        self._integral_rad_s = self._integral_rad_s + observation.dt_s * self._error_prev_rad
+        self._error_prev_rad = observation.error.copy()
         acceleration = (
             observation.ddtheta_d
             - self.kd_per_s * observation.error_rate
@@ -78,14 +75,6 @@ class IntegralCTC(Controller):
         """The error integral ∫e dt (5) [rad·s]."""
         return {"error_integral": self._integral_rad_s.copy()}
 
-    def parameters(self) -> dict[str, object]:
-        """The gains, so that ``IntegralCTC(**c.parameters())`` rebuilds ``c``."""
-        return {
-            "kp_per_s2": self.kp_per_s2.tolist(),
-            "kd_per_s": self.kd_per_s.tolist(),
-            "ki_per_s3": self.ki_per_s3.tolist(),
-        }
-
 
 def hold_on_one_foot(controller: Controller, duration_s: float = 1.0) -> np.ndarray:
     """Single support on the left foot, plant +20 %, 1 kHz control, RK4 at 0.5 ms.
@@ -94,25 +83,12 @@ def hold_on_one_foot(controller: Controller, duration_s: float = 1.0) -> np.ndar
     """
     nominal = bc.load_robot("five_link")
     plant_robot = nominal.perturbed(mass_scale=1.2, inertia_scale=1.2)
-    plant = IdealPlant(plant_robot)
-    plant_coords = bc.StanceCoordinates(plant_robot, "left")
-    nominal_coords = bc.StanceCoordinates(nominal, "left")
+    loop = bc.closed_loop(nominal, controller, plant_robot=plant_robot)
     theta_d = np.array([0.055, -0.4755, 0.0, -0.1291, -0.4390])
-    q, v = plant_coords.to_generalized(theta_d + 0.03, np.zeros(5))
-    plant.hold(q, ["left"])
     zeros = np.zeros(5)
-    errors = []
-    controller.reset()
-    for k in range(round(duration_s / 1e-3)):
-        theta, dtheta = plant_coords.from_generalized(q, v)
-        model = NominalModel(nominal_coords, theta, dtheta)
-        obs = Observation(k * 1e-3, "ssp", "left", theta, dtheta, theta_d, zeros, zeros, model)
-        u = plant_coords.joint_torques(controller.compute(obs))
-        tau = plant_coords.actuator_selection @ u
-        for _ in range(2):
-            q, v = plant.step(q, v, tau, 5e-4)
-        errors.append(obs.error)
-    return np.array(errors)
+    loop.start("ssp", theta=theta_d + 0.03, reference=lambda t_s: (theta_d, zeros, zeros))
+    samples = [loop.step() for _ in range(round(duration_s / 1e-3))]
+    return np.array([sample.observation.error for sample in samples])
 
 
 def main() -> int:

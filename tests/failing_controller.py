@@ -29,10 +29,6 @@ class Failing(Controller):
     def reset(self) -> None:
         """Stateless."""
 
-    def parameters(self) -> dict[str, object]:
-        """The constructor's arguments."""
-        return {"at_s": self.at_s, "mode": self.mode}
-
     def compute(self, observation: Observation) -> np.ndarray:
         """Hold the reference with PD + the model's h until ``at_s``, then fail."""
         if observation.t_s >= self.at_s:

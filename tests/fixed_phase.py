@@ -1,9 +1,9 @@
-"""A minimal fixed-phase closed loop for controller tests (no phase transitions).
+"""A fixed-phase closed loop for controller tests (no phase transitions), on the public API.
 
-SSP: the stance foot is pinned where it starts, u = plant_coords.joint_torques(Tθ)
-(plus the foot servo on a swing foot body). DSP: both feet are pinned where they
-start, u = allocate_double_support(...). On the frictional plant nothing is pinned:
-the feet stay or not as the contact model says.
+:class:`bipedctl.hybrid.closed_loop.ClosedLoop` in one phase: SSP pins the
+stance foot where it starts (the actuator map, plus the foot servo on a swing foot
+body); DSP pins both feet (the minimum-norm split). On the frictional plant
+nothing is pinned: the feet stay or not as the contact model says.
 The controller sees the NOMINAL robot's model; the plant integrates the plant
 robot with RK4 at ``plant_dt_s``; the controller runs every ``control_dt_s`` and
 its output is held in between (zero-order hold).
@@ -17,9 +17,10 @@ from dataclasses import dataclass
 import numpy as np
 
 import bipedctl as bc
-from bipedctl.controllers import Controller, NominalModel, Observation, allocate_double_support
+from bipedctl.controllers import Controller
+from bipedctl.hybrid.closed_loop import ClosedLoop
 from bipedctl.plant import FrictionalPlant, IdealPlant, Plant
-from bipedctl.plant.actuation import FootServo, single_support_torques
+from bipedctl.plant.actuation import FootServo
 
 Reference = Callable[[float], tuple[np.ndarray, np.ndarray, np.ndarray]]
 
@@ -87,55 +88,26 @@ def run_fixed_phase(
     """Run ``controller`` on ``plant_robot`` in a fixed contact set for ``duration_s``."""
     plant: Plant = IdealPlant(plant_robot) if contact == "ideal" else FrictionalPlant(plant_robot)
     servo = FootServo(nominal) if nominal.has_soles else None
-    plant_coords = bc.StanceCoordinates(plant_robot, stance)
-    nominal_coords = bc.StanceCoordinates(nominal, stance)
-    selection = plant_coords.actuator_selection
-    ankle_height = -plant_robot.spec.sole.height_m if plant_robot.has_soles else 0.0
-    q, v = plant_coords.to_generalized(theta_0, dtheta_0, (0.0, ankle_height))
-    sides = [stance] if phase == "ssp" else ["left", "right"]
-    plant.hold(q, sides)
-    substeps = round(control_dt_s / plant_dt_s)
-    assert abs(substeps * plant_dt_s - control_dt_s) < 1e-12
-    n = round(duration_s / control_dt_s)
-    keys = ("th", "dth", "thd", "dthd", "T", "u", "f", "m", "q")
-    log: dict[str, list[np.ndarray]] = {k: [] for k in keys}
+    loop = ClosedLoop(nominal, plant, controller, control_period_s=control_dt_s,
+                      plant_dt_s=plant_dt_s, foot_servo=servo)  # fmt: skip
+    loop.start(phase, theta=theta_0, dtheta=dtheta_0, stance=stance, reference=reference)
+    samples = []
     internals: dict[str, list[np.ndarray]] = {}
-    controller.reset()
-    for k in range(n):
-        t_s = k * control_dt_s
-        theta, dtheta = plant_coords.from_generalized(q, v)
-        theta_d, dtheta_d, ddtheta_d = reference(t_s)
-        obs = Observation(
-            t_s, phase, stance, theta, dtheta, theta_d, dtheta_d, ddtheta_d,  # type: ignore[arg-type]
-            NominalModel(nominal_coords, theta, dtheta),
-        )  # fmt: skip
-        T_theta = controller.compute(obs)
-        if phase == "ssp":
-            swing_ankle = 0.0 if servo is None else servo.torque_Nm(q, v, plant_coords.swing)
-            u = single_support_torques(plant_coords, T_theta, swing_ankle)
-        else:
-            u = allocate_double_support(plant_coords, theta, T_theta)
-        tau = selection @ u
-        q_sample = q
-        for i in range(substeps):
-            q, v = plant.step(q, v, tau, plant_dt_s)
-            if i == 0:  # forces at the start of the first step: at the control instant
-                forces, moments = plant.foot_forces_N(), plant.foot_moments_Nm()
-        values = (theta, dtheta, theta_d, dtheta_d, T_theta, u, forces, moments, q_sample)
-        for key, value in zip(log, values, strict=True):
-            log[key].append(np.array(value))
-        for key, value in controller.internals().items():
+    for _ in range(round(duration_s / control_dt_s)):
+        samples.append(loop.step())
+        for key, value in controller.internals().items():  # after each sample, as logged
             internals.setdefault(key, []).append(value)
+    observations = [sample.observation for sample in samples]
     return FixedPhaseRun(
-        t_s=np.arange(n) * control_dt_s,
-        theta=np.array(log["th"]),
-        dtheta=np.array(log["dth"]),
-        theta_d=np.array(log["thd"]),
-        dtheta_d=np.array(log["dthd"]),
-        T_theta=np.array(log["T"]),
-        u=np.array(log["u"]),
-        forces_N=np.array(log["f"]),
-        moments_Nm=np.array(log["m"]),
-        q=np.array(log["q"]),
+        t_s=np.array([o.t_s for o in observations]),
+        theta=np.array([o.theta for o in observations]),
+        dtheta=np.array([o.dtheta for o in observations]),
+        theta_d=np.array([o.theta_d for o in observations]),
+        dtheta_d=np.array([o.dtheta_d for o in observations]),
+        T_theta=np.array([sample.T_theta for sample in samples]),
+        u=np.array([sample.u for sample in samples]),
+        forces_N=np.array([sample.forces_N for sample in samples]),
+        moments_Nm=np.array([sample.moments_Nm for sample in samples]),
+        q=np.array([sample.q for sample in samples]),
         internals={key: np.array(values) for key, values in internals.items()},
     )

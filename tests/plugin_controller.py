@@ -30,16 +30,14 @@ class MyController(Controller):
         self.reset()
 
     def reset(self) -> None:
-        """Zero the integral, forget the previous sample."""
+        """Zero the integral, forget the previous error."""
         self._integral = np.zeros(5)
-        self._last: tuple[float, np.ndarray] | None = None
+        self._error_prev = np.zeros(5)
 
     def compute(self, observation: Observation) -> np.ndarray:
         """Tθ = D₀ v + h₀ (h̄₀ in DSP) [N·m]."""
-        if self._last is not None:  # explicit Euler over the last interval
-            t_prev, error_prev = self._last
-            self._integral = self._integral + (observation.t_s - t_prev) * error_prev
-        self._last = (observation.t_s, observation.error.copy())
+        self._integral = self._integral + observation.dt_s * self._error_prev  # explicit Euler
+        self._error_prev = observation.error.copy()
         acceleration = (
             observation.ddtheta_d
             - self.kd_per_s * observation.error_rate
@@ -51,10 +49,6 @@ class MyController(Controller):
     def internals(self) -> dict[str, np.ndarray]:
         """∫e dt (5) [rad·s]."""
         return {"error_integral": self._integral.copy()}
-
-    def parameters(self) -> dict[str, object]:
-        """The constructor's arguments."""
-        return {"kp_per_s2": self.kp_per_s2, "kd_per_s": self.kd_per_s, "ki_per_s3": self.ki_per_s3}
 
 
 class NotAController:

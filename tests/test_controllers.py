@@ -44,21 +44,22 @@ AMPLITUDE = np.array([0.05, 0.05, 0.02, 0.05, 0.05])
 OFFSET = np.array([0.05, -0.04, 0.03, 0.05, -0.05])
 
 
-def observation(robot, phase, theta, dtheta, theta_d, dtheta_d, ddtheta_d, t_s=0.0, stance="left"):
+def observation(robot, phase, theta, dtheta, theta_d, dtheta_d, ddtheta_d, t_s=0.0, stance="left",
+                dt_s=0.0):  # fmt: skip
     coords = bc.StanceCoordinates(robot, stance)
     return Observation(
         t_s, phase, stance, theta, dtheta, theta_d, dtheta_d, ddtheta_d,
-        NominalModel(coords, theta, dtheta),
+        NominalModel(coords, theta, dtheta), dt_s,
     )  # fmt: skip
 
 
-def random_observation(robot, rng, phase, t_s=0.0):
+def random_observation(robot, rng, phase, t_s=0.0, dt_s=0.0):
     posture = THETA_PAPER_0 if phase == "ssp" else THETA_DSP
     theta = posture + rng.uniform(-0.05, 0.05, 5)
     dtheta = rng.uniform(-1.0, 1.0, 5)
     return observation(
         robot, phase, theta, dtheta, theta + rng.uniform(-0.05, 0.05, 5),
-        dtheta + rng.uniform(-0.5, 0.5, 5), rng.uniform(-2.0, 2.0, 5), t_s,
+        dtheta + rng.uniform(-0.5, 0.5, 5), rng.uniform(-2.0, 2.0, 5), t_s, dt_s=dt_s,
     )  # fmt: skip
 
 
@@ -375,7 +376,8 @@ def test_anftsm_integrates_each_phase_estimate_by_explicit_euler(robot, rng):
     expected = {"ssp": np.zeros((3, 5)), "dsp": np.zeros((3, 5))}
     previous = None
     for phase, t_s in samples:
-        controller.compute(random_observation(robot, rng, phase, t_s))
+        dt_s = 0.0 if previous is None else t_s - previous[1]
+        controller.compute(random_observation(robot, rng, phase, t_s, dt_s))
         if previous is not None:
             expected[previous[0]] += (t_s - previous[1]) * previous[2]
         logged = controller.internals()
@@ -384,11 +386,11 @@ def test_anftsm_integrates_each_phase_estimate_by_explicit_euler(robot, rng):
         previous = (phase, t_s, logged["delta_hat_rate"])
     assert np.all(expected["ssp"] > 0) and np.all(expected["dsp"] > 0)
     shared = ANFTSM(shared_estimates=True)
-    for phase, t_s in samples:
-        shared.compute(random_observation(robot, rng, phase, t_s))
+    for (phase, t_s), (_, t_prev_s) in zip(samples, [samples[0], *samples], strict=False):
+        shared.compute(random_observation(robot, rng, phase, t_s, t_s - t_prev_s))
     np.testing.assert_array_equal(shared.delta_hat("ssp"), shared.delta_hat("dsp"))
     with pytest.raises(ControllerError, match="time went back"):
-        shared.compute(random_observation(robot, rng, "ssp", 0.0))
+        shared.compute(random_observation(robot, rng, "ssp", 0.0, dt_s=-0.02))
 
 
 def test_terminal_law_passes_a_nan_on_and_names_an_overflow(robot, rng):

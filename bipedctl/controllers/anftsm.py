@@ -108,14 +108,6 @@ class ANFTSM(Controller):
         error_floor_rad: float = 0.01,
     ) -> None:
         """Validate and store the parameters; the estimates start at zero."""
-        self._parameters: dict[str, object] = {
-            "alpha_ssp": alpha_ssp, "beta_ssp": beta_ssp, "w1_ssp": w1_ssp, "w2_ssp": w2_ssp,
-            "w_ssp": w_ssp, "xi_ssp": xi_ssp, "eps_ssp": list(eps_ssp),
-            "alpha_dsp": alpha_dsp, "beta_dsp": beta_dsp, "w1_dsp": w1_dsp, "w2_dsp": w2_dsp,
-            "w_dsp": w_dsp, "xi_dsp": xi_dsp, "eps_dsp": list(eps_dsp),
-            "shared_estimates": shared_estimates, "boundary_layer": boundary_layer,
-            "rate_floor_rad_per_s": rate_floor_rad_per_s, "error_floor_rad": error_floor_rad,
-        }  # fmt: skip
         self.surfaces = phase_surfaces(
             (alpha_ssp, beta_ssp, w1_ssp, w2_ssp),
             (alpha_dsp, beta_dsp, w1_dsp, w2_dsp),
@@ -136,7 +128,6 @@ class ANFTSM(Controller):
         ssp = np.zeros((3, 5))
         self._estimates = {"ssp": ssp, "dsp": ssp if self.shared_estimates else np.zeros((3, 5))}
         self._pending: tuple[Phase, np.ndarray] | None = None
-        self._t_prev_s: float | None = None
         self._regressor = np.ones((3, 5))
         self._internals = {
             "S": np.zeros(5),
@@ -163,7 +154,7 @@ class ANFTSM(Controller):
     def compute(self, observation: Observation) -> np.ndarray:
         """Tθ = T_eq + T_au of (30) (SSP) or (49) (DSP) [N·m]; advances δ̂ by (31)."""
         phase = check_phase(observation.phase)
-        self._advance_estimates(observation.t_s)
+        self._advance_estimates(observation.dt_s)
         surface, estimate = self.surfaces[phase], self._estimates[phase]
         regressor = self._regressor  # rows: 1, |θ|, |θ̇|² of (30)–(31)
         np.abs(observation.theta, out=regressor[1])
@@ -192,23 +183,15 @@ class ANFTSM(Controller):
         values["delta_hat_dsp"] = self._estimates["dsp"].copy()
         return values
 
-    def parameters(self) -> dict[str, object]:
-        """The constructor's arguments."""
-        return dict(self._parameters)
-
-    def _advance_estimates(self, t_s: float) -> None:
-        """Explicit Euler of (31) over [t_prev, t] with the rate of the previous sample."""
-        if self._t_prev_s is not None:
-            dt_s = t_s - self._t_prev_s
-            if dt_s < 0.0:
-                raise ControllerError(
-                    f"time went back from {self._t_prev_s} s to {t_s} s",
-                    "call reset() before replaying samples",
-                )
-            if self._pending is not None:
-                phase, rate = self._pending
-                self._estimates[phase] += dt_s * rate
-        self._t_prev_s = t_s
+    def _advance_estimates(self, dt_s: float) -> None:
+        """Explicit Euler of (31) over the last sample period with the previous sample's rate."""
+        if dt_s < 0.0:
+            raise ControllerError(
+                f"observation.dt_s = {dt_s} s: time went back", "call reset() before replaying"
+            )
+        if self._pending is not None:
+            phase, rate = self._pending
+            self._estimates[phase] += dt_s * rate
 
 
 def _adaptation_gains(value: Sequence[float], name: str) -> np.ndarray:

@@ -9,12 +9,19 @@ allocation), so a controller never deals with actuators.
 
 Internal states that should be logged (sliding variables, adaptive estimates)
 are returned by :meth:`Controller.internals` as a dict of fixed keys and shapes.
+:meth:`Controller.parameters` needs no code: the base class records the
+arguments every subclass's ``__init__`` was called with (defaults applied), so
+``type(c)(**c.parameters())`` rebuilds ``c``.
 """
 
 from __future__ import annotations
 
+import copy
+import functools
+import inspect
 from abc import ABC, abstractmethod
-from typing import ClassVar
+from collections.abc import Callable
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -30,6 +37,12 @@ class Controller(ABC):
 
     name: ClassVar[str] = ""
 
+    def __init_subclass__(cls, **kwargs: Any) -> None:
+        """Record the constructor arguments of every subclass that defines ``__init__``."""
+        super().__init_subclass__(**kwargs)
+        if "__init__" in cls.__dict__:
+            cls.__init__ = _recording_arguments(cls.__dict__["__init__"])  # type: ignore[method-assign]
+
     @abstractmethod
     def reset(self) -> None:
         """Return to the state right after construction (clear estimates, memory)."""
@@ -43,5 +56,35 @@ class Controller(ABC):
         return {}
 
     def parameters(self) -> dict[str, object]:
-        """The constructor's parameters and their current values (for reports)."""
-        return {}
+        """The arguments the constructor was called with, defaults applied (a copy).
+
+        ``type(c)(**c.parameters())`` rebuilds ``c``; reports log them. Override only
+        for a constructor whose arguments cannot be given back as keywords.
+        """
+        return copy.deepcopy(self.__dict__.get("_constructor_arguments", {}))
+
+
+def _recording_arguments(init: Callable[..., None]) -> Callable[..., None]:
+    """Wrap ``__init__`` to keep its bound arguments in ``_constructor_arguments``.
+
+    The most derived class's call is the one kept (a subclass calling
+    ``super().__init__`` does not overwrite it); ``**kwargs`` are flattened.
+    """
+    signature = inspect.signature(init)
+
+    @functools.wraps(init)
+    def __init__(self: Controller, *args: Any, **kwargs: Any) -> None:
+        if "_constructor_arguments" not in self.__dict__:
+            bound = signature.bind(self, *args, **kwargs)
+            bound.apply_defaults()
+            arguments: dict[str, object] = {}
+            for name, value in list(bound.arguments.items())[1:]:  # without self
+                kind = signature.parameters[name].kind
+                if kind is inspect.Parameter.VAR_KEYWORD:
+                    arguments.update(value)
+                elif kind is not inspect.Parameter.VAR_POSITIONAL:
+                    arguments[name] = value
+            self.__dict__["_constructor_arguments"] = copy.deepcopy(arguments)
+        init(self, *args, **kwargs)
+
+    return __init__

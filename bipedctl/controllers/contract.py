@@ -72,13 +72,13 @@ def contract_observations(
     """
     robot = robot if robot is not None else load_robot("five_link")
     rng = np.random.default_rng(seed)
-    observations = []
+    observations: list[Observation] = []
     t_s = 0.0
     for side in SIDES:
         coords = StanceCoordinates(robot, side)
         phases: tuple[tuple[Phase, np.ndarray, float], ...] = (
-            ("ssp", THETA_0_RAD, 0.1),
-            ("dsp", T_SWITCH @ THETA_0_RAD, 0.02),
+            (Phase.SSP, THETA_0_RAD, 0.1),
+            (Phase.DSP, T_SWITCH @ THETA_0_RAD, 0.02),
         )
         for phase, posture, spread in phases:
             for k in range(samples_per_phase):
@@ -93,9 +93,10 @@ def contract_observations(
                 ddtheta_d = rng.uniform(-2.0, 2.0, 5)
                 observations.append(
                     _frozen_observation(
-                        t_s, phase, side, coords, theta, dtheta, theta_d, dtheta_d, ddtheta_d
+                        t_s, phase, side, coords, theta, dtheta, theta_d, dtheta_d, ddtheta_d,
+                        t_s - observations[-1].t_s if observations else 0.0,
                     )
-                )
+                )  # fmt: skip
                 t_s += float(rng.uniform(1e-3, 2e-2))
     return observations
 
@@ -177,6 +178,7 @@ def _frozen_observation(
     theta_d: np.ndarray,
     dtheta_d: np.ndarray,
     ddtheta_d: np.ndarray,
+    dt_s: float,
 ) -> Observation:
     for array in (theta, dtheta, theta_d, dtheta_d, ddtheta_d):
         array.setflags(write=False)
@@ -186,7 +188,7 @@ def _frozen_observation(
     if phase == "dsp":
         model.projector.setflags(write=False)
         model.constrained_h.setflags(write=False)
-    return Observation(t_s, phase, side, theta, dtheta, theta_d, dtheta_d, ddtheta_d, model)
+    return Observation(t_s, phase, side, theta, dtheta, theta_d, dtheta_d, ddtheta_d, model, dt_s)
 
 
 def _run(

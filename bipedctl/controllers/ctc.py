@@ -79,7 +79,3 @@ class CTC(Controller):
             - self.kp_per_s2 * observation.error
         )
         return computed_torque(observation, acceleration)
-
-    def parameters(self) -> dict[str, object]:
-        """Gains as lists (TOML-ready)."""
-        return {"kp_per_s2": self.kp_per_s2.tolist(), "kd_per_s": self.kd_per_s.tolist()}

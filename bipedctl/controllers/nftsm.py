@@ -75,13 +75,6 @@ class NFTSM(Controller):
         error_floor_rad: float = 0.01,
     ) -> None:
         """Validate and store the parameters."""
-        self._parameters: dict[str, object] = {
-            "alpha_ssp": alpha_ssp, "beta_ssp": beta_ssp, "w1_ssp": w1_ssp, "w2_ssp": w2_ssp,
-            "w_ssp": w_ssp, "k_ssp": k_ssp,
-            "alpha_dsp": alpha_dsp, "beta_dsp": beta_dsp, "w1_dsp": w1_dsp, "w2_dsp": w2_dsp,
-            "w_dsp": w_dsp, "k_dsp": k_dsp, "boundary_layer": boundary_layer,
-            "rate_floor_rad_per_s": rate_floor_rad_per_s, "error_floor_rad": error_floor_rad,
-        }  # fmt: skip
         self.surfaces = phase_surfaces(
             (alpha_ssp, beta_ssp, w1_ssp, w2_ssp),
             (alpha_dsp, beta_dsp, w1_dsp, w2_dsp),
@@ -109,7 +102,3 @@ class NFTSM(Controller):
     def internals(self) -> dict[str, np.ndarray]:
         """S, T_eq and T_au of the last sample."""
         return dict(self._internals)  # compute() builds new arrays every sample
-
-    def parameters(self) -> dict[str, object]:
-        """The constructor's arguments."""
-        return dict(self._parameters)

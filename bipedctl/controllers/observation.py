@@ -15,14 +15,13 @@ L₁ = Jᵀ(J D⁻¹ Jᵀ)⁻¹, L₂ = J D⁻¹, the closed-chain dynamics read
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
 
 import numpy as np
 
 from bipedctl.coordinates import ReducedState, StanceCoordinates
 from bipedctl.linalg import solve
+from bipedctl.phase import Phase
 
-Phase = Literal["ssp", "dsp"]
 _IDENTITY_5 = np.eye(5)
 
 
@@ -44,6 +43,7 @@ class NominalModel:
         # takes a lock on every first read, a measurable cost once per sample).
         self._reduced: ReducedState | None = None
         self._closed: tuple[np.ndarray, np.ndarray] | None = None
+        self._gravity: np.ndarray | None = None
 
     @property
     def _state(self) -> ReducedState:
@@ -70,6 +70,13 @@ class NominalModel:
     def h(self) -> np.ndarray:
         """Nominal bias h₀(θ, θ̇) = H₀θ̇ + G₀ of the open chain, 5 [N·m]."""
         return self._state.h
+
+    @property
+    def gravity(self) -> np.ndarray:
+        """Nominal gravity term G₀(θ) = h₀(θ, 0), 5 [N·m] (the torque that holds θ still)."""
+        if self._gravity is None:
+            self._gravity = self._coords.evaluate(self._theta, np.zeros(5)).h
+        return self._gravity
 
     @property
     def swing_foot_position_m(self) -> np.ndarray:
@@ -124,6 +131,8 @@ class Observation:
         theta, dtheta: Measured paper coordinates [rad] and rates [rad/s].
         theta_d, dtheta_d, ddtheta_d: Reference and its derivatives.
         model: The nominal robot's reduced dynamics at (theta, dtheta).
+        dt_s: Time since the previous sample [s]; 0 at the first sample of a run
+            (what a stateful law integrates over: x += dt_s · ẋ).
     """
 
     t_s: float
@@ -135,6 +144,7 @@ class Observation:
     dtheta_d: np.ndarray
     ddtheta_d: np.ndarray
     model: NominalModel
+    dt_s: float = 0.0
 
     @property
     def error(self) -> np.ndarray:

@@ -95,12 +95,3 @@ class PDGravity(Controller):
             - self.kp_Nm_per_rad * observation.error
             - self.kd_Nms_per_rad * observation.error_rate
         )
-
-    def parameters(self) -> dict[str, object]:
-        """The constructor's arguments (None: gains sized on the robot)."""
-        return {
-            "kp_Nm_per_rad": None if self._given_kp is None else self._given_kp.tolist(),
-            "kd_Nms_per_rad": None if self._given_kd is None else self._given_kd.tolist(),
-            "natural_frequency_rad_s": self.natural_frequency_rad_s,
-            "damping_ratio": self.damping_ratio,
-        }

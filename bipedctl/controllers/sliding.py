@@ -51,9 +51,9 @@ def switching(surface: np.ndarray, boundary_layer: float | None) -> np.ndarray:
 def check_phase(phase: str) -> Phase:
     """``phase`` if it is "ssp" or "dsp", else ControllerError."""
     if phase == "ssp":
-        return "ssp"
+        return Phase.SSP
     if phase == "dsp":
-        return "dsp"
+        return Phase.DSP
     raise ControllerError(f"observation phase {phase!r} is not a phase", "use 'ssp' or 'dsp'")
 
 
@@ -198,8 +198,8 @@ def phase_surfaces(
 ) -> dict[Phase, TerminalSurface]:
     """The SSP and DSP surfaces (27) from their (α, β, w₁, w₂), with shared floors."""
     return {
-        "ssp": TerminalSurface(*ssp, rate_floor, error_floor, "SSP"),
-        "dsp": TerminalSurface(*dsp, rate_floor, error_floor, "DSP"),
+        Phase.SSP: TerminalSurface(*ssp, rate_floor, error_floor, "SSP"),
+        Phase.DSP: TerminalSurface(*dsp, rate_floor, error_floor, "DSP"),
     }
 
 

@@ -81,11 +81,3 @@ class SMC(Controller):
     def internals(self) -> dict[str, np.ndarray]:
         """S of the last sample."""
         return {"S": self._surface.copy()}
-
-    def parameters(self) -> dict[str, object]:
-        """The gains (TOML-ready)."""
-        return {
-            "lambda_per_s": self.lambda_per_s.tolist(),
-            "k_rad_per_s2": self.k_rad_per_s2.tolist(),
-            "boundary_layer_rad_per_s": self.boundary_layer_rad_per_s,
-        }

@@ -21,6 +21,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from bipedctl.phase import Phase
+
 if TYPE_CHECKING:
     from bipedctl.gait.reference_analysis import ReferenceAnalysis
     from bipedctl.robot import Robot
@@ -155,7 +157,7 @@ def plot_reference(analysis: ReferenceAnalysis, robot: Robot, path: Path) -> Pat
 
     t = analysis.time_s
     figures = np.array([points(q) for q in analysis.q])
-    dsp = analysis.mask("dsp")
+    dsp = analysis.mask(Phase.DSP)
     fig, axes = plt.subplots(2, 2, figsize=(13, 8.5), constrained_layout=True)
     ax = axes[0, 0]
     for index in np.linspace(0, len(t) - 1, _STICK_FIGURES).round().astype(int):

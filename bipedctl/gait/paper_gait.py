@@ -43,12 +43,12 @@ import numpy as np
 from bipedctl.errors import ConfigurationError
 from bipedctl.gait.leg_ik import LegSolution, PointMotion, solve_leg
 from bipedctl.gait.polynomials import Condition, Polynomial
+from bipedctl.phase import Phase
 from bipedctl.robot import Robot, check_side, load_robot, other_side
 
 if TYPE_CHECKING:
     from bipedctl.gait.feasibility import FeasibilityReport
 
-Phase = Literal["ssp", "dsp"]
 #: Two legs whose segment lengths differ by more than this are not symmetric [m].
 _LEG_TOLERANCE_M = 1e-9
 #: |x_a(T_m) − S_m| above this triggers the over-determination warning [m].
@@ -336,7 +336,7 @@ class PaperGait:
         k = self.kinematics(np.array([tau]), front_foot_x_m)
         return Reference(
             t=float(t),
-            phase="ssp" if bool(k.in_ssp[0]) else "dsp",
+            phase=Phase.SSP if bool(k.in_ssp[0]) else Phase.DSP,
             step=step,
             stance=self.stance_side(step),
             time_in_step_s=tau,

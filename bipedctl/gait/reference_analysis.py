@@ -42,7 +42,6 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from typing import Literal
 
 import numpy as np
 import pinocchio as pin
@@ -52,17 +51,17 @@ from bipedctl.coordinates import StanceCoordinates
 from bipedctl.gait.feasibility import FeasibilityReport, check_gait, evaluate_gait
 from bipedctl.gait.paper_gait import PaperGait
 from bipedctl.gait.zmp import support_interval_m, whole_body_zmp_x, zmp_margin_m, zmp_x
+from bipedctl.phase import Phase
 from bipedctl.plant import IdealPlant
 from bipedctl.plant.actuation import allocate_double_support
 from bipedctl.robot import SIDES, Robot
 from bipedctl.robot.robot import ROOT_X, ROOT_Z
 from bipedctl.robot.spec import SoleSpec
 
-Phase = Literal["ssp", "dsp"]
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _XZ = slice(0, 3, 2)
 _BASE = np.array([ROOT_X, ROOT_Z])
-_PHASES: tuple[Phase, ...] = ("ssp", "dsp")
+_PHASES: tuple[Phase, ...] = (Phase.SSP, Phase.DSP)
 
 
 @dataclass(frozen=True)

@@ -1,11 +1,15 @@
-"""The hybrid system: phases and transitions, the simulator, the logged trajectory."""
+"""The hybrid system: the closed-loop sample, phases and transitions, the simulator, the log."""
 
+from bipedctl.hybrid.closed_loop import ClosedLoop, Sample, closed_loop
 from bipedctl.hybrid.phase import TRANSITIONS, Phase, Transition
 from bipedctl.hybrid.simulator import Simulator, locate_crossing, simulate
 from bipedctl.hybrid.trajectory import Trajectory, TrajectoryFileError
 
 __all__ = [
     "TRANSITIONS",
+    "ClosedLoop",
+    "Sample",
+    "closed_loop",
     "Phase",
     "Simulator",
     "Trajectory",

@@ -45,16 +45,10 @@ from dataclasses import dataclass
 from enum import StrEnum
 from typing import Literal
 
+from bipedctl.phase import Phase
+
 GuardKind = Literal["state", "timed", "sampled", "step"]
 CONTACT_MODELS = ("ideal", "frictional")
-
-
-class Phase(StrEnum):
-    """Discrete phase of the hybrid state."""
-
-    SSP = "ssp"
-    DSP = "dsp"
-    FALLEN = "fallen"
 
 
 class Outcome(StrEnum):

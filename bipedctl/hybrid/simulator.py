@@ -33,7 +33,7 @@ from typing import Any, NamedTuple, NoReturn
 
 import numpy as np
 
-from bipedctl.controllers import Controller, NominalModel, Observation, make_controller
+from bipedctl.controllers import Controller, Observation, make_controller
 from bipedctl.coordinates import StanceCoordinates
 from bipedctl.errors import (
     ConfigurationError,
@@ -45,14 +45,12 @@ from bipedctl.gait import PaperGait
 from bipedctl.gait.paper_gait import StepKinematics
 from bipedctl.gait.polynomials import blend_offset
 from bipedctl.gait.scaling import gait_parameters_for
+from bipedctl.hybrid.closed_loop import ClosedLoop, CommandError
 from bipedctl.hybrid.phase import GuardKind, Outcome, Phase, Transition, transitions_from
 from bipedctl.hybrid.trajectory import PHASE_CODES, SIDE_CODES, Trajectory
 from bipedctl.plant import BaumgarteGains, FrictionalPlant, FrictionalSettings, IdealPlant, Plant
 from bipedctl.plant.actuation import (
     FootServo,
-    allocate_double_support,
-    saturate,
-    single_support_torques,
 )
 from bipedctl.plant.feasibility import FeasibilityLayer, FeasibilitySettings, FeasibilityStatus
 from bipedctl.provenance import versions
@@ -257,6 +255,15 @@ class Simulator:
             return FrictionalPlant(robot, FrictionalSettings(friction_coefficient=mu))
         return IdealPlant(robot, self._gains)
 
+    def closed_loop(self, plant: Plant) -> ClosedLoop:
+        """The scenario's closed loop on ``plant``: its controller, actuation and limits."""
+        limits = self.torque_limits_Nm if self.scenario.plant.torque_limits else None
+        return ClosedLoop(
+            self.nominal, plant, self.controller, control_period_s=self.dt_control_s,
+            plant_dt_s=self.dt_plant_s, feasibility=self.feasibility, torque_limits_Nm=limits,
+            foot_servo=self.foot_servo, coords=self.coords,
+        )  # fmt: skip
+
     # -- public --------------------------------------------------------------------
 
     def run(self) -> Trajectory:
@@ -352,7 +359,8 @@ class _Run:
         self.cfg = scenario.simulation
         self.gait = sim.gait
         self.params = sim.gait.parameters.resolved()
-        self.plant = sim.make_plant(sim.plant_robot)
+        #: The closed-loop sample (observe, command, actuate) on this run's plant.
+        self.loop = sim.closed_loop(sim.make_plant(sim.plant_robot))
         self.pending_payloads = sorted(scenario.events.payloads, key=lambda e: e.t_s)
         self.plant_robot: Robot = sim.plant_robot
         self.torque_links = [(e, self.plant.link_torque(e.link, e.torque_Nm))
@@ -414,6 +422,15 @@ class _Run:
         self.actuation_binding = -1
         self.binding_codes: dict[str | None, int] = {None: -1}
 
+    @property
+    def plant(self) -> Plant:
+        """The plant (a payload swaps it for one with the heavier robot)."""
+        return self.loop.plant
+
+    @plant.setter
+    def plant(self, plant: Plant) -> None:
+        self.loop.plant = plant
+
     # -- setup ---------------------------------------------------------------------
 
     def initial(self) -> tuple[np.ndarray, np.ndarray]:
@@ -473,6 +490,7 @@ class _Run:
         self.landmarks = self.plant.landmarks_m(q)  # feet and hip of q, for the guard and log
         self._start_ssp(0.0, 0, start=sim.coords[self.stance].from_generalized(q, v))
         n = 0
+        t_previous_s = 0.0  # the first sample's dt_s is 0
         next_progress = 0.1
         while not self.done:
             t = self.t_now_s = n * sim.dt_control_s
@@ -482,28 +500,17 @@ class _Run:
             q, v = self._sample_events(n, t, q, v)
             if self.done:
                 break
-            coords = sim.coords[self.stance]
-            theta, dtheta = coords.from_generalized(q, v)
+            theta, dtheta = sim.coords[self.stance].from_generalized(q, v)
             measured = self._measure(theta, dtheta)
             reference = self.reference.at(n)
-            observation = Observation(
-                t_s=t,
-                phase=self.phase.value,  # type: ignore[arg-type]
-                stance=self.stance,
-                theta=measured[0],
-                dtheta=measured[1],
-                theta_d=reference.theta,
-                dtheta_d=reference.dtheta,
-                ddtheta_d=reference.ddtheta,
-                model=NominalModel(coords, measured[0], measured[1]),
-            )
-            T_theta = self._command(observation)
-            u_command = self._joint_torques(observation, T_theta, q, v)
-            if not np.isfinite(u_command).all():  # a finite Tθ can overflow in the maps
-                self._bad_command(T_theta, t, u_command)
-            u = u_command if self.limits is None else saturate(u_command, self.limits)
+            observation = self.loop.observe(
+                t, self.phase, self.stance, measured[0], measured[1],
+                (reference.theta, reference.dtheta, reference.ddtheta), t - t_previous_s,
+            )  # fmt: skip
+            t_previous_s = t
+            T_theta, u_command, u = self._actuate(observation, q, v)
             self.u_applied = u
-            tau = self.selection.dot(u)
+            tau = self.loop.generalized_force(u)
             if self.active_torques:
                 tau += self.external_torque
             header = [t, PHASE_CODES[self.phase.value], SIDE_CODES[self.stance], self.step_index,
@@ -530,18 +537,17 @@ class _Run:
             dtheta + self.rng.normal(0.0, noise.dtheta_rad_s, 5),
         )
 
-    def _joint_torques(
-        self, observation: Observation, T_theta: np.ndarray, q: np.ndarray, v: np.ndarray
-    ) -> np.ndarray:
-        """The actuation layer: the feasibility layer, or the paper's maps; the foot servo."""
-        coords = self.sim.coords[self.stance]
-        layer, servo = self.sim.feasibility, self.sim.foot_servo
-        swing_ankle, fixed = 0.0, None
-        if servo is not None and self.phase is Phase.SSP:
-            swing_ankle = servo.torque_Nm(q, v, self.swing)
-            fixed = {servo.ankle_index(self.swing): swing_ankle}
-        if layer is not None:
-            result = layer.joint_torques(self.phase.value, observation.model, T_theta, fixed)
+    def _actuate(
+        self, observation: Observation, q: np.ndarray, v: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(Tθ, u_command, u) of the closed loop; a bad command stops the run."""
+        loop = self.loop
+        try:
+            T_theta = loop.command(observation)
+            u_command, u, result = loop.actuate(observation, T_theta, q, v)
+        except CommandError as exc:
+            self._controller_failed(observation.t_s, exc.what, exc.cause)
+        if result is not None:
             infeasible = result.status == FeasibilityStatus.INFEASIBLE
             if infeasible and self.actuation_status != FeasibilityStatus.INFEASIBLE:
                 # the first sample of an infeasible stretch
@@ -552,41 +558,11 @@ class _Run:
             self.actuation_binding = self.binding_codes.setdefault(
                 result.binding, len(self.binding_codes) - 1
             )
-            return result.u
-        if self.phase is Phase.DSP:
-            # J is kinematic: the nominal model's, at the measured θ, is the plant's too.
-            jacobian = observation.model.swing_foot_jacobian
-            return allocate_double_support(coords, observation.theta, T_theta, jacobian=jacobian)
-        return single_support_torques(coords, T_theta, swing_ankle)
+        return T_theta, u_command, u
 
-    def _command(self, observation: Observation) -> np.ndarray:
-        """The controller's Tθ for ``observation``, checked to be five finite numbers."""
-        try:
-            command = self.sim.controller.compute(observation)
-            T_theta = np.asarray(command, dtype=float)
-        except Exception as exc:  # a plug-in may raise anything
-            self._controller_failed(observation.t_s, f"raised {exc!r}", exc)
-        if T_theta.shape != (5,) or not np.isfinite(T_theta).all():
-            self._bad_command(T_theta, observation.t_s)
-        return T_theta
-
-    def _bad_command(
-        self, T_theta: np.ndarray, t: float, u_command: np.ndarray | None = None
+    def _controller_failed(
+        self, t: float, what: str, cause: BaseException | None = None
     ) -> NoReturn:
-        """Stop before the plant sees a command that is not five finite numbers.
-
-        Also when Tθ is finite but its joint torques are not (an overflow in the maps).
-        """
-        what = f"shape {T_theta.shape}, not five numbers" if T_theta.shape != (5,) else (
-            "not five finite numbers")  # fmt: skip
-        if u_command is not None:
-            what = f"its joint torques {np.array2string(u_command, precision=4)} are not finite"
-        self._controller_failed(
-            t, f"returned Tθ = {np.array2string(T_theta, precision=4)}: {what}; the plant was"
-            " not given it",
-        )  # fmt: skip
-
-    def _controller_failed(self, t: float, what: str, cause: Exception | None = None) -> NoReturn:
         """Stop the run: a :class:`ControllerFailure` naming the controller, time and phase."""
         name = self.sim.controller.name or type(self.sim.controller).__name__
         self.outcome = Outcome.CONTROLLER_FAILED
