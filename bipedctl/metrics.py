@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from bipedctl.gait.zmp import support_interval_m, zmp_margin_m, zmp_x
+from bipedctl.hybrid import events
 from bipedctl.hybrid.trajectory import PHASE_CODES, Trajectory
 from bipedctl.plant.feasibility import FeasibilityStatus
 from bipedctl.plant.interface import ContactStatus
@@ -313,8 +314,8 @@ def mean_speed_mps(traj: Trajectory) -> float:
 
 def stop_reason(traj: Trajectory) -> str | None:
     """Why an incomplete run stopped (a failing controller, Ctrl-C); None for a complete run."""
-    stops = traj.events_of("controller_failed") + traj.events_of("interrupted")
-    return str(stops[-1]["reason"]) if stops else None
+    stops = traj.events_of(events.ControllerFailed) + traj.events_of(events.Interrupted)
+    return stops[-1].reason if stops else None
 
 
 def summarize(traj: Trajectory) -> dict[str, Any]:
@@ -331,7 +332,7 @@ def summarize(traj: Trajectory) -> dict[str, Any]:
     sole = SoleSpec(**traj.meta["sole"]) if "sole" in traj.meta else SoleSpec()
     margins = zmp_margins_m(traj, sole)
     in_dsp = traj.phase == PHASE_CODES["dsp"]
-    touchdowns = traj.events_of("touchdown")
+    touchdowns = traj.events_of(events.Touchdown)
     hip_error = hip_height_error_m(traj)
     summary = {
         "scenario": traj.meta.get("scenario"),
@@ -380,7 +381,7 @@ def summarize(traj: Trajectory) -> dict[str, Any]:
         if np.isfinite(margins).any()
         else None,
         "touchdowns": [
-            {key: event.get(key) for key in ("t_s", "timing", "foot_height_m", "impulses_Ns")}
+            {key: getattr(event, key) for key in ("t_s", "timing", "foot_height_m", "impulses_Ns")}
             for event in touchdowns
         ],
         "actuator_names": traj.meta.get("actuator_names"),

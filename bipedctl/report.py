@@ -398,8 +398,8 @@ def render(
     lines += [f"| {_cell(c)} | **{v}** | {_cell(e)} |" for c, v, e in claims(summary, traj)]
     lines += ["", "## Events", "", "| t [s] | event | details |", "|---|---|---|"]
     for event in traj.events:
-        details = {k: v for k, v in event.items() if k not in ("kind", "t_s")}
-        lines.append(f"| {event['t_s']:.4f} | {event['kind']} | {_cell(_event_details(details))} |")
+        details = {k: v for k, v in event.as_dict().items() if k not in ("kind", "t_s")}
+        lines.append(f"| {event.t_s:.4f} | {event.kind} | {_cell(_event_details(details))} |")
     lines += ["", "## Readings that differ from the printed paper", ""]
     lines += [f"* {reading}" for reading in READINGS]
     lines += ["", "Source: `docs/errata.md`; each reading is tested in `tests/`."]

@@ -9,6 +9,7 @@ import pytest
 
 import bipedctl as bc
 from bipedctl.hybrid import simulator as simulator_module
+from bipedctl.hybrid.events import ActuationInfeasible, Touchdown
 from bipedctl.plant import FrictionalPlant
 from bipedctl.plant.feasibility import FeasibilityStatus
 
@@ -86,14 +87,14 @@ def test_a_brush_and_a_bounce_do_not_land_twice(monkeypatch):
     """The force must hold for the whole 3 ms debounce window: 0.453, 0.454, 0.455 s."""
     monkeypatch.setattr(simulator_module, "FrictionalPlant", _ScriptedForces)
     traj = bc.simulate(bc.load_scenario("paper-physical"))
-    touchdowns = traj.events_of("touchdown")
+    touchdowns = traj.events_of(Touchdown)
     assert len(touchdowns) == 1  # not the brush (2 samples < 3)
     # Not 0.450 (no debounce) nor 0.452 (a debounce blind to the bounce at 0.452).
-    assert touchdowns[0]["t_s"] == pytest.approx(0.455, abs=1e-9)
-    assert touchdowns[0]["guard"] == "swing_foot_force_margin_N"
+    assert touchdowns[0].t_s == pytest.approx(0.455, abs=1e-9)
+    assert touchdowns[0].guard == "swing_foot_force_margin_N"
     dsp = traj.t_s[traj.phase == 1]
-    assert dsp.min() == pytest.approx(touchdowns[0]["t_s"], abs=1e-9)
-    assert np.all(traj.phase[traj.t_s > touchdowns[0]["t_s"]] != 0)  # DSP until the end
+    assert dsp.min() == pytest.approx(touchdowns[0].t_s, abs=1e-9)
+    assert np.all(traj.phase[traj.t_s > touchdowns[0].t_s] != 0)  # DSP until the end
 
 
 def test_without_debounce_the_brush_lands_and_the_layer_survives_the_impossible(monkeypatch):
@@ -109,10 +110,10 @@ def test_without_debounce_the_brush_lands_and_the_layer_survives_the_impossible(
     scenario = bc.load_scenario("paper-physical")
     scenario = replace(scenario, simulation=replace(scenario.simulation, touchdown_debounce_s=0.0))
     traj = bc.simulate(scenario)
-    assert [round(e["t_s"], 9) for e in traj.events_of("touchdown")] == [0.3]
+    assert [round(e.t_s, 9) for e in traj.events_of(Touchdown)] == [0.3]
     infeasible = traj.actuation_status == FeasibilityStatus.INFEASIBLE
     assert infeasible.any()  # the front foot cannot press: it is in the air
-    assert len(traj.events_of("actuation_infeasible")) >= 1
+    assert len(traj.events_of(ActuationInfeasible)) >= 1
     limits = np.array(traj.meta["torque_limits_Nm"])
     assert np.all(np.abs(traj.u_command[infeasible]) <= limits + 1e-9)
     summary = bc.summarize(traj)

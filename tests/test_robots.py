@@ -12,6 +12,7 @@ import pytest
 
 import bipedctl as bc
 from bipedctl.gait.scaling import gait_parameters_for
+from bipedctl.hybrid.events import Touchdown
 
 
 @pytest.fixture(scope="module")
@@ -98,7 +99,7 @@ def test_each_shipped_robot_walks_a_step(name):
     traj = bc.simulate(one_step)
     assert not traj.fell, traj.meta["fall_reason"]
     assert traj.meta["steps_completed"] == 1
-    assert len(traj.events_of("touchdown")) == 1
+    assert len(traj.events_of(Touchdown)) == 1
     # The logged hip is the hip joint's point, which is not the torso origin on Bolt.
     robot = bc.load_robot(scenario.robot)
     data = robot.model.createData()

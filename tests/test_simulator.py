@@ -12,6 +12,7 @@ import bipedctl as bc
 from bipedctl.controllers import Controller
 from bipedctl.coordinates import T_SWITCH
 from bipedctl.hybrid import locate_crossing
+from bipedctl.hybrid.events import Fallen, Swap, Touchdown, Truncated
 from bipedctl.hybrid.trajectory import PHASE_CODES
 from bipedctl.plant import IdealPlant
 from bipedctl.scenario import ControllerConfig, EventsConfig, PlantConfig, SensorNoise
@@ -55,7 +56,7 @@ def test_two_runs_with_the_same_seed_are_identical(paper):
 
 
 def test_event_order_is_ssp_impact_dsp_swap_each_step(two_steps):
-    kinds = [e["kind"] for e in two_steps.events if e["kind"] in ("touchdown", "swap")]
+    kinds = [e.kind for e in two_steps.events if e.kind in ("touchdown", "swap")]
     assert kinds == ["touchdown", "swap", "touchdown", "swap"]
     for step in (0, 1):
         phases = two_steps.phase[two_steps.step == step]
@@ -70,11 +71,11 @@ def test_event_order_is_ssp_impact_dsp_swap_each_step(two_steps):
 
 
 def test_touchdowns_are_localised_on_the_ground_and_impulses_logged(two_steps):
-    for event in two_steps.events_of("touchdown"):
-        assert abs(event["foot_height_m"]) < 1e-6
-        assert event["timing"] in ("early", "on_time", "late", "fallback")
-        assert set(event["impulses_Ns"]) == {"left", "right"}
-        assert event["kinetic_energy_after_J"] <= event["kinetic_energy_before_J"] + 1e-12
+    for event in two_steps.events_of(Touchdown):
+        assert abs(event.foot_height_m) < 1e-6
+        assert event.timing in ("early", "on_time", "late", "fallback")
+        assert set(event.impulses_Ns) == {"left", "right"}
+        assert event.kinetic_energy_after_J <= event.kinetic_energy_before_J + 1e-12
 
 
 def test_crossing_time_matches_free_fall_closed_form(robot):
@@ -99,11 +100,11 @@ def test_crossing_time_matches_free_fall_closed_form(robot):
 
 
 def test_legs_swap_with_t_switch_and_theta_is_continuous(two_steps):
-    swaps = two_steps.events_of("swap")
+    swaps = two_steps.events_of(Swap)
     assert len(swaps) == 2
     for swap in swaps:
-        np.testing.assert_allclose(swap["theta_after"], T_SWITCH @ swap["theta_before"], atol=1e-12)
-        np.testing.assert_allclose(swap["dtheta_after"], T_SWITCH @ swap["dtheta_before"],
+        np.testing.assert_allclose(swap.theta_after, T_SWITCH @ swap.theta_before, atol=1e-12)
+        np.testing.assert_allclose(swap.dtheta_after, T_SWITCH @ swap.dtheta_before,
                                    atol=1e-12)  # fmt: skip
     # Across the swap the logged θ moves by no more than one sample of motion.
     k = int(np.argmax(two_steps.step == 1))
@@ -117,10 +118,10 @@ def test_zero_torque_falls_with_a_reason(paper):
     traj = bc.simulate(paper, controller=ZeroTorque())
     assert traj.fell
     assert traj.meta["fall_reason"]
-    assert traj.events[-1]["kind"] == "fallen"
+    assert isinstance(traj.events[-1], Fallen)
     assert traj.meta["steps_completed"] == 0
     # The run's duration is the fall's time, inside the last logged control period.
-    assert traj.meta["sim_time_s"] == traj.events[-1]["t_s"]
+    assert traj.meta["sim_time_s"] == traj.events[-1].t_s
     assert 0 <= traj.meta["sim_time_s"] - traj.t_s[-1] <= 1e-3 + 1e-12
 
 
@@ -132,10 +133,10 @@ def test_infeasible_gait_is_refused_before_simulating(paper):
 
 def test_payload_and_torque_events_happen_at_their_times(paper):
     traj = bc.simulate(replace(paper, controller=ControllerConfig(name="ctc")))
-    by_kind = {e["kind"]: e for e in traj.events}
-    assert by_kind["payload"]["t_s"] == pytest.approx(0.5)
-    assert by_kind["torque_start"]["t_s"] == pytest.approx(0.4)
-    assert by_kind["torque_end"]["t_s"] == pytest.approx(0.5)
+    by_kind = {e.kind: e for e in traj.events}
+    assert by_kind["payload"].t_s == pytest.approx(0.5)
+    assert by_kind["torque_start"].t_s == pytest.approx(0.4)
+    assert by_kind["torque_end"].t_s == pytest.approx(0.5)
     assert "[+5 kg on torso]" in traj.meta["plant_robot"]
 
 
@@ -179,15 +180,15 @@ def _nominal_one_step(paper, **simulation):
 
 def test_late_touchdown_falls_back_to_the_timed_guard_within_tolerance(paper):
     traj = bc.simulate(_nominal_one_step(paper, touchdown_tolerance_m=0.2), controller=FootUp())
-    touchdown = traj.events_of("touchdown")[0]
-    assert touchdown["timing"] == "fallback"
+    touchdown = traj.events_of(Touchdown)[0]
+    assert touchdown.timing == "fallback"
     # The DSP reference starts at the touchdown sample itself: θ_d moves by one sample there.
     k = int(np.argmax(traj.phase == PHASE_CODES["dsp"]))
-    assert traj.t_s[k] == pytest.approx(touchdown["t_s"])
+    assert traj.t_s[k] == pytest.approx(touchdown.t_s)
     step = np.abs(traj.theta_d[k + 1] - traj.theta_d[k])
     assert np.all(step <= 2e-3 * np.abs(traj.dtheta_d[k : k + 2]).max(axis=0) + 1e-9)
-    assert touchdown["time_in_ssp_s"] == pytest.approx(paper.gait.ssp_duration_s, abs=1.5e-3)
-    assert 0.0 < touchdown["foot_height_m"] <= 0.2
+    assert touchdown.time_in_ssp_s == pytest.approx(paper.gait.ssp_duration_s, abs=1.5e-3)
+    assert 0.0 < touchdown.foot_height_m <= 0.2
 
 
 def test_no_touchdown_within_the_late_limit_is_a_fall_with_its_reason(paper):
@@ -201,7 +202,7 @@ def test_a_run_that_reaches_its_time_limit_is_truncated_not_fallen(paper):
     traj = bc.simulate(scenario)
     assert traj.outcome == "truncated" and not traj.fell and traj.meta["fall_reason"] is None
     assert traj.meta["steps_completed"] == 1  # one step takes 0.7 s
-    assert traj.events[-1]["kind"] == "truncated" and "0.900 s" in traj.events[-1]["reason"]
+    assert isinstance(traj.events[-1], Truncated) and "0.900 s" in traj.events[-1].reason
     assert bc.summarize(traj)["outcome"] == "truncated"
 
 
@@ -213,8 +214,8 @@ def test_the_simulator_runs_the_phase_table(paper, monkeypatch):
     monkeypatch.setattr(phase, "TRANSITIONS", kept)
     scenario = replace(paper, simulation=replace(paper.simulation, max_time_s=1.0))
     traj = bc.simulate(scenario)
-    assert [e["kind"] for e in traj.events_of("swap")] == []
-    assert traj.events_of("touchdown") and traj.outcome == "truncated"
+    assert traj.events_of(Swap) == []
+    assert traj.events_of(Touchdown) and traj.outcome == "truncated"
     assert traj.phase[-1] == PHASE_CODES["dsp"]
 
 

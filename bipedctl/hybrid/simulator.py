@@ -45,6 +45,7 @@ from bipedctl.gait import PaperGait
 from bipedctl.gait.paper_gait import StepKinematics
 from bipedctl.gait.polynomials import blend_offset
 from bipedctl.gait.scaling import gait_parameters_for
+from bipedctl.hybrid import events
 from bipedctl.hybrid.closed_loop import ClosedLoop, CommandError
 from bipedctl.hybrid.phase import GuardKind, Outcome, Phase, Transition, transitions_from
 from bipedctl.hybrid.trajectory import PHASE_CODES, SIDE_CODES, Trajectory
@@ -369,7 +370,7 @@ class _Run:
         self.external_torque = np.zeros(self.plant.model.nv)
         self.noise = scenario.events.sensor_noise
         self.rng = np.random.default_rng(scenario.seed)  # per run: every run repeats
-        self.events: list[dict[str, Any]] = []
+        self.events: list[events.Event] = []
         self.selection = sim.coords["left"].actuator_selection
         self.limits = sim.torque_limits_Nm if scenario.plant.torque_limits else None
         names = sim.nominal.actuator_names
@@ -467,7 +468,7 @@ class _Run:
             self.outcome = Outcome.INTERRUPTED
             self.end_time_s = self.t_now_s
             reason = f"interrupted (Ctrl-C) at t = {self.t_now_s:.4f} s"
-            self.events.append({"kind": "interrupted", "t_s": self.t_now_s, "reason": reason})
+            self.events.append(events.Interrupted(self.t_now_s, reason))
             raise RunInterrupted(
                 f"scenario '{self.sim.scenario.name}': {reason} ({self.phase.value}, step"
                 f" {self.step_index}); the samples so far are kept, marked incomplete",
@@ -551,9 +552,8 @@ class _Run:
             infeasible = result.status == FeasibilityStatus.INFEASIBLE
             if infeasible and self.actuation_status != FeasibilityStatus.INFEASIBLE:
                 # the first sample of an infeasible stretch
-                self.events.append({"kind": "actuation_infeasible", "t_s": observation.t_s,
-                                    "binding": result.binding,
-                                    "violation_N": result.violation})  # fmt: skip
+                self.events.append(events.ActuationInfeasible(
+                    observation.t_s, result.binding, result.violation))  # fmt: skip
             self.actuation_status = result.status
             self.actuation_binding = self.binding_codes.setdefault(
                 result.binding, len(self.binding_codes) - 1
@@ -569,7 +569,7 @@ class _Run:
         self.end_time_s = t
         problem = (f"controller '{name}' {what} at t = {t:.4f} s ({self.phase.value}, step"
                    f" {self.step_index}, stance {self.stance})")  # fmt: skip
-        self.events.append({"kind": "controller_failed", "t_s": t, "reason": problem})
+        self.events.append(events.ControllerFailed(t, problem))
         raise ControllerFailure(
             problem + f"; the {self.log.count} samples before it are kept",
             "fix the controller's compute() (check_controller exercises it on the contract's"
@@ -613,18 +613,16 @@ class _Run:
             self.plant = self.plant.with_robot(self.plant_robot)
             self.torque_links = [(e, self.plant.link_torque(e.link, e.torque_Nm))
                                  for e, _ in self.torque_links]  # fmt: skip
-            self.events.append({"kind": "payload", "t_s": t, "link": event.link,
-                                "mass_kg": event.mass_kg, "scheduled_t_s": event.t_s})  # fmt: skip
+            self.events.append(events.Payload(t, event.link, event.mass_kg, event.t_s))
             self._update_external_torque()
         for index, (torque, _) in enumerate(self.torque_links):
             active = torque.t_s - eps <= t < torque.t_s + torque.duration_s - eps
             if active and index not in self.active_torques:
                 self.active_torques.add(index)
-                self.events.append({"kind": "torque_start", "t_s": t, "link": torque.link,
-                                    "torque_Nm": torque.torque_Nm})  # fmt: skip
+                self.events.append(events.TorqueStart(t, torque.link, torque.torque_Nm))
             elif not active and index in self.active_torques:
                 self.active_torques.discard(index)
-                self.events.append({"kind": "torque_end", "t_s": t, "link": torque.link})
+                self.events.append(events.TorqueEnd(t, torque.link))
             else:
                 continue
             self._update_external_torque()
@@ -847,24 +845,17 @@ class _Run:
             timing = "early" if late < -window else "late" if late > window else "on_time"
         self._set_feet_down(SIDES)
         self.front_anchor = position
-        event: dict[str, Any] = {
-            "kind": "touchdown",
-            "t_s": t,
-            "step": self.step_index,
-            "side": swing,
-            "timing": timing,
-            "guard": guard,
-            "time_in_ssp_s": time_in_phase,
-            "foot_height_m": float(position[1] - self.stance_anchor[1]),
-            "foot_velocity_mps": velocity.tolist(),
-            "kinetic_energy_before_J": kinetic_before,
-            "kinetic_energy_after_J": self.plant.energy(q, v_plus)[0],
-        }
-        if self.sim.contact_model == "ideal":
-            event["impulses_Ns"] = {side: impulses[i].tolist() for i, side in enumerate(SIDES)}
-        else:
-            event["sensed_normal_force_N"] = float(self.sensed_forces_N[_SIDE_ROW[swing], 1])
-        self.events.append(event)
+        ideal = self.sim.contact_model == "ideal"
+        self.events.append(events.Touchdown(
+            t, step=self.step_index, side=swing, timing=timing, guard=guard,
+            time_in_ssp_s=time_in_phase, foot_height_m=float(position[1] - self.stance_anchor[1]),
+            foot_velocity_mps=velocity.tolist(), kinetic_energy_before_J=kinetic_before,
+            kinetic_energy_after_J=self.plant.energy(q, v_plus)[0],
+            impulses_Ns={side: impulses[i].tolist() for i, side in enumerate(SIDES)} if ideal
+            else None,
+            sensed_normal_force_N=None if ideal
+            else float(self.sensed_forces_N[_SIDE_ROW[swing], 1]),
+        ))  # fmt: skip
         self.armed = False  # a foot lands once per step
         self.touchdown_time_in_ssp_s = time_in_phase
         # The first sample at or after the touchdown: the next one for a crossing inside
@@ -878,18 +869,11 @@ class _Run:
         self._set_feet_down((new_stance,))
         theta_before, dtheta_before = self.sim.coords[self.stance].from_generalized(q, v)
         theta_after, dtheta_after = self.sim.coords[new_stance].from_generalized(q, v)
-        self.events.append(
-            {
-                "kind": "swap",
-                "t_s": t,
-                "step": self.step_index,
-                "new_stance": new_stance,
-                "theta_before": theta_before.tolist(),
-                "dtheta_before": dtheta_before.tolist(),
-                "theta_after": theta_after.tolist(),
-                "dtheta_after": dtheta_after.tolist(),
-            }
-        )
+        self.events.append(events.Swap(
+            t, step=self.step_index, new_stance=new_stance, theta_before=theta_before.tolist(),
+            dtheta_before=dtheta_before.tolist(), theta_after=theta_after.tolist(),
+            dtheta_after=dtheta_after.tolist(),
+        ))  # fmt: skip
         self.step_index += 1
         self.stance, self.swing = new_stance, self.stance
         self.stance_anchor = self.front_anchor
@@ -916,14 +900,14 @@ class _Run:
         self.fall_reason = reason
         self.outcome = Outcome.FELL
         self.end_time_s = t
-        self.events.append({"kind": "fallen", "t_s": t, "reason": reason})
+        self.events.append(events.Fallen(t, reason))
         self.done = True
 
     def _truncate(self, t: float) -> None:
         self.outcome = Outcome.TRUNCATED
         reason = (f"time limit {self.sim.t_end_s:.3f} s reached after {self.step_index} of"
                   f" {self.cfg.steps} steps")  # fmt: skip
-        self.events.append({"kind": "truncated", "t_s": t, "reason": reason})
+        self.events.append(events.Truncated(t, reason))
         self.end_time_s = t
 
     def _start_ssp(

@@ -15,14 +15,17 @@ import os
 import zipfile
 from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, BinaryIO
+from typing import TYPE_CHECKING, Any, BinaryIO, TypeVar
 
 import numpy as np
 
 from bipedctl.errors import BipedctlError
+from bipedctl.hybrid.events import Event, event_from_dict
 
 if TYPE_CHECKING:
     from bipedctl.robot import Robot
+
+E = TypeVar("E", bound=Event)
 
 #: Integer codes of the ``phase`` array.
 PHASE_CODES = {"ssp": 0, "dsp": 1, "fallen": 2}
@@ -69,7 +72,8 @@ class Trajectory:
         actuation_binding: The constraint that bound most at each sample (N,), an
             index into ``meta["actuation_bindings"]`` (-1: none).
         internals: Controller internals, name → (N, ...).
-        events: Touchdowns, impacts, swaps, payloads, torques, falls (dicts).
+        events: Touchdowns, swaps, payloads, torques, falls ... (typed,
+            :mod:`bipedctl.hybrid.events`), in time order.
         meta: Scenario, robot, controller, rates, wall time, outcome.
     """
 
@@ -100,7 +104,7 @@ class Trajectory:
     actuation_status: np.ndarray
     actuation_binding: np.ndarray
     internals: dict[str, np.ndarray] = field(default_factory=dict)
-    events: list[dict[str, Any]] = field(default_factory=list)
+    events: list[Event] = field(default_factory=list)
     meta: dict[str, Any] = field(default_factory=dict)
 
     def __len__(self) -> int:
@@ -122,9 +126,9 @@ class Trajectory:
         """How the run ended: "walked", "fell" or "truncated" (time limit)."""
         return str(self.meta.get("outcome", "fell" if self.fell else "walked"))
 
-    def events_of(self, kind: str) -> list[dict[str, Any]]:
-        """Events whose ``kind`` is ``kind``, in time order."""
-        return [event for event in self.events if event["kind"] == kind]
+    def events_of(self, kind: type[E]) -> list[E]:
+        """Events of one type (e.g. ``events_of(Touchdown)``), in time order."""
+        return [event for event in self.events if isinstance(event, kind)]
 
     def save(self, path: str | Path) -> Path:
         """Write a compressed ``.npz``; returns the path written.
@@ -146,7 +150,8 @@ class Trajectory:
         """Write the compressed ``.npz`` of :meth:`save` to an open binary stream."""
         arrays = {f.name: getattr(self, f.name) for f in fields(self) if _is_array_field(f.name)}
         arrays.update({f"internals/{k}": value for k, value in self.internals.items()})
-        arrays["events_json"] = np.array(json.dumps(self.events, default=_json_default))
+        events = [event.as_dict() for event in self.events]
+        arrays["events_json"] = np.array(json.dumps(events, default=_json_default))
         arrays["meta_json"] = np.array(json.dumps(self.meta, default=_json_default))
         np.savez_compressed(stream, **arrays)
 
@@ -188,7 +193,7 @@ class Trajectory:
                 for key in data.files
                 if key.startswith("internals/")
             }
-            events = json.loads(str(data["events_json"]))
+            events = [event_from_dict(e) for e in json.loads(str(data["events_json"]))]
             meta = json.loads(str(data["meta_json"]))
         return cls(**arrays, internals=internals, events=events, meta=meta)
 
