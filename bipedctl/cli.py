@@ -112,6 +112,12 @@ def _parser() -> argparse.ArgumentParser:
     )
     controllers.set_defaults(func=controllers_command)
 
+    scaffold = sub.add_parser("new-controller", help="write a controller plug-in package")
+    scaffold.add_argument("name", help="the controller's name (a lowercase identifier)")
+    scaffold.add_argument("--dir", type=Path, default=Path("."),
+                          help="where the package folder goes (default: here)")  # fmt: skip
+    scaffold.set_defaults(func=new_controller_command)
+
     robots = sub.add_parser("robots", help="list shipped robots")
     robots.set_defaults(func=robots_command)
 
@@ -394,6 +400,18 @@ def controllers_command(args: argparse.Namespace) -> int:
     for name in available_controllers():
         doc = (controller_class(name).__doc__ or "").strip().splitlines()
         print(f"{name:10s} {doc[0] if doc else ''}")
+    return 0
+
+
+def new_controller_command(args: argparse.Namespace) -> int:
+    """``bipedctl new-controller NAME``: a plug-in package with its law, entry point and test."""
+    from bipedctl.controllers.scaffold import write_plugin
+
+    written = write_plugin(args.name, args.dir)
+    root = written[0].parent
+    print(f"wrote {root}/: " + ", ".join(str(p.relative_to(root)) for p in written))
+    print(f"next: cd {root} && pip install -e '.[test]' && pytest; then"
+          f" bipedctl compare paper --controllers anftsm,{args.name}")  # fmt: skip
     return 0
 
 

@@ -2,7 +2,8 @@
 
 Shipped controllers register themselves with :func:`register_controller` when
 :mod:`bipedctl.controllers` is imported. Third-party controllers need no
-registration: :func:`make_controller` accepts ``"package.module:Class"``, and
+registration: :func:`make_controller` accepts ``"package.module:Class"`` (a
+module of the current folder is found too) and ``"path/to/file.py:Class"``, and
 :func:`load_entry_point_controllers` registers every controller a distribution
 declares in the ``bipedctl.controllers`` entry-point group. Entry points are read
 only by that explicit call, never at import, so an installed but broken plug-in
@@ -12,9 +13,14 @@ cannot break ``import bipedctl``.
 from __future__ import annotations
 
 import importlib
+import importlib.util
 import inspect
+import os
+import sys
 from collections.abc import Callable
 from importlib.metadata import entry_points
+from pathlib import Path
+from types import ModuleType
 from typing import Any, TypeVar
 
 from bipedctl.controllers.base import Controller
@@ -67,6 +73,9 @@ def available_controllers() -> list[str]:
 def controller_class(name_or_path: str) -> type[Controller]:
     """The class behind a registered name or a ``"package.module:Class"`` path.
 
+    A name not registered yet is looked up among the installed plug-ins' entry
+    points (:func:`load_entry_point_controllers`) before it is refused.
+
     Raises:
         ControllerError: Unknown name (the message lists the available ones), a
             module that does not import, a missing attribute, or a class that is
@@ -78,6 +87,8 @@ def controller_class(name_or_path: str) -> type[Controller]:
             f"use one of: {', '.join(available_controllers())}; or 'package.module:Class'",
         )
     if ":" not in name_or_path:
+        if name_or_path not in _CONTROLLERS:  # perhaps an installed plug-in's
+            load_entry_point_controllers()
         try:
             return _CONTROLLERS[name_or_path]
         except KeyError:
@@ -85,7 +96,7 @@ def controller_class(name_or_path: str) -> type[Controller]:
                 f"no controller named '{name_or_path}'",
                 f"use one of: {', '.join(available_controllers())}; or 'package.module:Class'",
             ) from None
-    module_name, _, class_name = name_or_path.partition(":")
+    module_name, _, class_name = name_or_path.rpartition(":")
     if not module_name.strip() or not class_name.strip():
         raise ControllerError(
             f"controller '{name_or_path}' is not 'package.module:Class' (empty"
@@ -93,13 +104,7 @@ def controller_class(name_or_path: str) -> type[Controller]:
             "give both parts, e.g. 'my_package.my_law:MyLaw', or a registered name:"
             f" {', '.join(available_controllers())}",
         )
-    try:
-        module = importlib.import_module(module_name)
-    except ImportError as exc:
-        raise ControllerError(
-            f"cannot import module '{module_name}' of controller '{name_or_path}': {exc}",
-            "check the module is importable (installed, or its folder on sys.path)",
-        ) from exc
+    module = _plugin_module(module_name, name_or_path)
     cls = getattr(module, class_name, None)
     if cls is None:
         found = [
@@ -113,6 +118,51 @@ def controller_class(name_or_path: str) -> type[Controller]:
         )
     _check_controller_class(cls, name_or_path)
     return cls
+
+
+def _plugin_module(module_name: str, label: str) -> ModuleType:
+    """The module of a ``module:Class`` or ``file.py:Class`` controller path.
+
+    A ``.py`` path is loaded from that file (once per file); a module name is
+    imported, from the current folder too (a console script does not search it).
+    """
+    if module_name.endswith(".py") or "/" in module_name or os.sep in module_name:
+        path = Path(module_name).expanduser().resolve()
+        if not path.is_file():
+            raise ControllerError(
+                f"controller '{label}': file '{module_name}' does not exist",
+                "give the path of the Python file that defines the class, e.g. ./my_law.py:MyLaw",
+            )
+        key = f"bipedctl_plugin_{path.stem}_{abs(hash(str(path))):x}"
+        if key not in sys.modules:
+            spec = importlib.util.spec_from_file_location(key, path)
+            assert spec is not None and spec.loader is not None
+            module = importlib.util.module_from_spec(spec)
+            sys.modules[key] = module
+            try:
+                spec.loader.exec_module(module)
+            except Exception as exc:  # the plug-in's own code may raise anything
+                del sys.modules[key]
+                raise ControllerError(
+                    f"controller file '{module_name}' failed to load: {exc!r}",
+                    "fix the error in that file (run it with python to see the traceback)",
+                ) from exc
+        return sys.modules[key]
+    try:
+        try:
+            return importlib.import_module(module_name)
+        except ModuleNotFoundError as exc:
+            here = str(Path.cwd())
+            if exc.name != module_name.split(".")[0] or here in sys.path:
+                raise
+            sys.path.append(here)  # python -c/-m put it first; console scripts do not
+            return importlib.import_module(module_name)
+    except ImportError as exc:
+        raise ControllerError(
+            f"cannot import module '{module_name}' of controller '{label}': {exc}",
+            "check the module is importable (installed, in the current folder, or its folder"
+            " on sys.path), or give a file: path/to/file.py:Class",
+        ) from exc
 
 
 def make_controller(name_or_path: str, **params: Any) -> Controller:
