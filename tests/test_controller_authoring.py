@@ -128,3 +128,15 @@ def test_the_closed_loop_in_three_lines_gives_computed_torque_by_hand():
 def test_an_event_of_an_unknown_kind_is_refused():
     with pytest.raises(bc.BipedctlError, match="'teleport'"):
         event_from_dict({"kind": "teleport", "t_s": 0.1})
+
+
+def test_the_simulator_and_the_public_loop_compute_the_same_sample_bitwise():
+    """One closed-loop sample exists: the simulator's first command is ClosedLoop.step's."""
+    scenario = bc.load_scenario("paper")
+    traj = bc.simulate(scenario)
+    loop = bc.closed_loop(scenario)
+    reference = (traj.theta_d[0], traj.dtheta_d[0], traj.ddtheta_d[0])
+    loop.start("ssp", theta=traj.theta[0], dtheta=traj.dtheta[0], reference=lambda t: reference)
+    sample = loop.step()
+    assert np.array_equal(sample.T_theta, traj.T_theta[0])
+    assert np.array_equal(sample.u, traj.u[0])
