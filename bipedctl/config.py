@@ -36,6 +36,26 @@ def read_toml(path: Path, error: type[BipedctlError]) -> dict[str, Any]:
         raise error(f"{path}: not valid TOML ({exc})", "fix the syntax at that line") from exc
 
 
+def named_file(
+    name_or_path: str | Path, shipped: dict[str, Path], kind: str, error: type[BipedctlError]
+) -> Path:
+    """The file of a shipped ``kind`` (scenario, sweep ...) by name, or a path to one.
+
+    Raises:
+        error: Neither a shipped name nor an existing file (the message lists the names).
+    """
+    text = str(name_or_path)
+    if text in shipped:
+        return shipped[text]
+    path = Path(text)
+    if not path.is_file():
+        raise error(
+            f"'{text}' is neither a shipped {kind} nor a file",
+            f"use one of: {', '.join(shipped)}, or the path of a {kind} TOML",
+        )
+    return path
+
+
 def from_mapping(
     cls: type[T], data: Any, where: str, error: type[BipedctlError], source: str = ""
 ) -> T:

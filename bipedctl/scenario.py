@@ -17,7 +17,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any, Literal
 
-from bipedctl.config import from_mapping, mapping_toml, read_toml, to_mapping
+from bipedctl.config import from_mapping, mapping_toml, named_file, read_toml, to_mapping
 from bipedctl.errors import BipedctlError
 from bipedctl.gait import GaitParameters
 from bipedctl.plant import DEFAULT_PLANT_DT_S
@@ -353,17 +353,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         ScenarioError: Unknown name or missing file, malformed TOML, unknown key,
             wrong type or an inconsistent value; the message names the key.
     """
-    shipped = shipped_scenarios()
-    text = str(name_or_path)
-    if text in shipped:
-        path = shipped[text]
-    else:
-        path = Path(text)
-        if not path.is_file():
-            raise ScenarioError(
-                f"'{text}' is neither a shipped scenario nor a file",
-                f"use one of: {', '.join(shipped)}, or the path of a scenario TOML",
-            )
+    path = named_file(name_or_path, shipped_scenarios(), "scenario", ScenarioError)
     data = read_toml(path, ScenarioError)
     scenario = from_mapping(Scenario, data, "", ScenarioError, str(path))
     if scenario.gait_rule == "leg_length" and "gait" in data:  # even [gait] at its defaults

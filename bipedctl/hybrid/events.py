@@ -125,35 +125,38 @@ class ActuationInfeasible(Event):
 
 
 @dataclass(frozen=True)
-class Fallen(Event):
-    """The run fell. Attributes: ``reason``."""
+class RunEnd(Event):
+    """The run stopped before walking every step. Attributes: ``reason``."""
+
+    reason: str
+
+
+@dataclass(frozen=True)
+class Fallen(RunEnd):
+    """The run fell."""
 
     kind: ClassVar[str] = "fallen"
-    reason: str
 
 
 @dataclass(frozen=True)
-class Truncated(Event):
-    """The time limit came first. Attributes: ``reason``."""
+class Truncated(RunEnd):
+    """The time limit came first."""
 
     kind: ClassVar[str] = "truncated"
-    reason: str
 
 
 @dataclass(frozen=True)
-class ControllerFailed(Event):
-    """The controller raised or returned a bad command. Attributes: ``reason``."""
+class ControllerFailed(RunEnd):
+    """The controller raised or returned a bad command."""
 
     kind: ClassVar[str] = "controller_failed"
-    reason: str
 
 
 @dataclass(frozen=True)
-class Interrupted(Event):
-    """Ctrl-C stopped the run. Attributes: ``reason``."""
+class Interrupted(RunEnd):
+    """Ctrl-C stopped the run."""
 
     kind: ClassVar[str] = "interrupted"
-    reason: str
 
 
 #: Every event class by its kind.

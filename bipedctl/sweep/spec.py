@@ -28,7 +28,7 @@ from typing import Any, Literal
 
 import numpy as np
 
-from bipedctl.config import from_mapping, mapping_toml, read_toml, to_mapping
+from bipedctl.config import from_mapping, mapping_toml, named_file, read_toml, to_mapping
 from bipedctl.errors import BipedctlError
 from bipedctl.scenario import Scenario, check_scenario, load_scenario
 
@@ -151,17 +151,7 @@ def load_sweep(name_or_path: str | Path) -> SweepSpec:
             type, a parameter naming no scenario key, a distribution without its
             bounds, or bounds the base scenario refuses.
     """
-    shipped = shipped_sweeps()
-    text = str(name_or_path)
-    if text in shipped:
-        path = shipped[text]
-    else:
-        path = Path(text)
-        if not path.is_file():
-            raise SweepError(
-                f"'{text}' is neither a shipped sweep nor a file",
-                f"use one of: {', '.join(shipped)}, or the path of a sweep TOML",
-            )
+    path = named_file(name_or_path, shipped_sweeps(), "sweep", SweepError)
     spec = from_mapping(SweepSpec, read_toml(path, SweepError), "", SweepError, str(path))
     check_sweep(spec, str(path))
     return spec
