@@ -1,27 +1,120 @@
-"""URDF checks against a robot spec, done with yourdfpy before Pinocchio builds a model.
+"""URDF checks against a robot spec, done on the URDF's XML before Pinocchio builds a model.
 
 Each check raises :class:`~bipedctl.errors.URDFError` naming the link, joint or
 frame at fault and how to fix it. Checks that need kinematics (axes in the world,
 one shared hip point) run on the Pinocchio model in :mod:`bipedctl.robot.robot`.
+
+The checks read only the kinematic tree (joint name, type, parent, child, axis)
+and each link's mass, with the URDF defaults: no ``<axis>`` is x, no mass value is
+0. They parse with the standard library's ElementTree, not yourdfpy, whose import
+pulls in trimesh and SciPy (docs/simulation.md, Speed).
 """
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
-
-import numpy as np
+from xml.etree import ElementTree
 
 from bipedctl.errors import URDFError
 from bipedctl.robot.spec import SIDES, RobotSpec
 
-if TYPE_CHECKING:  # yourdfpy pulls in trimesh: imported only when a URDF is validated
-    import yourdfpy
-
 _MOVING = ("revolute", "continuous", "prismatic", "floating", "planar")
 
 
-def validate_urdf(urdf_path: Path, spec: RobotSpec) -> yourdfpy.URDF:
+@dataclass(frozen=True)
+class UrdfJoint:
+    """One ``<joint>`` as the checks see it.
+
+    Attributes:
+        name: The joint's name.
+        type: revolute, continuous, prismatic, fixed, floating or planar.
+        parent: Its parent link.
+        child: Its child link.
+        axis: ``<axis xyz>`` in the joint frame (URDF default: x).
+    """
+
+    name: str
+    type: str
+    parent: str
+    child: str
+    axis: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class UrdfTree:
+    """The kinematic tree of a URDF and its links' masses.
+
+    Attributes:
+        joints: The joints in file order.
+        link_masses: ``{link: mass [kg]}``; None for a link without ``<inertial>``
+            (an ``<inertial>`` without a mass value has mass 0, as in URDF).
+    """
+
+    joints: tuple[UrdfJoint, ...]
+    link_masses: dict[str, float | None]
+
+
+def read_urdf_tree(urdf_path: Path) -> UrdfTree:
+    """The joints and link masses of the URDF at ``urdf_path``.
+
+    Raises:
+        URDFError: The file is not well-formed XML, or a joint lacks its name,
+            parent or child.
+    """
+    where = f"URDF '{urdf_path}'"
+    try:
+        root = ElementTree.parse(urdf_path).getroot()
+    except (ElementTree.ParseError, OSError) as exc:
+        raise URDFError(
+            f"cannot parse {where}: {exc}", "check that it is well-formed URDF XML"
+        ) from exc
+    try:
+        joints = tuple(
+            UrdfJoint(
+                name=element.attrib["name"],
+                type=element.get("type", ""),
+                parent=_required(element, "parent").attrib["link"],
+                child=_required(element, "child").attrib["link"],
+                axis=_axis(element.find("axis")),
+            )
+            for element in root.findall("joint")
+        )
+        masses = {
+            element.attrib["name"]: _mass(element.find("inertial"))
+            for element in root.findall("link")
+        }
+    except (KeyError, ValueError) as exc:
+        raise URDFError(
+            f"cannot parse {where}: a joint or link lacks {exc} or has a bad number",
+            "give every <link> a name, every <joint> a name, <parent link> and <child link>,"
+            " and numbers to <axis xyz> and <mass value>",
+        ) from exc
+    return UrdfTree(joints=joints, link_masses=masses)
+
+
+def _required(element: ElementTree.Element, tag: str) -> ElementTree.Element:
+    found = element.find(tag)
+    if found is None:
+        raise KeyError(f"<{tag}>")
+    return found
+
+
+def _axis(element: ElementTree.Element | None) -> tuple[float, ...]:
+    if element is None:
+        return (1.0, 0.0, 0.0)
+    return tuple(float(x) for x in element.get("xyz", "1 0 0").split())
+
+
+def _mass(inertial: ElementTree.Element | None) -> float | None:
+    if inertial is None:
+        return None
+    mass = inertial.find("mass")
+    return 0.0 if mass is None else float(mass.get("value", 0.0))
+
+
+def validate_urdf(urdf_path: Path, spec: RobotSpec) -> UrdfTree:
     """Check that the URDF at ``urdf_path`` is the planar biped ``spec`` describes.
 
     Checks: the file parses; the torso is the root link; every leg is
@@ -30,23 +123,15 @@ def validate_urdf(urdf_path: Path, spec: RobotSpec) -> yourdfpy.URDF:
     inertial with positive mass; no other moving joint exists unless locked.
 
     Returns:
-        The parsed URDF.
+        The URDF's tree.
 
     Raises:
         URDFError: The first failed check, naming the item and the fix.
     """
-    import yourdfpy
-
-    try:
-        urdf = yourdfpy.URDF.load(str(urdf_path), build_scene_graph=False, load_meshes=False)
-    except Exception as exc:  # yourdfpy raises several unrelated types on bad XML
-        raise URDFError(
-            f"cannot parse URDF '{urdf_path}': {exc}", "check that it is well-formed URDF XML"
-        ) from exc
-    robot = urdf.robot
-    joints = {joint.name: joint for joint in robot.joints}
-    links = {link.name: link for link in robot.links}
-    parent_joint = {joint.child: joint for joint in robot.joints}
+    tree = read_urdf_tree(urdf_path)
+    joints = {joint.name: joint for joint in tree.joints}
+    links = tree.link_masses
+    parent_joint = {joint.child: joint for joint in tree.joints}
     where = f"URDF '{urdf_path.name}'"
 
     if spec.torso_link not in links:
@@ -64,7 +149,7 @@ def validate_urdf(urdf_path: Path, spec: RobotSpec) -> yourdfpy.URDF:
         _check_leg(spec, side, joints, links, parent_joint, where)
 
     declared = set(spec.actuated_joints()) | set(spec.locked_joints)
-    for joint in robot.joints:
+    for joint in tree.joints:
         if joint.type in _MOVING and joint.name not in declared:
             raise URDFError(
                 f"{where} has a moving joint '{joint.name}' ({joint.type}) that the spec does not"
@@ -72,25 +157,24 @@ def validate_urdf(urdf_path: Path, spec: RobotSpec) -> yourdfpy.URDF:
                 "bipedctl models two-segment legs (hip, knee, point foot): lock it with "
                 f"locked_joints = ['{joint.name}'] in the spec, or make it fixed",
             )
-    moved = {joint.child for joint in robot.joints if joint.type in _MOVING}
+    moved = {joint.child for joint in tree.joints if joint.type in _MOVING}
     for name in sorted(moved | {spec.torso_link}):
-        inertial = links[name].inertial
-        if inertial is None or inertial.mass is None or not inertial.mass > 0:
-            mass = None if inertial is None else inertial.mass
+        mass = links.get(name)
+        if mass is None or not mass > 0:
             raise URDFError(
                 f"link '{name}' in {where} moves but has "
-                + ("no <inertial>" if inertial is None else f"mass {mass}"),
+                + ("no <inertial>" if mass is None else f"mass {mass}"),
                 "give it an <inertial> with mass > 0 and its inertia about the COM",
             )
-    return urdf
+    return tree
 
 
 def _check_leg(
     spec: RobotSpec,
     side: str,
-    joints: dict[str, yourdfpy.Joint],
-    links: dict[str, yourdfpy.Link],
-    parent_joint: dict[str, yourdfpy.Joint],
+    joints: dict[str, UrdfJoint],
+    links: dict[str, float | None],
+    parent_joint: dict[str, UrdfJoint],
     where: str,
 ) -> None:
     leg = spec.legs[side]
@@ -106,11 +190,11 @@ def _check_leg(
                 f"joint '{name}' (legs.{side}.{role}) is '{joint.type}', not revolute",
                 "hips and knees must be revolute or continuous joints",
             )
-        axis = np.asarray(joint.axis if joint.axis is not None else (1.0, 0.0, 0.0), dtype=float)
-        axis = axis / np.linalg.norm(axis)
-        if abs(abs(axis[1]) - 1.0) > 1e-9:
+        norm = math.sqrt(sum(x * x for x in joint.axis))
+        axis = [x / norm for x in joint.axis] if norm > 0 else list(joint.axis)
+        if len(axis) != 3 or abs(abs(axis[1]) - 1.0) > 1e-9:
             raise URDFError(
-                f"joint '{name}' (legs.{side}.{role}) has axis {axis.tolist()}, not ±y",
+                f"joint '{name}' (legs.{side}.{role}) has axis {axis}, not ±y",
                 "planar bipeds turn about y: use <axis xyz='0 1 0'/> (or '0 -1 0')",
             )
     hip, knee = joints[leg.hip_joint], joints[leg.knee_joint]
