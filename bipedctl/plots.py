@@ -1,127 +1,259 @@
 """Figures of a run: the paper's Figs. 2–9 and the checks the paper only asserts.
 
-Every function takes a Trajectory (and the nominal Robot where kinematics are
-needed), draws with matplotlib's Agg backend and returns the written path.
-Double-support intervals are shaded grey on time plots.
+Each figure function takes a Trajectory (and the nominal Robot where kinematics
+are needed) and returns a matplotlib :class:`~matplotlib.figure.Figure`;
+:func:`figures` yields them all with their file names and :func:`write_all` saves
+them as PNG. Double-support intervals are shaded grey on time plots.
+
+What a screen can show, not every sample: a line of more than
+:data:`MAX_POINTS_PER_LINE` samples is drawn through the extremes of each run of
+consecutive samples (:func:`decimate`), so every peak the full line reaches is
+still drawn. The layout is fixed in inches (:data:`MARGINS_IN`) rather than
+recomputed from the drawn text (docs/simulation.md, Speed).
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 
-import matplotlib
+import numpy as np
+import pinocchio as pin
+from matplotlib.axes import Axes
+from matplotlib.collections import PolyCollection
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pinocchio as pin  # noqa: E402
-from matplotlib.axes import Axes  # noqa: E402
-from matplotlib.figure import Figure  # noqa: E402
-
-from bipedctl import metrics  # noqa: E402
-from bipedctl.gait.zmp import support_interval_m  # noqa: E402
-from bipedctl.hybrid.trajectory import PHASE_CODES, Trajectory  # noqa: E402
-from bipedctl.robot import SIDES, Robot  # noqa: E402
-from bipedctl.robot.spec import SoleSpec  # noqa: E402
+from bipedctl import metrics
+from bipedctl.gait.zmp import support_interval_m
+from bipedctl.hybrid.trajectory import PHASE_CODES, Trajectory
+from bipedctl.robot import SIDES, Robot
+from bipedctl.robot.spec import SoleSpec
 
 THETA_LABELS = [f"θ{i}" for i in range(1, 6)]
+#: Resolution of the PNG files [dots per inch].
+DPI = 110
+#: A line keeps at most this many points: two (a minimum and a maximum) per pixel
+#: column of the widest panel (10 in at 110 dpi).
+MAX_POINTS_PER_LINE = 2200
+#: Fixed figure margins [in]: left (room for tick labels and a y label), right,
+#: bottom (x tick labels and label), top (title), between rows, between columns.
+MARGINS_IN = {"left": 1.15, "right": 0.15, "bottom": 0.6, "top": 0.4, "row_gap": 0.25,
+              "column_gap": 1.15}  # fmt: skip
+#: zlib level of the PNG files: 1 writes in 3/4 of the time of the default 6 for
+#: files 10 % larger.
+PNG_COMPRESS_LEVEL = 1
+
+
+class FigurePool:
+    """Figures kept for reuse, one per layout: the next figure of that layout redraws it.
+
+    Axes and their ticks cost more to create than to draw; a figure taken from
+    the pool has its data artists, legends, titles and labels removed and its
+    colour cycle and autoscaling reset, so it draws exactly as a new figure of the
+    same layout would (a test compares the pixels). A Figure taken from the pool
+    is valid until the next figure of its layout is taken.
+    """
+
+    def __init__(self) -> None:
+        """An empty pool."""
+        self._figures: dict[tuple[int, int, float, float], tuple[Figure, np.ndarray]] = {}
+
+    def take(self, rows: int, columns: int, width_in: float, height_in: float
+             ) -> tuple[Figure, np.ndarray]:  # fmt: skip
+        """A cleared figure of this layout and its (rows, columns) axes."""
+        key = (rows, columns, width_in, height_in)
+        if key not in self._figures:
+            self._figures[key] = _figure(rows, columns, width_in, height_in)
+            return self._figures[key]
+        fig, axes = self._figures[key]
+        for ax in axes.reshape(-1):
+            for artist in [*ax.lines, *ax.collections, *ax.patches, *ax.texts]:
+                artist.remove()
+            if ax.legend_ is not None:
+                ax.legend_.remove()
+            ax.set_prop_cycle(None)
+            ax.set_title("")
+            ax.set_xlabel("")
+            ax.set_ylabel("")
+            ax.relim()
+            ax.autoscale()
+        return fig, axes
+
+
+def figures(traj: Trajectory, robot: Robot, pool: FigurePool | None = None
+            ) -> Iterator[tuple[str, Figure]]:  # fmt: skip
+    """Every figure of a run as (file name, Figure), built one at a time.
+
+    With a ``pool``, figures of one layout reuse one Figure: use (save) each before
+    asking for the next.
+    """
+    yield "fig2_joint_angles.png", series(
+        traj, traj.theta, traj.theta_d, "joint angles θ and references θ_d (paper coordinates)",
+        "rad", pool=pool)  # fmt: skip
+    yield (
+        "fig3_tracking_errors.png",
+        series(traj, traj.error, None, "tracking errors e = θ − θ_d", "rad", pool=pool),
+    )
+    yield "fig4_angular_velocities.png", series(
+        traj, traj.dtheta, traj.dtheta_d, "angular velocities θ̇ and references", "rad/s",
+        pool=pool)  # fmt: skip
+    yield "fig6_hip_tracking.png", hip_tracking(traj, pool)
+    yield "fig7_swing_foot_tracking.png", swing_foot_tracking(traj, pool)
+    yield "fig9_torques.png", torques(traj, pool)
+    yield "fig5_stick_figure.png", stick_figures(traj, robot, pool=pool)
+    yield "contact_forces.png", contact_forces(traj, pool)
+    yield "zmp.png", zmp(traj, pool)
+    if "S" in traj.internals:
+        yield (
+            "fig8_sliding_surfaces.png",
+            series(traj, traj.internals["S"], None, "sliding surfaces S", "-", pool=pool),
+        )
+    estimates = {k: v for k, v in traj.internals.items() if k.startswith("delta")}
+    if estimates:
+        yield "adaptive_estimates.png", adaptive_estimates(traj, estimates, pool)
 
 
 def write_all(traj: Trajectory, robot: Robot, folder: Path) -> list[Path]:
     """Write every figure of a run into ``folder``; returns the paths."""
     folder.mkdir(parents=True, exist_ok=True)
-    written = [
-        _series(traj, folder / "fig2_joint_angles.png", traj.theta, traj.theta_d,
-                "joint angles θ and references θ_d (paper coordinates)", "rad"),
-        _series(traj, folder / "fig3_tracking_errors.png", traj.error, None,
-                "tracking errors e = θ − θ_d", "rad"),
-        _series(traj, folder / "fig4_angular_velocities.png", traj.dtheta, traj.dtheta_d,
-                "angular velocities θ̇ and references", "rad/s"),
-        hip_tracking(traj, folder / "fig6_hip_tracking.png"),
-        swing_foot_tracking(traj, folder / "fig7_swing_foot_tracking.png"),
-        torques(traj, folder / "fig9_torques.png"),
-        stick_figures(traj, robot, folder / "fig5_stick_figure.png"),
-        contact_forces(traj, folder / "contact_forces.png"),
-        zmp(traj, folder / "zmp.png"),
-    ]  # fmt: skip
-    if "S" in traj.internals:
-        written.append(_series(traj, folder / "fig8_sliding_surfaces.png", traj.internals["S"],
-                               None, "sliding surfaces S", "-"))  # fmt: skip
-    estimates = {k: v for k, v in traj.internals.items() if k.startswith("delta")}
-    if estimates:
-        written.append(adaptive_estimates(traj, estimates, folder / "adaptive_estimates.png"))
-    return written
+    return [save(figure, folder / name) for name, figure in figures(traj, robot, FigurePool())]
 
 
-def _shade_dsp(ax: Axes, traj: Trajectory) -> None:
-    in_dsp = traj.phase == PHASE_CODES["dsp"]
-    if not in_dsp.any():
-        return
-    edges = np.flatnonzero(np.diff(np.concatenate([[0], in_dsp.astype(int), [0]])))
-    end = traj.t_s[-1]
-    for start, stop in zip(edges[::2], edges[1::2], strict=True):
-        ax.axvspan(traj.t_s[start], traj.t_s[stop] if stop < len(traj) else end,
-                   color="0.9", zorder=0)  # fmt: skip
-
-
-def _save(fig: Figure, path: Path) -> Path:
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+def save(fig: Figure, path: Path) -> Path:
+    """Write ``fig`` as a PNG at :data:`DPI`; returns ``path``."""
+    fig.savefig(path, dpi=DPI, pil_kwargs={"compress_level": PNG_COMPRESS_LEVEL})
     return path
 
 
-def _series(
+def decimate(t_s: np.ndarray, values: np.ndarray, max_points: int = MAX_POINTS_PER_LINE
+             ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """The samples of one line a screen can show: (t, values) unchanged if short enough.
+
+    Rule (min/max decimation): with N > ``max_points`` samples, split them into
+    runs of k = ⌈2N / max_points⌉ consecutive samples and keep, from each run, the
+    sample of its smallest and of its largest value (NaN ignored; a run of NaN
+    keeps one NaN, a gap in the line), in time order, plus the first and last
+    sample. Every kept point is a sample of the line, every run's extremes are
+    kept (so the line's minimum and maximum are), and at most ``max_points``
+    (+2) points remain.
+    """
+    n = len(t_s)
+    if n <= max_points:
+        return t_s, values
+    k = -(-2 * n // max_points)
+    runs = -(-n // k)
+    padded = np.concatenate([values, np.full(runs * k - n, np.nan)]).reshape(runs, k)
+    finite = ~np.isnan(padded)
+    low = np.argmin(np.where(finite, padded, np.inf), axis=1)
+    high = np.argmax(np.where(finite, padded, -np.inf), axis=1)
+    start = np.arange(runs) * k
+    keep = np.unique(np.concatenate([start + low, start + high, [0, n - 1]]))
+    keep = keep[keep < n]
+    return t_s[keep], values[keep]
+
+
+def _plot(ax: Axes, t_s: np.ndarray, values: np.ndarray, *args: str, **kwargs: object) -> None:
+    """``ax.plot`` of one line, decimated to what the panel shows."""
+    ax.plot(*decimate(t_s, values), *args, **kwargs)  # type: ignore[arg-type]
+
+
+def _figure(rows: int, columns: int, width_in: float, height_in: float
+            ) -> tuple[Figure, np.ndarray]:  # fmt: skip
+    """A figure of rows × columns panels sharing x, with the fixed :data:`MARGINS_IN`."""
+    m = MARGINS_IN
+    panel_w = (width_in - m["left"] - m["right"] - (columns - 1) * m["column_gap"]) / columns
+    panel_h = (height_in - m["bottom"] - m["top"] - (rows - 1) * m["row_gap"]) / rows
+    fig = Figure(figsize=(width_in, height_in))
+    axes = fig.subplots(rows, columns, sharex=True, squeeze=False, gridspec_kw={
+        "left": m["left"] / width_in, "right": 1 - m["right"] / width_in,
+        "bottom": m["bottom"] / height_in, "top": 1 - m["top"] / height_in,
+        "hspace": m["row_gap"] / panel_h, "wspace": m["column_gap"] / panel_w})  # fmt: skip
+    return fig, axes
+
+
+def _take(pool: FigurePool | None, rows: int, columns: int, width_in: float, height_in: float
+          ) -> tuple[Figure, np.ndarray]:  # fmt: skip
+    if pool is None:
+        return _figure(rows, columns, width_in, height_in)
+    return pool.take(rows, columns, width_in, height_in)
+
+
+def dsp_intervals(traj: Trajectory) -> list[tuple[float, float]]:
+    """(start, end) [s] of each double support: its first sample to the next phase's first."""
+    in_dsp = traj.phase == PHASE_CODES["dsp"]
+    if not in_dsp.any():
+        return []
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], in_dsp.astype(int), [0]])))
+    end = traj.t_s[-1]
+    return [(float(traj.t_s[start]), float(traj.t_s[stop] if stop < len(traj) else end))
+            for start, stop in zip(edges[::2], edges[1::2], strict=True)]  # fmt: skip
+
+
+def _shade_dsp(ax: Axes, traj: Trajectory) -> None:
+    """Grey bands over the double supports: one artist for all of them."""
+    spans = dsp_intervals(traj)
+    if spans:
+        bands = [[(a, 0.0), (a, 1.0), (b, 1.0), (b, 0.0)] for a, b in spans]
+        transform = ax.get_xaxis_transform()  # x in data, y in axes fractions
+        ax.add_collection(
+            PolyCollection(bands, color="0.9", zorder=0, gid="dsp", transform=transform),
+            autolim=False,
+        )
+
+
+def series(
     traj: Trajectory,
-    path: Path,
     values: np.ndarray,
     reference: np.ndarray | None,
     title: str,
     unit: str,
     labels: Sequence[str] = THETA_LABELS,
-) -> Path:
+    pool: FigurePool | None = None,
+) -> Figure:
+    """One panel per column of ``values`` against time, the reference dashed."""
     columns = values.shape[1]
-    fig, grid = plt.subplots(
-        columns, 1, figsize=(8, 1.6 * columns + 0.6), sharex=True, squeeze=False
-    )
+    fig, grid = _take(pool, columns, 1, 8, 1.6 * columns + 0.6)
     axes = list(grid[:, 0])
     for i, ax in enumerate(axes):
         _shade_dsp(ax, traj)
-        ax.plot(traj.t_s, values[:, i], lw=1.2, label="actual")
+        _plot(ax, traj.t_s, values[:, i], lw=1.2, label="actual")
         if reference is not None:
-            ax.plot(traj.t_s, reference[:, i], "--", lw=1.0, label="reference")
+            _plot(ax, traj.t_s, reference[:, i], "--", lw=1.0, label="reference")
         ax.set_ylabel(f"{labels[i]} [{unit}]")
         ax.grid(alpha=0.3)
     axes[0].set_title(title + " (DSP shaded)")
     if reference is not None:
         axes[0].legend(loc="best", fontsize=8)
     axes[-1].set_xlabel("t [s]")
-    return _save(fig, path)
+    return fig
 
 
-def hip_tracking(traj: Trajectory, path: Path) -> Path:
+def hip_tracking(traj: Trajectory, pool: FigurePool | None = None) -> Figure:
     """Fig. 6: hip x and z against their references (world)."""
-    return _series(traj, path, traj.hip_position_m, traj.hip_reference_m, "hip position", "m",
-                   ["hip x", "hip z"])  # fmt: skip
+    return series(traj, traj.hip_position_m, traj.hip_reference_m, "hip position", "m",
+                  ["hip x", "hip z"], pool)  # fmt: skip
 
 
-def swing_foot_tracking(traj: Trajectory, path: Path) -> Path:
-    """Fig. 7: swing-foot x and z against their references (world; DSP: the front foot)."""
+def swing_foot_position_m(traj: Trajectory) -> np.ndarray:
+    """World (x, z) of the swing foot per sample (N, 2) [m]; in DSP the front foot."""
     swing = 1 - traj.stance.astype(int)
-    foot = traj.feet_position_m[np.arange(len(traj)), swing]
-    return _series(traj, path, foot, traj.swing_foot_reference_m, "swing-foot position", "m",
-                   ["foot x", "foot z"])  # fmt: skip
+    return traj.feet_position_m[np.arange(len(traj)), swing]
 
 
-def torques(traj: Trajectory, path: Path) -> Path:
-    """Fig. 9: joint torques u per actuator, with the limits dashed."""
+def swing_foot_tracking(traj: Trajectory, pool: FigurePool | None = None) -> Figure:
+    """Fig. 7: swing-foot x and z against their references (world; DSP: the front foot)."""
+    return series(traj, swing_foot_position_m(traj), traj.swing_foot_reference_m,
+                  "swing-foot position", "m", ["foot x", "foot z"], pool)  # fmt: skip
+
+
+def torques(traj: Trajectory, pool: FigurePool | None = None) -> Figure:
+    """Fig. 9: joint torques u per actuator (column-major over 3×2 panels), limits dashed."""
     names = traj.meta.get("actuator_names", [f"u{i}" for i in range(traj.u.shape[1])])
     limits = traj.meta.get("torque_limits_Nm")
-    fig, axes = plt.subplots(3, 2, figsize=(10, 7), sharex=True)
+    fig, axes = _take(pool, 3, 2, 10, 7)
     for i, ax in enumerate(axes.T.reshape(-1)):
         _shade_dsp(ax, traj)
-        ax.plot(traj.t_s, traj.u[:, i], lw=1.0)
+        _plot(ax, traj.t_s, traj.u[:, i], lw=1.0)
         if limits is not None and np.isfinite(limits[i]) and limits[i] > 0:
             for sign in (1, -1):
                 ax.axhline(sign * limits[i], color="r", ls="--", lw=0.8)
@@ -130,18 +262,26 @@ def torques(traj: Trajectory, path: Path) -> Path:
     axes[0, 0].set_title("joint torques u (DSP shaded, limits dashed)")
     for ax in axes[-1]:
         ax.set_xlabel("t [s]")
-    return _save(fig, path)
+    return fig
 
 
-def contact_forces(traj: Trajectory, path: Path) -> Path:
-    """Normal forces of each foot and the friction ratio |F_x|/F_z."""
-    fig, (ax_n, ax_r) = plt.subplots(2, 1, figsize=(8, 5), sharex=True)
+def friction_ratio(traj: Trajectory) -> np.ndarray:
+    """|F_x| / F_z of each foot per sample (N, 2); NaN while the foot is off the ground."""
+    forces = traj.contact_forces_N
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.abs(forces[..., 0]) / forces[..., 1]
+    return np.where(traj.in_contact, ratio, np.nan)
+
+
+def contact_forces(traj: Trajectory, pool: FigurePool | None = None) -> Figure:
+    """Normal forces of each foot and the friction ratio |F_x|/F_z (NaN: foot off)."""
+    fig, axes = _take(pool, 2, 1, 8, 5)
+    ax_n, ax_r = axes[:, 0]
+    normal = np.where(traj.in_contact, traj.contact_forces_N[..., 1], np.nan)
+    ratio = friction_ratio(traj)
     for i, side in enumerate(SIDES):
-        on = traj.in_contact[:, i]
-        ax_n.plot(traj.t_s, np.where(on, traj.contact_forces_N[:, i, 1], np.nan), label=side)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ratio = np.abs(traj.contact_forces_N[:, i, 0]) / traj.contact_forces_N[:, i, 1]
-        ax_r.plot(traj.t_s, np.where(on, ratio, np.nan), label=side)
+        _plot(ax_n, traj.t_s, normal[:, i], label=side)
+        _plot(ax_r, traj.t_s, ratio[:, i], label=side)
     for ax in (ax_n, ax_r):
         _shade_dsp(ax, traj)
         ax.grid(alpha=0.3)
@@ -151,38 +291,41 @@ def contact_forces(traj: Trajectory, path: Path) -> Path:
     ax_r.set_ylabel("|F_x| / F_z")
     ax_r.set_xlabel("t [s]")
     ax_n.set_title("ground forces (a negative F_z would need the ground to pull)")
-    return _save(fig, path)
+    return fig
 
 
-def zmp(traj: Trajectory, path: Path) -> Path:
+def zmp(traj: Trajectory, pool: FigurePool | None = None) -> Figure:
     """ZMP x against the support interval of the soles on the ground."""
     sole = SoleSpec(**traj.meta["sole"]) if "sole" in traj.meta else SoleSpec()
     lower, upper = support_interval_m(traj.feet_position_m[..., 0], traj.in_contact, sole)
-    fig, ax = plt.subplots(figsize=(8, 3.5))
+    fig, axes = _take(pool, 1, 1, 8, 3.5)
+    ax = axes[0, 0]
     _shade_dsp(ax, traj)
     ax.fill_between(traj.t_s, lower, upper, color="tab:green", alpha=0.2, label="support")
-    ax.plot(traj.t_s, metrics.zmp(traj), lw=1.0, label="ZMP")
+    _plot(ax, traj.t_s, metrics.zmp(traj), lw=1.0, label="ZMP")
     ax.set_xlabel("t [s]")
     ax.set_ylabel("x [m]")
     ax.set_title(f"ZMP (sole {sole.length_m} m, ankle {sole.heel_to_ankle_m} m from the heel)")
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
-    return _save(fig, path)
+    return fig
 
 
-def adaptive_estimates(traj: Trajectory, estimates: dict[str, np.ndarray], path: Path) -> Path:
-    """Adaptive estimates δ̂ (one panel per internal, one line per joint)."""
-    fig, axes = plt.subplots(len(estimates), 1, figsize=(8, 2.2 * len(estimates) + 0.5),
-                             sharex=True, squeeze=False)  # fmt: skip
+def adaptive_estimates(
+    traj: Trajectory, estimates: dict[str, np.ndarray], pool: FigurePool | None = None
+) -> Figure:
+    """Adaptive estimates δ̂ (one panel per internal, one line per element)."""
+    fig, axes = _take(pool, len(estimates), 1, 8, 2.2 * len(estimates) + 0.5)
     for ax, (name, values) in zip(axes[:, 0], estimates.items(), strict=True):
         _shade_dsp(ax, traj)
         flat = values.reshape(len(traj), -1)
-        ax.plot(traj.t_s, flat, lw=0.9)
+        for column in range(flat.shape[1]):
+            _plot(ax, traj.t_s, flat[:, column], lw=0.9)
         ax.set_ylabel(name)
         ax.grid(alpha=0.3)
     axes[0, 0].set_title("adaptive estimates")
     axes[-1, 0].set_xlabel("t [s]")
-    return _save(fig, path)
+    return fig
 
 
 def skeleton_points(robot: Robot, q: np.ndarray) -> dict[str, np.ndarray]:
@@ -201,13 +344,19 @@ def skeleton_points(robot: Robot, q: np.ndarray) -> dict[str, np.ndarray]:
     return points
 
 
-def stick_figures(traj: Trajectory, robot: Robot, path: Path, frames: int = 12) -> Path:
+def stick_frame_indices(traj: Trajectory, frames: int = 12) -> list[int]:
+    """Sample indices of the stick figures: ``frames`` evenly spaced over the run."""
+    return np.linspace(0, len(traj) - 1, frames).astype(int).tolist() if len(traj) else []
+
+
+def stick_figures(
+    traj: Trajectory, robot: Robot, frames: int = 12, pool: FigurePool | None = None
+) -> Figure:
     """Fig. 5: the walk as a strip of stick figures at evenly spaced instants."""
-    fig, ax = plt.subplots(figsize=(10, 3.5))
-    indices: list[int] = (
-        np.linspace(0, len(traj) - 1, frames).astype(int).tolist() if len(traj) else []
-    )
-    colors = plt.get_cmap("viridis")(np.linspace(0, 1, max(len(indices), 1)))
+    fig, axes = _take(pool, 1, 1, 10, 3.5)
+    ax = axes[0, 0]
+    indices = stick_frame_indices(traj, frames)
+    colors = _viridis(len(indices))
     for color, index in zip(colors, indices, strict=False):
         p = skeleton_points(robot, traj.q[index])
         for side, style in (("left", "-"), ("right", ":")):
@@ -220,16 +369,23 @@ def stick_figures(traj: Trajectory, robot: Robot, path: Path, frames: int = 12) 
     ax.set_xlabel("x [m]")
     ax.set_ylabel("z [m]")
     ax.set_title("stick figures (left leg solid, right dotted; colour = time)")
-    return _save(fig, path)
+    return fig
 
 
-def overlay(trajectories: dict[str, Trajectory], path: Path, quantity: str = "error") -> Path:
+def _viridis(count: int) -> np.ndarray:
+    from matplotlib import colormaps
+
+    return colormaps["viridis"](np.linspace(0, 1, max(count, 1)))
+
+
+def overlay_figure(trajectories: dict[str, Trajectory], quantity: str = "error") -> Figure:
     """Compare controllers: one panel per θ_i, one line per controller."""
-    fig, axes = plt.subplots(5, 1, figsize=(8, 8.5), sharex=True)
+    fig, grid = _figure(5, 1, 8, 8.5)
+    axes = list(grid[:, 0])
     for name, traj in trajectories.items():
         values = traj.error if quantity == "error" else traj.T_theta
         for i, ax in enumerate(axes):
-            ax.plot(traj.t_s, values[:, i], lw=1.0, label=name)
+            _plot(ax, traj.t_s, values[:, i], lw=1.0, label=name)
     unit = "rad" if quantity == "error" else "N·m"
     for i, ax in enumerate(axes):
         ax.set_ylabel(f"{'e' if quantity == 'error' else 'Tθ'}{i + 1} [{unit}]")
@@ -238,4 +394,9 @@ def overlay(trajectories: dict[str, Trajectory], path: Path, quantity: str = "er
     axes[0].set_title("tracking errors by controller" if quantity == "error"
                       else "generalized torques by controller")  # fmt: skip
     axes[-1].set_xlabel("t [s]")
-    return _save(fig, path)
+    return fig
+
+
+def overlay(trajectories: dict[str, Trajectory], path: Path, quantity: str = "error") -> Path:
+    """Write :func:`overlay_figure` to ``path``; returns it."""
+    return save(overlay_figure(trajectories, quantity), path)

@@ -1,0 +1,182 @@
+"""Figures: each one plots the trajectory's data (not pixels), decimated only past a screen."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+import bipedctl as bc
+from bipedctl import metrics, plots
+from bipedctl.hybrid.trajectory import run_robot
+
+
+@pytest.fixture(scope="module")
+def paper_run() -> tuple[bc.Trajectory, bc.Robot]:
+    traj = bc.simulate(bc.load_scenario("paper"))
+    return traj, run_robot(traj)
+
+
+def _lines(ax):
+    return [(line.get_xdata(), line.get_ydata()) for line in ax.get_lines()]
+
+
+def _data_lines(ax):
+    """The lines that plot samples (not the constant limit or zero lines)."""
+    return [xy for xy in _lines(ax) if len(xy[0]) > 2]
+
+
+def _assert_series(fig, traj, values, reference, ylabels):
+    axes = fig.axes
+    assert len(axes) == values.shape[1]
+    for i, ax in enumerate(axes):
+        lines = _data_lines(ax)
+        assert len(lines) == (1 if reference is None else 2)
+        np.testing.assert_array_equal(lines[0][0], traj.t_s)
+        np.testing.assert_array_equal(lines[0][1], values[:, i])
+        if reference is not None:
+            np.testing.assert_array_equal(lines[1][1], reference[:, i])
+        assert ax.get_ylabel().startswith(ylabels[i])
+    _assert_dsp_bands(fig, traj)
+
+
+def _assert_dsp_bands(fig, traj):
+    spans = plots.dsp_intervals(traj)
+    assert spans, "paper has a double support"
+    for ax in fig.axes:
+        bands = [c for c in ax.collections if c.get_gid() == "dsp"]
+        assert len(bands) == 1
+        xs = [(path.vertices[0, 0], path.vertices[2, 0]) for path in bands[0].get_paths()]
+        assert xs == spans
+
+
+def test_every_figure_plots_the_trajectory(paper_run):
+    traj, robot = paper_run
+    assert len(traj) <= plots.MAX_POINTS_PER_LINE  # paper's lines are drawn sample for sample
+    figures = dict(plots.figures(traj, robot))
+    assert set(figures) == {
+        "fig2_joint_angles.png", "fig3_tracking_errors.png", "fig4_angular_velocities.png",
+        "fig6_hip_tracking.png", "fig7_swing_foot_tracking.png", "fig9_torques.png",
+        "fig5_stick_figure.png", "contact_forces.png", "zmp.png", "fig8_sliding_surfaces.png",
+        "adaptive_estimates.png"}  # fmt: skip
+    theta = plots.THETA_LABELS
+    _assert_series(figures["fig2_joint_angles.png"], traj, traj.theta, traj.theta_d, theta)
+    _assert_series(figures["fig3_tracking_errors.png"], traj, traj.error, None, theta)
+    _assert_series(figures["fig4_angular_velocities.png"], traj, traj.dtheta, traj.dtheta_d,
+                   theta)  # fmt: skip
+    _assert_series(figures["fig6_hip_tracking.png"], traj, traj.hip_position_m,
+                   traj.hip_reference_m, ["hip x", "hip z"])  # fmt: skip
+    swing = traj.feet_position_m[np.arange(len(traj)), 1 - traj.stance.astype(int)]
+    _assert_series(figures["fig7_swing_foot_tracking.png"], traj, swing,
+                   traj.swing_foot_reference_m, ["foot x", "foot z"])  # fmt: skip
+    _assert_series(figures["fig8_sliding_surfaces.png"], traj, traj.internals["S"], None, theta)
+
+    torque_axes = np.array(figures["fig9_torques.png"].axes).reshape(3, 2).T.reshape(-1)
+    for k, ax in enumerate(torque_axes):
+        np.testing.assert_array_equal(_data_lines(ax)[0][1], traj.u[:, k])
+        assert ax.get_ylabel() == f"{traj.meta['actuator_names'][k]} [N·m]"
+
+    ax_n, ax_r = figures["contact_forces.png"].axes
+    forces = traj.contact_forces_N
+    for side in range(2):
+        on = traj.in_contact[:, side]
+        normal = np.where(on, forces[:, side, 1], np.nan)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.where(on, np.abs(forces[:, side, 0]) / forces[:, side, 1], np.nan)
+        np.testing.assert_array_equal(_data_lines(ax_n)[side][1], normal)
+        np.testing.assert_array_equal(_data_lines(ax_r)[side][1], ratio)
+
+    (zmp_ax,) = figures["zmp.png"].axes
+    np.testing.assert_array_equal(_data_lines(zmp_ax)[0][1], metrics.zmp(traj))
+
+    estimates = {k: v for k, v in traj.internals.items() if k.startswith("delta")}
+    for ax, values in zip(figures["adaptive_estimates.png"].axes, estimates.values(),
+                          strict=True):  # fmt: skip
+        flat = values.reshape(len(traj), -1)
+        lines = _data_lines(ax)
+        assert len(lines) == flat.shape[1]
+        for column, (_, y) in enumerate(lines):
+            np.testing.assert_array_equal(y, flat[:, column])
+
+    (stick_ax,) = figures["fig5_stick_figure.png"].axes
+    lines = _lines(stick_ax)[:-1]  # the last is the ground line
+    indices = plots.stick_frame_indices(traj)
+    assert len(lines) == 3 * len(indices)
+    for frame, index in enumerate(indices):
+        p = plots.skeleton_points(robot, traj.q[index])
+        x, z = lines[3 * frame]
+        np.testing.assert_array_equal(np.column_stack([x, z]),
+                                      [p["hip"], p["left_knee"], p["left_foot"]])  # fmt: skip
+
+
+def test_overlay_plots_each_controllers_errors(paper_run):
+    traj, _ = paper_run
+    fig = plots.overlay_figure({"a": traj, "b": traj}, "error")
+    for i, ax in enumerate(fig.axes):
+        assert [line.get_label() for line in ax.get_lines()] == ["a", "b"]
+        for line in ax.get_lines():
+            np.testing.assert_array_equal(line.get_ydata(), traj.error[:, i])
+
+
+def test_reused_figures_draw_exactly_as_new_ones(paper_run):
+    traj, robot = paper_run
+
+    def pixels(fig):
+        canvas = FigureCanvasAgg(fig)
+        fig.set_dpi(plots.DPI)
+        canvas.draw()
+        return np.asarray(canvas.buffer_rgba()).copy()
+
+    fresh = {name: pixels(fig) for name, fig in plots.figures(traj, robot)}
+    pooled = {name: pixels(fig) for name, fig in plots.figures(traj, robot, plots.FigurePool())}
+    assert fresh.keys() == pooled.keys()
+    for name in fresh:
+        assert np.array_equal(fresh[name], pooled[name]), name
+
+
+def test_decimation_keeps_samples_and_every_runs_extremes():
+    rng = np.random.default_rng(7)
+    n, limit = 50_003, 1000
+    t = np.linspace(0.0, 50.0, n)
+    y = np.cumsum(rng.standard_normal(n))
+    y[20_000:21_500] = np.nan  # a foot off the ground: a gap that must stay a gap
+    y[33_333] = 1e3  # a spike no decimation may drop
+    t_kept, y_kept = plots.decimate(t, y, limit)
+    assert len(t_kept) <= limit + 2
+    index = np.searchsorted(t, t_kept)
+    np.testing.assert_array_equal(t[index], t_kept)  # every point is a sample ...
+    np.testing.assert_array_equal(y[index], y_kept)  # ... with its own value
+    assert index[0] == 0 and index[-1] == n - 1
+    assert np.nanmax(y_kept) == 1e3 and np.nanmin(y_kept) == np.nanmin(y)
+    assert np.isnan(y_kept).any()
+    k = -(-2 * n // limit)
+    for start in range(0, n, k):
+        run = y[start : start + k]
+        if np.isnan(run).all():
+            continue
+        kept = y_kept[(index >= start) & (index < start + k)]
+        assert np.nanmin(run) in kept and np.nanmax(run) in kept
+    short_t, short_y = t[:limit], y[:limit]
+    assert plots.decimate(short_t, short_y, limit)[1] is short_y
+
+
+def test_long_runs_are_drawn_through_their_extremes(paper_run):
+    traj, _ = paper_run
+
+    class Long:
+        """Enough of a 20 s trajectory at 1 kHz for a time-series figure."""
+
+        t_s = np.linspace(0.0, 20.0, 20_001)
+        phase = np.zeros(20_001, dtype=int)
+
+        def __len__(self) -> int:
+            return len(self.t_s)
+
+    long = Long()
+    values = np.column_stack([np.sin(long.t_s * 40.0), np.cos(long.t_s * 3.0)])
+    fig = plots.series(long, values, None, "long", "-", ["a", "b"])  # type: ignore[arg-type]
+    for i, ax in enumerate(fig.axes):
+        (line,) = ax.get_lines()
+        assert len(line.get_xdata()) <= plots.MAX_POINTS_PER_LINE + 2
+        assert line.get_ydata().max() == values[:, i].max()
+        assert line.get_ydata().min() == values[:, i].min()
