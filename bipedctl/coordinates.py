@@ -173,6 +173,21 @@ class StanceCoordinates:
         jac = pin.getFrameJacobian(self._model, self._data, self._stance_foot, _LWA)[_XZ]
         return q, self._phi(jac) @ dtheta
 
+    def joint_configurations(self, theta: np.ndarray) -> np.ndarray:
+        """Configurations q (N, nq) of N postures θ (N, 5), the base at the origin.
+
+        The joint entries are those of :meth:`to_generalized`, which is linear in
+        them: q = q₀ + Φ_joints (θ − c) row by row; the base translation that puts
+        the stance foot at a point is not solved (use :meth:`to_generalized`).
+        """
+        theta = np.asarray(theta, dtype=float)
+        if theta.ndim != 2 or theta.shape[1] != 5:
+            raise ConfigurationError(
+                f"θ must have shape (N, 5), got {theta.shape}",
+                "pass one row of the five paper-coordinate angles per posture",
+            )
+        return theta @ self._phi_joint_rows.T + self._q_at_zero_theta
+
     # -- reduced dynamics ---------------------------------------------------------
 
     def dynamics(self, theta: np.ndarray, dtheta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+from conftest import random_state
 
 import bipedctl
 from bipedctl.coordinates import T_SWITCH, StanceCoordinates
@@ -529,3 +530,54 @@ def test_limit_violations_name_the_constraint(robot: Robot) -> None:
     assert report.min_swing_height_m == pytest.approx(
         float(dipping.swing_z(np.linspace(0, 0.6, 601)).min()), abs=1e-6
     )
+
+
+def test_joint_configurations_are_the_joint_rows_of_to_generalized(robot, rng):
+    for stance in ("left", "right"):
+        coords = StanceCoordinates(robot, stance)
+        thetas = np.array([random_state(rng)[0] for _ in range(20)])
+        batch = coords.joint_configurations(thetas)
+        for theta, q_batch in zip(thetas, batch, strict=True):
+            q, _ = coords.to_generalized(theta, np.zeros(5))
+            np.testing.assert_allclose(q_batch[2:], q[2:], rtol=0, atol=1e-14)
+    with pytest.raises(ConfigurationError, match="N, 5"):
+        coords.joint_configurations(np.zeros(5))
+
+
+def test_the_cached_feasibility_report_is_the_computed_one(robot, monkeypatch):
+    from bipedctl.gait import feasibility
+
+    gait = PaperGait(robot)
+    computed = feasibility._evaluate(gait, feasibility.SAMPLE_PERIOD_S)
+    calls = []
+    monkeypatch.setattr(feasibility, "_evaluate", lambda *a: calls.append(a) or computed)
+    monkeypatch.setattr(feasibility, "_reports", type(feasibility._reports)())
+    first = feasibility.evaluate_gait(gait)
+    again = feasibility.evaluate_gait(PaperGait(load_robot("five_link")))  # a new Robot
+    assert first == computed and again is first and len(calls) == 1
+    feasibility.evaluate_gait(gait.with_parameters(step_length_m=0.5))  # other parameters
+    feasibility.evaluate_gait(PaperGait(robot.with_feet()))  # other kinematics
+    feasibility.evaluate_gait(gait, sample_period_s=2e-3)
+    assert len(calls) == 4
+
+
+def test_the_cache_key_follows_the_kinematics(robot):
+    from bipedctl.gait.feasibility import kinematic_key
+
+    assert kinematic_key(load_robot("five_link")) == kinematic_key(robot)
+    # the name (which the report names) is all a change of inertias changes
+    assert kinematic_key(robot.perturbed(mass_scale=1.2))[1:] == kinematic_key(robot)[1:]
+    assert kinematic_key(robot.with_feet()) != kinematic_key(robot)
+    assert kinematic_key(load_robot("rabbit")) != kinematic_key(robot)
+
+
+def test_a_repeated_setup_does_not_check_the_gait_again(monkeypatch):
+    from bipedctl.gait import feasibility
+
+    scenario = bipedctl.load_scenario("paper")
+    bipedctl.Simulator(scenario)
+    calls = []
+    original = feasibility._evaluate
+    monkeypatch.setattr(feasibility, "_evaluate", lambda *a: calls.append(a) or original(*a))
+    bipedctl.Simulator(scenario)
+    assert calls == []

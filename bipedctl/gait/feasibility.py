@@ -16,12 +16,19 @@ in its own stance frame) and five constraints are checked at every sample:
 Margins are positive when satisfied. An angle or height within 1e-9 of its
 bound counts as satisfied; reach must be strictly positive because the leg
 Jacobian is singular at full stretch.
+
+The report is a pure function of the gait's parameters and the robot's
+kinematics, so :func:`evaluate_gait` keeps the last :data:`CACHE_SIZE` reports,
+keyed on the gait's given and resolved parameters, the robot's name and spec, its
+joint and frame placements and its position limits (:func:`kinematic_key`); a
+report is frozen, so callers share it safely.
 """
 
 from __future__ import annotations
 
 import math
 import warnings
+from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -30,7 +37,7 @@ import numpy as np
 from bipedctl.coordinates import StanceCoordinates
 from bipedctl.errors import GaitInfeasible
 from bipedctl.gait.paper_gait import PaperGait, StepKinematics
-from bipedctl.robot import other_side
+from bipedctl.robot import Robot, other_side
 
 #: Default sampling period of the check [s].
 SAMPLE_PERIOD_S = 1e-3
@@ -39,6 +46,9 @@ _TOLERANCE = 1e-9
 #: Resolution of the largest-feasible-step-length search [m].
 _STEP_LENGTH_RESOLUTION_M = 1e-4
 _COARSE_STEPS = 16
+#: Reports kept by :func:`evaluate_gait` (a step-length search evaluates about 20).
+CACHE_SIZE = 64
+_reports: OrderedDict[tuple[object, ...], FeasibilityReport] = OrderedDict()
 #: A constraint's margin per sample and what each sample's margin refers to.
 _Samples = tuple[np.ndarray, list[str]]
 
@@ -155,8 +165,45 @@ class FeasibilityReport:
         return "\n".join(lines)
 
 
+def kinematic_key(robot: Robot) -> tuple[object, ...]:
+    """Everything of ``robot`` a feasibility report depends on, as a hashable value.
+
+    Its name and spec, and its model's joint placements, frame placements and
+    position limits (not the inertias: the check is kinematic).
+    """
+    model = robot.model
+    placements = [m.homogeneous for m in model.jointPlacements]
+    placements += [frame.placement.homogeneous for frame in model.frames]
+    return (
+        robot.name,
+        repr(robot.spec),
+        np.concatenate([m.ravel() for m in placements]).tobytes(),
+        model.lowerPositionLimit.tobytes(),
+        model.upperPositionLimit.tobytes(),
+    )
+
+
 def evaluate_gait(gait: PaperGait, sample_period_s: float = SAMPLE_PERIOD_S) -> FeasibilityReport:
-    """Margins of every constraint over one step of ``gait`` on its robot (never raises)."""
+    """Margins of every constraint over one step of ``gait`` on its robot (never raises).
+
+    Cached per (gait parameters, robot kinematics, sample period): see the module
+    docstring.
+    """
+    key = (repr(gait.parameters), repr(gait.resolved), kinematic_key(gait.robot),
+           float(sample_period_s))  # fmt: skip
+    report = _reports.get(key)
+    if report is None:
+        report = _evaluate(gait, sample_period_s)
+        _reports[key] = report
+        if len(_reports) > CACHE_SIZE:
+            _reports.popitem(last=False)
+    else:
+        _reports.move_to_end(key)
+    return report
+
+
+def _evaluate(gait: PaperGait, sample_period_s: float) -> FeasibilityReport:
+    """:func:`evaluate_gait` without the cache."""
     n = max(1, math.ceil(gait.step_duration_s / sample_period_s - 1e-9))
     tau = np.linspace(0.0, gait.step_duration_s, n + 1)
     k = gait.kinematics(tau)
@@ -299,10 +346,8 @@ def _joint_limits(gait: PaperGait, k: StepKinematics) -> _Samples:
     lower, upper = model.lowerPositionLimit[index], model.upperPositionLimit[index]
     first = gait.parameters.first_stance
     rows, labels = [], []
-    zero = np.zeros(5)
     for stance in (first, other_side(first)):
-        coords = StanceCoordinates(robot, stance)
-        q = np.array([coords.to_generalized(theta, zero)[0][index] for theta in k.theta])
+        q = StanceCoordinates(robot, stance).joint_configurations(k.theta)[:, index]
         rows += [*(q - lower).T, *(upper - q).T]
         labels += [f"{j} {b} (stance {stance})" for b in ("lower", "upper") for j in joints]
     return _smallest(np.array(rows), lambda i, s: labels[i])

@@ -493,11 +493,22 @@ def shipped_robots_dir() -> Path:
 
 
 def shipped_robot_specs() -> dict[str, Path]:
-    """``{name: spec path}`` of every robot shipped with bipedctl."""
-    specs = {}
-    for path in sorted(shipped_robots_dir().glob("*.toml")):
-        specs[load_spec(path).name] = path
-    return specs
+    """``{name: spec path}`` of every robot shipped with bipedctl (a new dict per call).
+
+    The names come from reading every spec; they are read again only when a spec
+    file in the folder is added, removed or changed (its size or modification time).
+    """
+    paths = sorted(shipped_robots_dir().glob("*.toml"))
+    stamp = tuple((str(path), path.stat().st_mtime_ns, path.stat().st_size) for path in paths)
+    if _shipped_names.get("stamp") != stamp:
+        _shipped_names.clear()
+        _shipped_names["names"] = tuple((load_spec(path).name, path) for path in paths)
+        _shipped_names["stamp"] = stamp
+    return dict(_shipped_names["names"])
+
+
+#: The last listing of :func:`shipped_robot_specs`: its files' stamp and the names.
+_shipped_names: dict[str, Any] = {}
 
 
 def load_robot(name_or_path: str | Path, spec: str | Path | None = None) -> Robot:
