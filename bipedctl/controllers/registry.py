@@ -14,7 +14,6 @@ from __future__ import annotations
 import importlib
 import inspect
 from collections.abc import Callable
-from importlib.metadata import entry_points
 from typing import Any, TypeVar
 
 from bipedctl.controllers.base import Controller
@@ -138,6 +137,17 @@ def constructor_parameters(cls: type[Controller]) -> list[str] | None:
         ):
             names.append(parameter.name)
     return names
+
+
+def entry_points(*, group: str) -> Any:
+    """``importlib.metadata.entry_points(group=group)``, importing it on first use.
+
+    importlib.metadata brings email, zipfile and csv with it: a third of what
+    ``import bipedctl`` would otherwise add to Pinocchio and NumPy.
+    """
+    from importlib import metadata
+
+    return metadata.entry_points(group=group)
 
 
 def load_entry_point_controllers(group: str = ENTRY_POINT_GROUP) -> list[str]:

@@ -8,11 +8,22 @@ Usage::
     analysis = analyze_reference(gait)   # inverse dynamics: torques, forces, ZMP vs the sole
 """
 
+from typing import Any
+
 from bipedctl.errors import GaitInfeasible
 from bipedctl.gait.feasibility import FeasibilityReport
 from bipedctl.gait.paper_gait import GaitParameters, PaperGait, Reference
-from bipedctl.gait.reference_analysis import ReferenceAnalysis, analyze_reference
 from bipedctl.gait.zmp import whole_body_zmp_x
+
+
+def __getattr__(name: str) -> Any:
+    """``analyze_reference`` and ``ReferenceAnalysis``, imported on first use (not simulated)."""
+    if name in ("ReferenceAnalysis", "analyze_reference"):
+        from bipedctl.gait import reference_analysis
+
+        return getattr(reference_analysis, name)
+    raise AttributeError(f"module 'bipedctl.gait' has no attribute {name!r}")
+
 
 __all__ = [
     "FeasibilityReport",

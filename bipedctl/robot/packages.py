@@ -11,7 +11,6 @@ path); the folder holding its ``package://`` mesh URIs is returned too.
 
 from __future__ import annotations
 
-import importlib.metadata
 import os
 from pathlib import Path
 
@@ -39,6 +38,8 @@ def package_robots_dir(package: str) -> tuple[Path, Path]:
             f"urdf_package = '{package}' is not a package bipedctl can search",
             f"use one of: {', '.join(KNOWN_PACKAGES)}, or give the URDF by path",
         )
+    import importlib.metadata  # brings email and zipfile: only for a spec naming a package
+
     override = os.environ.get("EXAMPLE_ROBOT_DATA_MODEL_DIR")
     if override:
         robots = Path(override)

@@ -1,0 +1,55 @@
+"""What ``import bipedctl`` and a simulation load: nothing the simulate path does not use."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+#: Modules a simulation never needs: figures, viewer, URDF writing, package metadata,
+#: SciPy's linalg package (only its LAPACK wrappers are used) and NumPy's testing.
+NOT_ON_THE_SIMULATE_PATH = (
+    "scipy.linalg", "numpy.testing", "matplotlib", "meshcat", "yourdfpy", "trimesh",
+    "scipy.spatial", "lxml",
+    "email", "bipedctl.plots", "bipedctl.visualization", "bipedctl.gait.reference_analysis",
+)  # fmt: skip
+
+
+def _loaded_after(code: str) -> set[str]:
+    script = f"import json, sys\n{code}\nprint(json.dumps(sorted(sys.modules)))"
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                         check=True).stdout  # fmt: skip
+    return set(json.loads(out.splitlines()[-1]))
+
+
+def test_a_simulation_imports_no_plotting_viewer_or_urdf_writer():
+    loaded = _loaded_after(
+        "import bipedctl as bc\nbc.simulate(bc.load_scenario('paper'))\n"
+        "bc.Simulator(bc.load_scenario('paper').on_physical_floor())"
+    )
+    assert "bipedctl.hybrid.simulator" in loaded  # the probe ran
+    assert loaded.isdisjoint(NOT_ON_THE_SIMULATE_PATH), loaded & set(NOT_ON_THE_SIMULATE_PATH)
+
+
+def test_lazy_names_still_resolve():
+    from bipedctl.gait import ReferenceAnalysis, analyze_reference
+    from bipedctl.gait.reference_analysis import analyze_reference as direct
+
+    assert analyze_reference is direct and ReferenceAnalysis.__name__ == "ReferenceAnalysis"
+
+
+def test_the_lapack_solve_is_scipys_bit_for_bit():
+    from scipy.linalg.lapack import dgesv
+
+    from bipedctl.linalg import solve
+
+    rng = np.random.default_rng(3)
+    for n in range(1, 9):
+        for _ in range(50):
+            a, b = rng.standard_normal((n, n)), rng.standard_normal(n)
+            assert np.array_equal(solve(a, b), dgesv(a, b)[2])
+    with pytest.raises(np.linalg.LinAlgError, match="singular"):
+        solve(np.zeros((3, 3)), np.ones(3))
