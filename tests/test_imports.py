@@ -53,3 +53,21 @@ def test_the_lapack_solve_is_scipys_bit_for_bit():
             assert np.array_equal(solve(a, b), dgesv(a, b)[2])
     with pytest.raises(np.linalg.LinAlgError, match="singular"):
         solve(np.zeros((3, 3)), np.ones(3))
+
+
+def test_the_animation_does_not_import_trimesh_for_a_viewer_it_cannot_use():
+    from importlib.util import find_spec
+
+    if find_spec("viser") is not None:
+        pytest.skip("viser is installed: Pinocchio's Viser viewer may use trimesh")
+    loaded = _loaded_after(
+        "import tempfile, pathlib, bipedctl as bc\n"
+        "from bipedctl.hybrid.trajectory import run_robot\n"
+        "from bipedctl.visualization import write_html\n"
+        "traj = bc.simulate(bc.load_scenario('paper'))\n"
+        "write_html(run_robot(traj), traj, pathlib.Path(tempfile.mkdtemp()) / 'a.html')\n"
+        "import pinocchio.visualize\n"
+        "assert pinocchio.visualize.MeshcatVisualizer"
+    )
+    assert "pinocchio.visualize" in loaded
+    assert "trimesh" not in loaded and "scipy.spatial" not in loaded

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import importlib
+import importlib.util
+import sys
 import warnings
 from types import ModuleType
 
@@ -35,3 +37,29 @@ def require(module: str) -> ModuleType:
             f" (importing {module} failed: {exc})",
             "pip install 'meshcat>=0.3.2' (it brings umsgpack, pyzmq, tornado, Pillow, IPython)",
         ) from exc
+
+
+def pinocchio_visualize() -> ModuleType:
+    """``pinocchio.visualize`` without the trimesh import its Viser viewer makes in vain.
+
+    Pinocchio's ``viser_visualizer`` imports trimesh (which imports SciPy's spatial
+    module: 0.8 s of CPU) before viser, and turns itself off if either is missing.
+    Where viser is not installed that viewer is off whatever trimesh does, so
+    trimesh is reported missing for the duration of the import; where viser is
+    installed, or trimesh already imported, nothing changes.
+
+    Raises:
+        VisualizationDependencyError: As :func:`require`.
+    """
+    if (
+        "pinocchio.visualize" in sys.modules
+        or "trimesh" in sys.modules
+        or importlib.util.find_spec("viser") is not None
+    ):
+        return require("pinocchio.visualize")
+    sys.modules["trimesh"] = None  # type: ignore[assignment]  # import trimesh: ImportError
+    try:
+        return require("pinocchio.visualize")
+    finally:
+        if sys.modules.get("trimesh", ...) is None:
+            del sys.modules["trimesh"]

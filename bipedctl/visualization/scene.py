@@ -22,7 +22,7 @@ from bipedctl.gait.zmp import support_interval_m
 from bipedctl.hybrid.trajectory import PHASE_CODES, SIDE_CODES, Trajectory
 from bipedctl.metrics import zmp
 from bipedctl.robot import SIDES, Robot
-from bipedctl.visualization._deps import require
+from bipedctl.visualization._deps import pinocchio_visualize, require
 from bipedctl.visualization.offline import offline_viewer
 
 #: Scene paths under the viewer root (``/meshcat``). Everything bipedctl draws is
@@ -133,7 +133,7 @@ def build_scene(robot: Robot, viewer: Any, *, ghost: bool = True) -> Scene:
     require("meshcat")
     geometry = require("meshcat.geometry")
     transformations = require("meshcat.transformations")
-    visualize = require("pinocchio.visualize")
+    visualize = pinocchio_visualize()
 
     viewer[ROOT_NODE].delete()
     # meshcat's grid and axes would stay put while ROOT_NODE moves: the ruler replaces them.
@@ -334,7 +334,7 @@ def reference_configurations(
 
 def _robot_tracks(visualizer: Any, configurations: np.ndarray) -> dict[str, NodeTrack]:
     """World transform of every visual geometry at each configuration."""
-    visualize = require("pinocchio.visualize.meshcat_visualizer")
+    visualize = pinocchio_visualize().meshcat_visualizer
     model, data = visualizer.model, visualizer.data
     visual_model, visual_data = visualizer.visual_model, visualizer.visual_data
     objects = list(visual_model.geometryObjects)
