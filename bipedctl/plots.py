@@ -14,7 +14,10 @@ recomputed from the drawn text (docs/simulation.md, Speed).
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Sequence
+import os
+import sys
+import traceback
+from collections.abc import Callable, Collection, Iterator, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -80,43 +83,99 @@ class FigurePool:
         return fig, axes
 
 
-def figures(traj: Trajectory, robot: Robot, pool: FigurePool | None = None
-            ) -> Iterator[tuple[str, Figure]]:  # fmt: skip
-    """Every figure of a run as (file name, Figure), built one at a time.
+#: The figures a forked process writes beside this one (:func:`write_all`): the
+#: five-panel time series, which share one pooled Figure, about half of the work.
+FORKED_FIGURES = ("fig2_joint_angles.png", "fig3_tracking_errors.png",
+                  "fig4_angular_velocities.png", "fig8_sliding_surfaces.png")  # fmt: skip
+
+
+def _builders(traj: Trajectory, robot: Robot, pool: FigurePool | None
+              ) -> list[tuple[str, Callable[[], Figure]]]:  # fmt: skip
+    """(file name, function drawing it) of every figure of the run."""
+    builders: list[tuple[str, Callable[[], Figure]]] = [
+        ("fig2_joint_angles.png", lambda: series(
+            traj, traj.theta, traj.theta_d,
+            "joint angles θ and references θ_d (paper coordinates)", "rad", pool=pool)),
+        ("fig3_tracking_errors.png", lambda: series(
+            traj, traj.error, None, "tracking errors e = θ − θ_d", "rad", pool=pool)),
+        ("fig4_angular_velocities.png", lambda: series(
+            traj, traj.dtheta, traj.dtheta_d, "angular velocities θ̇ and references", "rad/s",
+            pool=pool)),
+        ("fig6_hip_tracking.png", lambda: hip_tracking(traj, pool)),
+        ("fig7_swing_foot_tracking.png", lambda: swing_foot_tracking(traj, pool)),
+        ("fig9_torques.png", lambda: torques(traj, pool)),
+        ("fig5_stick_figure.png", lambda: stick_figures(traj, robot, pool=pool)),
+        ("contact_forces.png", lambda: contact_forces(traj, pool)),
+        ("zmp.png", lambda: zmp(traj, pool)),
+    ]  # fmt: skip
+    if "S" in traj.internals:
+        builders.append(("fig8_sliding_surfaces.png", lambda: series(
+            traj, traj.internals["S"], None, "sliding surfaces S", "-", pool=pool)))  # fmt: skip
+    estimates = {k: v for k, v in traj.internals.items() if k.startswith("delta")}
+    if estimates:
+        builders.append(
+            ("adaptive_estimates.png", lambda: adaptive_estimates(traj, estimates, pool))
+        )
+    return builders
+
+
+def figures(
+    traj: Trajectory,
+    robot: Robot,
+    pool: FigurePool | None = None,
+    only: Collection[str] | None = None,
+) -> Iterator[tuple[str, Figure]]:
+    """Every figure of a run (or those named in ``only``) as (file name, Figure), one at a time.
 
     With a ``pool``, figures of one layout reuse one Figure: use (save) each before
     asking for the next.
     """
-    yield "fig2_joint_angles.png", series(
-        traj, traj.theta, traj.theta_d, "joint angles θ and references θ_d (paper coordinates)",
-        "rad", pool=pool)  # fmt: skip
-    yield (
-        "fig3_tracking_errors.png",
-        series(traj, traj.error, None, "tracking errors e = θ − θ_d", "rad", pool=pool),
-    )
-    yield "fig4_angular_velocities.png", series(
-        traj, traj.dtheta, traj.dtheta_d, "angular velocities θ̇ and references", "rad/s",
-        pool=pool)  # fmt: skip
-    yield "fig6_hip_tracking.png", hip_tracking(traj, pool)
-    yield "fig7_swing_foot_tracking.png", swing_foot_tracking(traj, pool)
-    yield "fig9_torques.png", torques(traj, pool)
-    yield "fig5_stick_figure.png", stick_figures(traj, robot, pool=pool)
-    yield "contact_forces.png", contact_forces(traj, pool)
-    yield "zmp.png", zmp(traj, pool)
-    if "S" in traj.internals:
-        yield (
-            "fig8_sliding_surfaces.png",
-            series(traj, traj.internals["S"], None, "sliding surfaces S", "-", pool=pool),
-        )
-    estimates = {k: v for k, v in traj.internals.items() if k.startswith("delta")}
-    if estimates:
-        yield "adaptive_estimates.png", adaptive_estimates(traj, estimates, pool)
+    for name, build in _builders(traj, robot, pool):
+        if only is None or name in only:
+            yield name, build()
 
 
-def write_all(traj: Trajectory, robot: Robot, folder: Path) -> list[Path]:
-    """Write every figure of a run into ``folder``; returns the paths."""
+def write_all(traj: Trajectory, robot: Robot, folder: Path, parallel: bool = True) -> list[Path]:
+    """Write every figure of a run into ``folder``; returns the paths.
+
+    With ``parallel`` on Linux with two or more CPUs available, a forked process
+    writes :data:`FORKED_FIGURES` while this one writes the others (the same
+    figures, byte for byte, in about 0.6 of the time). Should that process fail,
+    this one writes its figures as well, so nothing is lost.
+    """
     folder.mkdir(parents=True, exist_ok=True)
-    return [save(figure, folder / name) for name, figure in figures(traj, robot, FigurePool())]
+    names = [name for name, _ in _builders(traj, robot, None)]
+    forked = [name for name in names if name in FORKED_FIGURES]
+    if not (parallel and forked and _can_fork()):
+        _write(traj, robot, folder, names)
+        return [folder / name for name in names]
+    sys.stdout.flush()
+    sys.stderr.flush()
+    pid = os.fork()
+    if pid == 0:  # the forked process: write its figures, never return into the caller
+        code = 1
+        try:
+            _write(traj, robot, folder, forked)
+            code = 0
+        except BaseException:
+            traceback.print_exc()
+        finally:
+            os._exit(code)
+    _write(traj, robot, folder, [name for name in names if name not in forked])
+    _, status = os.waitpid(pid, 0)
+    if os.waitstatus_to_exitcode(status) != 0:
+        _write(traj, robot, folder, forked)
+    return [folder / name for name in names]
+
+
+def _can_fork() -> bool:
+    """Whether a forked figure writer can run beside this process (Linux, 2+ CPUs)."""
+    return sys.platform.startswith("linux") and len(os.sched_getaffinity(0)) > 1
+
+
+def _write(traj: Trajectory, robot: Robot, folder: Path, names: Collection[str]) -> None:
+    for name, figure in figures(traj, robot, FigurePool(), only=set(names)):
+        save(figure, folder / name)
 
 
 def save(fig: Figure, path: Path) -> Path:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
 import pytest
 from matplotlib.backends.backend_agg import FigureCanvasAgg
@@ -180,3 +182,31 @@ def test_long_runs_are_drawn_through_their_extremes(paper_run):
         assert len(line.get_xdata()) <= plots.MAX_POINTS_PER_LINE + 2
         assert line.get_ydata().max() == values[:, i].max()
         assert line.get_ydata().min() == values[:, i].min()
+
+
+def test_parallel_writing_gives_the_serial_files(paper_run, tmp_path):
+    traj, robot = paper_run
+    serial = plots.write_all(traj, robot, tmp_path / "serial", parallel=False)
+    parallel = plots.write_all(traj, robot, tmp_path / "parallel")
+    assert [p.name for p in serial] == [p.name for p in parallel]
+    assert set(plots.FORKED_FIGURES) <= {p.name for p in serial}
+    for a, b in zip(serial, parallel, strict=True):
+        assert a.read_bytes() == b.read_bytes(), a.name
+
+
+def test_figures_a_failed_forked_writer_owed_are_written_here(paper_run, tmp_path, monkeypatch):
+    traj, robot = paper_run
+    if not plots._can_fork():
+        pytest.skip("no forked writer on this platform")
+    parent = os.getpid()
+    save = plots.save
+
+    def save_failing_in_the_child(fig, path):
+        if os.getpid() != parent:
+            raise RuntimeError("the forked writer fails")
+        return save(fig, path)
+
+    monkeypatch.setattr(plots, "save", save_failing_in_the_child)
+    written = plots.write_all(traj, robot, tmp_path)
+    assert all(path.is_file() for path in written)
+    assert set(plots.FORKED_FIGURES) <= {p.name for p in written}
