@@ -138,15 +138,17 @@ def figures(
 def write_all(traj: Trajectory, robot: Robot, folder: Path, parallel: bool = True) -> list[Path]:
     """Write every figure of a run into ``folder``; returns the paths.
 
-    With ``parallel`` on Linux with two or more CPUs available, a forked process
-    writes :data:`FORKED_FIGURES` while this one writes the others (the same
-    figures, byte for byte, in about 0.6 of the time). Should that process fail,
-    this one writes its figures as well, so nothing is lost.
+    With ``parallel``, on Linux with a CPU to spare (two or more available, the
+    load average at least one below their number), a forked process writes
+    :data:`FORKED_FIGURES` while this one writes the others: the same figures,
+    byte for byte, in about 0.6 of the wall time for a tenth more CPU time; on a
+    busy host the two would only take turns, so the figures are written here.
+    Should the forked process fail, this one writes its figures as well.
     """
     folder.mkdir(parents=True, exist_ok=True)
     names = [name for name, _ in _builders(traj, robot, None)]
     forked = [name for name in names if name in FORKED_FIGURES]
-    if not (parallel and forked and _can_fork()):
+    if not (parallel and forked and _can_fork() and _cpu_to_spare()):
         _write(traj, robot, folder, names)
         return [folder / name for name in names]
     sys.stdout.flush()
@@ -171,6 +173,11 @@ def write_all(traj: Trajectory, robot: Robot, folder: Path, parallel: bool = Tru
 def _can_fork() -> bool:
     """Whether a forked figure writer can run beside this process (Linux, 2+ CPUs)."""
     return sys.platform.startswith("linux") and len(os.sched_getaffinity(0)) > 1
+
+
+def _cpu_to_spare() -> bool:
+    """Whether a CPU is idle: the last minute's load average is below the CPUs minus one."""
+    return os.getloadavg()[0] <= len(os.sched_getaffinity(0)) - 1
 
 
 def _write(traj: Trajectory, robot: Robot, folder: Path, names: Collection[str]) -> None:

@@ -184,10 +184,15 @@ def test_long_runs_are_drawn_through_their_extremes(paper_run):
         assert line.get_ydata().min() == values[:, i].min()
 
 
-def test_parallel_writing_gives_the_serial_files(paper_run, tmp_path):
+def test_parallel_writing_gives_the_serial_files(paper_run, tmp_path, monkeypatch):
     traj, robot = paper_run
+    if not plots._can_fork():
+        pytest.skip("no forked writer on this platform")
+    monkeypatch.setattr(plots, "_cpu_to_spare", lambda: True)  # fork whatever the load
     serial = plots.write_all(traj, robot, tmp_path / "serial", parallel=False)
+    written_here = _record_writes(monkeypatch)
     parallel = plots.write_all(traj, robot, tmp_path / "parallel")
+    assert written_here and set(plots.FORKED_FIGURES).isdisjoint(written_here)  # the fork did
     assert [p.name for p in serial] == [p.name for p in parallel]
     assert set(plots.FORKED_FIGURES) <= {p.name for p in serial}
     for a, b in zip(serial, parallel, strict=True):
@@ -198,6 +203,7 @@ def test_figures_a_failed_forked_writer_owed_are_written_here(paper_run, tmp_pat
     traj, robot = paper_run
     if not plots._can_fork():
         pytest.skip("no forked writer on this platform")
+    monkeypatch.setattr(plots, "_cpu_to_spare", lambda: True)
     parent = os.getpid()
     save = plots.save
 
@@ -207,6 +213,21 @@ def test_figures_a_failed_forked_writer_owed_are_written_here(paper_run, tmp_pat
         return save(fig, path)
 
     monkeypatch.setattr(plots, "save", save_failing_in_the_child)
+    written_here = _record_writes(monkeypatch)
     written = plots.write_all(traj, robot, tmp_path)
     assert all(path.is_file() for path in written)
-    assert set(plots.FORKED_FIGURES) <= {p.name for p in written}
+    names = {p.name for p in written}
+    assert set(plots.FORKED_FIGURES) & names <= set(written_here)  # written here after all
+
+
+def _record_writes(monkeypatch) -> list[str]:
+    """The figure names this process (not a forked one) writes from now on."""
+    parent, write, names = os.getpid(), plots._write, []
+
+    def recording(traj, robot, folder, which):
+        if os.getpid() == parent:
+            names.extend(which)
+        write(traj, robot, folder, which)
+
+    monkeypatch.setattr(plots, "_write", recording)
+    return names
