@@ -27,7 +27,9 @@ Bytecode: with ``PYTHONDONTWRITEBYTECODE`` set (as on the development machine) a
 source checkout never gets ``__pycache__``, and every process compiles
 bipedctl's sources again (about 60 ms of each import); an installed package has
 its bytecode. Before timing, the benchmark compiles bipedctl's sources
-(``compileall``) unless ``--no-bytecode`` is given; it prints which.
+(``compileall``); with ``--no-bytecode`` it removes bipedctl's ``__pycache__``
+folders instead and runs every process with ``PYTHONDONTWRITEBYTECODE=1``, as a
+source checkout on such a host runs.
 """
 
 from __future__ import annotations
@@ -35,6 +37,7 @@ from __future__ import annotations
 import argparse
 import compileall
 import json
+import os
 import resource
 import shutil
 import statistics
@@ -145,15 +148,19 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=5)
     parser.add_argument("--scenario", default="paper")
     parser.add_argument("--no-bytecode", action="store_true",
-                        help="do not compile bipedctl's sources first")  # fmt: skip
+                        help="time bipedctl compiled from source at every import")  # fmt: skip
     parser.add_argument("--split", nargs=2, metavar=("SCENARIO", "OUT"), help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.split:
         print(json.dumps(split(args.split[0], Path(args.split[1]))))
         return
-    if not args.no_bytecode:
+    if args.no_bytecode:
+        os.environ["PYTHONDONTWRITEBYTECODE"] = "1"  # inherited by every timed process
+        for cache in PACKAGE.rglob("__pycache__"):
+            shutil.rmtree(cache)
+    else:
         compileall.compile_dir(PACKAGE, quiet=1)
-    bytecode = any(PACKAGE.glob("__pycache__/*.pyc"))
+    bytecode = any(PACKAGE.rglob("*.pyc"))
     print(f"scenario {args.scenario}, {args.rounds} rounds, bipedctl bytecode "
           f"{'present' if bytecode else 'absent (compiled at every import)'}")  # fmt: skip
     python = sys.executable
