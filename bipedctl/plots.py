@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import os
 import sys
+import threading
 import traceback
 from collections.abc import Callable, Collection, Iterator, Sequence
 from pathlib import Path
@@ -139,7 +140,8 @@ def write_all(traj: Trajectory, robot: Robot, folder: Path, parallel: bool = Tru
     """Write every figure of a run into ``folder``; returns the paths.
 
     With ``parallel``, on Linux with a CPU to spare (two or more available, the
-    load average at least one below their number), a forked process writes
+    load average at least one below their number) and no other thread running
+    here, a forked process writes
     :data:`FORKED_FIGURES` while this one writes the others: the same figures,
     byte for byte, in about 0.6 of the wall time for a tenth more CPU time; on a
     busy host the two would only take turns, so the figures are written here.
@@ -171,8 +173,17 @@ def write_all(traj: Trajectory, robot: Robot, folder: Path, parallel: bool = Tru
 
 
 def _can_fork() -> bool:
-    """Whether a forked figure writer can run beside this process (Linux, 2+ CPUs)."""
-    return sys.platform.startswith("linux") and len(os.sched_getaffinity(0)) > 1
+    """Whether a forked figure writer can run beside this process.
+
+    Linux, two or more CPUs, and no other thread of this process: a fork copies
+    only the calling thread, and a lock another thread holds would stay held in
+    the copy.
+    """
+    return (
+        sys.platform.startswith("linux")
+        and len(os.sched_getaffinity(0)) > 1
+        and threading.active_count() == 1
+    )
 
 
 def _cpu_to_spare() -> bool:
