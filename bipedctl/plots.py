@@ -36,8 +36,8 @@ from bipedctl.robot.spec import SoleSpec
 THETA_LABELS = [f"θ{i}" for i in range(1, 6)]
 #: Resolution of the PNG files [dots per inch].
 DPI = 110
-#: A line keeps at most this many points: two (a minimum and a maximum) per pixel
-#: column of the widest panel (10 in at 110 dpi).
+#: A line keeps about this many points (:func:`decimate`): two (a minimum and a
+#: maximum) per pixel column of the widest panel (10 in at 110 dpi).
 MAX_POINTS_PER_LINE = 2200
 #: Fixed figure margins [in]: left (room for tick labels and a y label), right,
 #: bottom (x tick labels and label), top (title), between rows, between columns.
@@ -208,11 +208,12 @@ def decimate(t_s: np.ndarray, values: np.ndarray, max_points: int = MAX_POINTS_P
 
     Rule (min/max decimation): with N > ``max_points`` samples, split them into
     runs of k = ⌈2N / max_points⌉ consecutive samples and keep, from each run, the
-    sample of its smallest and of its largest value (NaN ignored; a run of NaN
-    keeps one NaN, a gap in the line), in time order, plus the first and last
-    sample. Every kept point is a sample of the line, every run's extremes are
-    kept (so the line's minimum and maximum are), and at most ``max_points``
-    (+2) points remain.
+    sample of its smallest and of its largest value (NaN ignored), and its first
+    NaN if it has one (a gap in the line stays a gap, however short), in time
+    order, plus the first and last sample. Every kept point is a sample of the
+    line, every run's extremes are kept (so the line's minimum and maximum are),
+    and at most 1.5 ``max_points`` (+2) points remain, ``max_points`` (+2) without
+    gaps.
     """
     n = len(t_s)
     if n <= max_points:
@@ -224,7 +225,9 @@ def decimate(t_s: np.ndarray, values: np.ndarray, max_points: int = MAX_POINTS_P
     low = np.argmin(np.where(finite, padded, np.inf), axis=1)
     high = np.argmax(np.where(finite, padded, -np.inf), axis=1)
     start = np.arange(runs) * k
-    keep = np.unique(np.concatenate([start + low, start + high, [0, n - 1]]))
+    gap = start + np.argmin(finite, axis=1)  # the first NaN (padding past n included)
+    gaps = gap[~finite.all(axis=1)]
+    keep = np.unique(np.concatenate([start + low, start + high, gaps, [0, n - 1]]))
     keep = keep[keep < n]
     return t_s[keep], values[keep]
 

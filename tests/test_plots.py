@@ -142,15 +142,18 @@ def test_decimation_keeps_samples_and_every_runs_extremes():
     t = np.linspace(0.0, 50.0, n)
     y = np.cumsum(rng.standard_normal(n))
     y[20_000:21_500] = np.nan  # a foot off the ground: a gap that must stay a gap
+    y[40_001] = np.nan  # ... however short
     y[33_333] = 1e3  # a spike no decimation may drop
     t_kept, y_kept = plots.decimate(t, y, limit)
-    assert len(t_kept) <= limit + 2
+    assert len(t_kept) <= 1.5 * limit + 2
     index = np.searchsorted(t, t_kept)
     np.testing.assert_array_equal(t[index], t_kept)  # every point is a sample ...
     np.testing.assert_array_equal(y[index], y_kept)  # ... with its own value
     assert index[0] == 0 and index[-1] == n - 1
     assert np.nanmax(y_kept) == 1e3 and np.nanmin(y_kept) == np.nanmin(y)
-    assert np.isnan(y_kept).any()
+    assert 40_001 in index and np.isnan(y_kept[index == 40_001])
+    in_gap = y_kept[(index >= 20_000) & (index < 21_500)]
+    assert in_gap.size and np.isnan(in_gap).all()
     k = -(-2 * n // limit)
     for start in range(0, n, k):
         run = y[start : start + k]
