@@ -243,7 +243,7 @@ def _figure(rows: int, columns: int, width_in: float, height_in: float
     m = MARGINS_IN
     panel_w = (width_in - m["left"] - m["right"] - (columns - 1) * m["column_gap"]) / columns
     panel_h = (height_in - m["bottom"] - m["top"] - (rows - 1) * m["row_gap"]) / rows
-    fig = Figure(figsize=(width_in, height_in))
+    fig = Figure(figsize=(width_in, height_in), dpi=DPI)  # savefig then keeps its dpi
     axes = fig.subplots(rows, columns, sharex=True, squeeze=False, gridspec_kw={
         "left": m["left"] / width_in, "right": 1 - m["right"] / width_in,
         "bottom": m["bottom"] / height_in, "top": 1 - m["top"] / height_in,
