@@ -9,8 +9,8 @@ such 2×2 to 7×7 systems at every sample.
 NumPy's testing package through its array-API layer), for one function. The
 wrapper module holding ``dgesv`` (``scipy.linalg._flapack``, the extension that
 ``scipy.linalg.lapack`` re-exports) is therefore loaded on first use from its
-file alone, in 20 ms; where that file cannot be found, ``scipy.linalg.lapack``
-is imported instead. Either way the same LAPACK routine solves, bit for bit.
+file alone, in 20 ms; where that file cannot be found or loaded on its own,
+``scipy.linalg.lapack`` is imported instead. Either way the same LAPACK routine solves, bit for bit.
 """
 
 from __future__ import annotations
@@ -65,7 +65,10 @@ def _load_flapack() -> ModuleType | None:
             spec = importlib.util.spec_from_file_location(_FLAPACK, path)
             if spec is None or spec.loader is None:
                 return None
-            module = importlib.util.module_from_spec(spec)
-            spec.loader.exec_module(module)
+            try:  # a wheel whose libraries scipy/__init__ must locate first (Windows)
+                module = importlib.util.module_from_spec(spec)
+                spec.loader.exec_module(module)
+            except ImportError:
+                return None
             return module
     return None

@@ -71,3 +71,22 @@ def test_the_animation_does_not_import_trimesh_for_a_viewer_it_cannot_use():
     )
     assert "pinocchio.visualize" in loaded
     assert "trimesh" not in loaded and "scipy.spatial" not in loaded
+
+
+def test_the_solve_falls_back_to_scipy_linalg_when_the_wrappers_do_not_load(monkeypatch):
+    from bipedctl import linalg
+
+    def refuse(spec):
+        raise ImportError("DLL load failed")
+
+    monkeypatch.delitem(sys.modules, linalg._FLAPACK, raising=False)
+    monkeypatch.setattr(linalg.importlib.util, "module_from_spec", refuse)
+    linalg._gesv.cache_clear()
+    try:
+        assert linalg._load_flapack() is None
+        np.testing.assert_array_equal(linalg.solve(np.eye(2) * 2, np.ones(2)), [0.5, 0.5])
+        from scipy.linalg import lapack
+
+        assert linalg._gesv() is lapack.dgesv
+    finally:
+        linalg._gesv.cache_clear()
