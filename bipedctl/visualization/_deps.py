@@ -60,6 +60,9 @@ def pinocchio_visualize() -> ModuleType:
     sys.modules["trimesh"] = None  # type: ignore[assignment]  # import trimesh: ImportError
     try:
         return require("pinocchio.visualize")
+    except VisualizationDependencyError:  # a Pinocchio that needs trimesh after all
+        pass
     finally:
         if sys.modules.get("trimesh", ...) is None:
             del sys.modules["trimesh"]
+    return require("pinocchio.visualize")
