@@ -18,6 +18,7 @@ from typing import Any
 
 from bipedctl import metrics, report
 from bipedctl.hybrid.trajectory import Trajectory, run_robot
+from bipedctl.provenance import versions
 from bipedctl.run_folder import atomic_folder
 
 
@@ -80,7 +81,7 @@ def _write_run_files(
     animation_rate_hz: float,
     physical: Trajectory | str | None,
 ) -> list[Path]:
-    summary = metrics.summarize(traj)
+    summary = _summary(traj)
     written = [traj.save(out / "trajectory.npz"), *_write_scenario(traj, out / "scenario.toml")]
     metrics_path = out / "metrics.json"
     metrics_path.write_text(strict_json(summary))
@@ -88,7 +89,7 @@ def _write_run_files(
     physical_run: tuple[dict[str, Any], Trajectory] | str | None = None
     if isinstance(physical, Trajectory):
         (out / "physical").mkdir(exist_ok=True)
-        physical_summary = metrics.summarize(physical)
+        physical_summary = _summary(physical)
         written.append(physical.save(out / "physical" / "trajectory.npz"))
         written += _write_scenario(physical, out / "physical" / "scenario.toml")
         physical_metrics = out / "physical" / "metrics.json"
@@ -116,12 +117,18 @@ def _write_run_files(
     return written
 
 
+def _summary(traj: Trajectory) -> dict[str, Any]:
+    """metrics.json: the run's metrics and the versions of the software writing them."""
+    return {**metrics.summarize(traj), "versions": versions()}
+
+
 def _write_scenario(traj: Trajectory, path: Path) -> list[Path]:
-    """The run's resolved scenario (``meta["scenario_toml"]``), if the trajectory has it."""
+    """The run's resolved scenario (``meta["scenario_toml"]``) headed by the software versions."""
     text = traj.meta.get("scenario_toml")
     if not text:
         return []
-    path.write_text(text, encoding="utf-8")
+    stamp = ", ".join(f"{name} {value}" for name, value in versions().items())
+    path.write_text(f"# Run with {stamp}\n{text}", encoding="utf-8")
     return [path]
 
 
@@ -160,7 +167,7 @@ def _write_comparison_files(trajectories: dict[str, Trajectory], out: Path) -> s
 
     rows, whys = {}, []
     for name, traj in trajectories.items():
-        summary = metrics.summarize(traj)
+        summary = _summary(traj)
         (out / f"metrics-{name}.json").write_text(strict_json(summary))
         _write_scenario(traj, out / f"scenario-{name}.toml")
         rows[name] = metrics.headline_figures(summary)

@@ -385,7 +385,7 @@ def summarize(traj: Trajectory) -> dict[str, Any]:
             for event in touchdowns
         ],
         "actuator_names": traj.meta.get("actuator_names"),
-        "versions": traj.meta.get("versions"),
+        "versions": None,  # the software's, filled in by the writer (artifacts.write_run)
     }
     reasons = validity_reasons(traj, summary)
     summary["physically_valid"] = not reasons

@@ -322,17 +322,14 @@ def scenario_toml(scenario: Scenario) -> str:
     """The scenario as TOML that :func:`load_scenario` reads back equal (every key written).
 
     A robot given as a spec path that exists is written as an absolute path, so the
-    file reproduces the run from any folder. The header names the software versions.
+    file reproduces the run from any folder.
     """
-    from bipedctl.provenance import versions
-
     robot_path = Path(scenario.robot)
     if robot_path.suffix in (".toml", ".urdf") and robot_path.is_file():
         scenario = dataclasses.replace(scenario, robot=str(robot_path.resolve()))
     header = (
         f"Scenario '{scenario.name}' as run, every key resolved: `bipedctl run <this file>`"
-        " repeats the run bit for bit.\nRun with "
-        + ", ".join(f"{name} {value}" for name, value in versions().items())
+        " repeats the run bit for bit."
     )
     table = to_mapping(scenario)
     if scenario.gait_rule == "leg_length":

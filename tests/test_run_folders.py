@@ -133,7 +133,8 @@ def test_a_run_is_reproduced_bit_for_bit_from_its_scenario_toml(tmp_path, capsys
     assert main(["run", "paper-walk-physical", *overrides, "--out", str(first), *FAST]) == 0
     text = (first / "scenario.toml").read_text()
     for name in ("bipedctl", "pinocchio", "numpy", "scipy", "python"):
-        assert f"{name} " in text.splitlines()[1]  # the versions header
+        assert f"{name} " in text.splitlines()[0]  # the versions header
+    assert json.loads((first / "metrics.json").read_text())["versions"]["pinocchio"]
     assert main(["run", str(first / "scenario.toml"), "--out", str(second), *FAST]) == 0
     a, b = (bc.Trajectory.load(folder / "trajectory.npz") for folder in (first, second))
     for name in ("t_s", "q", "v", "T_theta", "u", "contact_point_forces_N", "phase", "step"):
@@ -141,7 +142,7 @@ def test_a_run_is_reproduced_bit_for_bit_from_its_scenario_toml(tmp_path, capsys
     assert a.events == b.events
     same_meta = {key for key in a.meta if key != "wall_time_s"}
     assert {key: a.meta[key] for key in same_meta} == {key: b.meta[key] for key in same_meta}
-    assert (second / "scenario.toml").read_text() == text
+    assert (second / "scenario.toml").read_text() == text  # the same scenario, the same software
 
 
 @pytest.mark.parametrize("scenario", ["paper", "rabbit-walk"])

@@ -54,7 +54,6 @@ from bipedctl.plant.actuation import (
     FootServo,
 )
 from bipedctl.plant.feasibility import FeasibilityLayer, FeasibilitySettings, FeasibilityStatus
-from bipedctl.provenance import versions
 from bipedctl.robot import SIDES, Robot, load_robot, other_side
 from bipedctl.scenario import Scenario, ScenarioError, check_scenario, scenario_toml
 
@@ -1027,7 +1026,6 @@ class _Run:
             "total_mass_kg": sim.nominal.total_mass_kg,
             "complete": self.outcome in (Outcome.WALKED, Outcome.FELL, Outcome.TRUNCATED),
             "scenario_toml": scenario_toml(scenario),
-            "versions": versions(),
         }
         return Trajectory(
             t_s=header[:, 0].copy(),
