@@ -7,7 +7,7 @@ Per control sample (zero-order hold):
    late-touchdown fall) are applied;
 2. the plant state (q, v) is mapped to paper coordinates of the current stance,
    the reference of the current phase is read, and the controller returns Tθ;
-3. a Tθ that is not finite stops the run (ControllerError); the feasibility
+3. a Tθ that is not finite stops the run (ControllerFailure); the feasibility
    layer (:mod:`bipedctl.plant.feasibility`) turns it into the closest joint
    torques the feet and motors can deliver, or, with the layer off, the paper's
    maps do (single support: the 5×5 actuator map; double support: the
