@@ -5,7 +5,7 @@ Run on demand (not part of the test suite)::
     python benchmarks/bench_sweep.py [--sweep paper-robustness] [--samples 20] [--workers 2]
 
 Both executors run the same run ids into fresh results folders: the serial one
-calls :func:`bipedctl.sweep.runner.run_one` in this process, one run after the
+calls :func:`bipedctl.sweeps.runner.run_one` in this process, one run after the
 other; the Dask one is ``bipedctl sweep`` (a LocalCluster of ``--workers``
 processes, one thread each, started inside the timing). Reported: wall time and
 throughput of both, their ratio (the speed-up), the per-run overhead beyond the
@@ -23,9 +23,9 @@ from pathlib import Path
 
 import numpy as np
 
-from bipedctl.sweep import load_sweep
-from bipedctl.sweep.report import success_rates
-from bipedctl.sweep.runner import execute, execute_serial
+from bipedctl.sweeps import load_sweep
+from bipedctl.sweeps.report import success_rates
+from bipedctl.sweeps.runner import execute, execute_serial
 
 TIMINGS = ("run_s", "simulate_s")
 

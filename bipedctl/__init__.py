@@ -18,6 +18,8 @@ A run a controller or Ctrl-C stops raises :class:`ControllerFailure` or
 the samples so far.
 """
 
+from typing import Any
+
 from bipedctl.controllers import (
     Controller,
     Observation,
@@ -47,6 +49,17 @@ from bipedctl.robot import Robot, load_robot, shipped_robot_specs
 from bipedctl.scenario import Scenario, ScenarioError, load_scenario, shipped_scenarios
 
 __version__ = "0.1.0"
+
+
+def sweep(*args: Any, **kwargs: Any) -> Any:
+    """:func:`bipedctl.sweeps.sweep`: run or resume a robustness study; a pyarrow Table.
+
+    Imported on first use: a simulation does not load Dask or pyarrow.
+    """
+    from bipedctl.sweeps import sweep as run_sweep
+
+    return run_sweep(*args, **kwargs)
+
 
 __all__ = [
     "BipedctlError",
@@ -83,4 +96,5 @@ __all__ = [
     "shipped_scenarios",
     "simulate",
     "summarize",
+    "sweep",
 ]

@@ -143,7 +143,7 @@ def _parser() -> argparse.ArgumentParser:
 
     add_urdf_parser(sub)
 
-    from bipedctl.sweep.sweep_cli import add_sweep_parser
+    from bipedctl.sweeps.sweep_cli import add_sweep_parser
 
     add_sweep_parser(sub)
     return parser

@@ -24,11 +24,11 @@ from bipedctl.cli import main
 from bipedctl.config import mapping_toml
 from bipedctl.metrics import headline_figures, summarize
 from bipedctl.scenario import ControllerConfig
-from bipedctl.sweep import SweepError, load_sweep, report_sweep
-from bipedctl.sweep import runner as sweep_runner
-from bipedctl.sweep.report import wilson_interval
-from bipedctl.sweep.spec import apply_values, load_base, runs
-from bipedctl.sweep.store import ResultStore
+from bipedctl.sweeps import SweepError, load_sweep, report_sweep
+from bipedctl.sweeps import runner as sweep_runner
+from bipedctl.sweeps.report import wilson_interval
+from bipedctl.sweeps.spec import apply_values, load_base, runs
+from bipedctl.sweeps.store import ResultStore
 
 SMALL = {
     "name": "small",
@@ -260,3 +260,11 @@ def test_bad_sweep_files_fail_naming_the_key(tmp_path, capsys, change, needle):
     assert needle in err and "Traceback" not in err
     assert not (tmp_path / "out").exists()
     assert isinstance(info.value, SweepError | bc.ScenarioError | bc.ControllerError)
+
+
+def test_bc_sweep_returns_the_table_for_notebooks(tmp_path):
+    path = _sweep_file(tmp_path, samples=1, controllers=["pd"])
+    table = bc.sweep(path, tmp_path / "out", workers=1)
+    assert isinstance(table, pa.Table) and table.num_rows == 1
+    assert table.column("controller").to_pylist() == ["pd"]
+    assert (tmp_path / "out" / "summary.md").is_file()

@@ -22,8 +22,16 @@ from typing import Any
 import numpy as np
 
 from bipedctl.errors import BipedctlError
-from bipedctl.sweep.spec import Run, SweepError, SweepSpec, apply_values, load_base, runs, spec_toml
-from bipedctl.sweep.store import ResultStore
+from bipedctl.sweeps.spec import (
+    Run,
+    SweepError,
+    SweepSpec,
+    apply_values,
+    load_base,
+    runs,
+    spec_toml,
+)
+from bipedctl.sweeps.store import ResultStore
 
 #: Rows are written as a part file at least this often [s] (and every PART_ROWS rows).
 PART_INTERVAL_S = 10.0
@@ -195,7 +203,7 @@ def prepare_folder(spec: SweepSpec, out: Path, *, overwrite: bool = False) -> Re
     """
     import shutil
 
-    from bipedctl.sweep.spec import read_spec_toml
+    from bipedctl.sweeps.spec import read_spec_toml
 
     if out.exists() and not out.is_dir():
         raise SweepError(f"results folder '{out}' is a file", "give a folder with --out")

@@ -6,9 +6,9 @@
     table = bc.sweep("paper-robustness", "runs/robustness", samples=50)  # a pyarrow.Table
     table.to_pandas()                                                      # if pandas is there
 
-Modules: :mod:`~bipedctl.sweep.spec` (sweep files and their draws),
-:mod:`~bipedctl.sweep.runner` (Dask execution, resume, failures),
-:mod:`~bipedctl.sweep.store` (the Parquet results), :mod:`~bipedctl.sweep.report`
+Modules: :mod:`~bipedctl.sweeps.spec` (sweep files and their draws),
+:mod:`~bipedctl.sweeps.runner` (Dask execution, resume, failures),
+:mod:`~bipedctl.sweeps.store` (the Parquet results), :mod:`~bipedctl.sweeps.report`
 (success rates, quantiles, figures). ``docs/sweeps.md`` has the details.
 """
 
@@ -17,7 +17,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from bipedctl.sweep.spec import SweepError, SweepSpec, load_sweep, shipped_sweeps
+from bipedctl.sweeps.spec import SweepError, SweepSpec, load_sweep, shipped_sweeps
 
 if TYPE_CHECKING:
     import pyarrow as pa
@@ -51,8 +51,8 @@ def sweep(
     Returns:
         One row per run (``pyarrow.Table``; ``.to_pandas()`` for a DataFrame).
     """
-    from bipedctl.sweep.report import write_report
-    from bipedctl.sweep.runner import execute
+    from bipedctl.sweeps.report import write_report
+    from bipedctl.sweeps.runner import execute
 
     resolved = spec if isinstance(spec, SweepSpec) else load_sweep(spec)
     if samples is not None:
@@ -71,9 +71,9 @@ def report_sweep(out: str | Path, map_over: tuple[str, str] | None = None) -> Pa
     Raises:
         SweepError: ``out`` holds no sweep.toml.
     """
-    from bipedctl.sweep.report import write_report
-    from bipedctl.sweep.spec import read_spec_toml
-    from bipedctl.sweep.store import ResultStore
+    from bipedctl.sweeps.report import write_report
+    from bipedctl.sweeps.spec import read_spec_toml
+    from bipedctl.sweeps.store import ResultStore
 
     folder = Path(out)
     marker = folder / "sweep.toml"

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 import pyarrow as pa
 
-from bipedctl.sweep.spec import SweepSpec
+from bipedctl.sweeps.spec import SweepSpec
 
 #: z of a two-sided 95 % interval.
 Z_95 = 1.959963984540054

@@ -27,10 +27,10 @@ def add_sweep_parser(sub: Any) -> None:
 
 def sweep_command(args: argparse.Namespace) -> int:
     """Run or resume the sweep, then write its summary; or only the summary (``--report``)."""
-    from bipedctl.sweep import SweepError, load_sweep, report_sweep, shipped_sweeps
-    from bipedctl.sweep.report import success_rates, write_report
-    from bipedctl.sweep.runner import execute
-    from bipedctl.sweep.spec import runs
+    from bipedctl.sweeps import SweepError, load_sweep, report_sweep, shipped_sweeps
+    from bipedctl.sweeps.report import success_rates, write_report
+    from bipedctl.sweeps.runner import execute
+    from bipedctl.sweeps.spec import runs
 
     map_over = _pair(args.map)
     if args.report is not None:
@@ -73,7 +73,7 @@ def sweep_command(args: argparse.Namespace) -> int:
 
 
 def _pair(text: str | None) -> tuple[str, str] | None:
-    from bipedctl.sweep import SweepError
+    from bipedctl.sweeps import SweepError
 
     if text is None:
         return None

@@ -139,7 +139,7 @@ class Run:
 
 def shipped_sweeps() -> dict[str, Path]:
     """``{name: path}`` of the sweeps shipped with bipedctl."""
-    folder = Path(str(resources.files("bipedctl.sweep")))
+    folder = Path(str(resources.files("bipedctl.sweeps")))
     return {path.stem: path for path in sorted(folder.glob("*.toml"))}
 
 
