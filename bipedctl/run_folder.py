@@ -25,7 +25,7 @@ _PARTIAL = ".partial-"
 
 
 class RunFolderError(BipedctlError):
-    """An output folder cannot be used: it is a file, not empty, or not writable."""
+    """An output folder or file cannot be used: a file, not empty, or not writable."""
 
 
 @contextmanager
@@ -80,15 +80,30 @@ def check_run_folder(out: Path, *, overwrite: bool = False) -> None:
             "give another --out, or add --overwrite to replace it (its files are deleted"
             " once the new run is written)",
         )
-    parent = _existing_ancestor(out.parent.absolute())
-    try:  # a real attempt: permission bits do not tell for root, read-only mounts, /proc
-        probe = Path(tempfile.mkdtemp(prefix=f".{out.name}.probe-", dir=parent))
+    _check_writable(out, "output folder", "give an --out in a folder you can write")
+
+
+def check_output_file(path: Path, flag: str) -> None:
+    """Raise :class:`RunFolderError` unless the file ``path`` (given as ``flag``) can be written.
+
+    Checked before the work that produces it, so a bad path fails at once.
+    """
+    if path.is_dir():
+        raise RunFolderError(f"{flag} '{path}' is a folder", f"give {flag} a file path")
+    _check_writable(path, f"{flag} file", f"give {flag} a path in a folder you can write")
+
+
+def _check_writable(target: Path, label: str, fix: str) -> None:
+    """Create (and remove) a folder where ``target`` would go: the only test that tells."""
+    parent = _existing_ancestor(target.parent.absolute())
+    try:  # permission bits do not tell for root, read-only mounts, /proc
+        probe = Path(tempfile.mkdtemp(prefix=f".{target.name}.probe-", dir=parent))
         probe.rmdir()
     except OSError as exc:
         raise RunFolderError(
-            f"cannot write output folder '{out}': creating a folder in '{parent}' failed"
+            f"cannot write {label} '{target}': creating a folder in '{parent}' failed"
             f" ({exc.strerror or exc})",
-            "give an --out in a folder you can write",
+            fix,
         ) from exc
 
 

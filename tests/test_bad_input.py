@@ -174,6 +174,14 @@ def _continuous_knee(tmp_path: Path) -> str:
     return str(tmp_path / "robot.toml")
 
 
+def _table(tmp_path: Path) -> Path:
+    """A copy of the shipped RABBIT table."""
+    folder = Path(bc.load_robot("five_link").spec.source).parent
+    path = tmp_path / "rabbit.table.toml"
+    path.write_text((folder / "tables" / "rabbit.table.toml").read_text())
+    return path
+
+
 def _spec_with_unknown_key(tmp_path: Path) -> str:
     folder = Path(bc.load_robot("five_link").spec.source).parent
     spec = tomllib.loads((folder / "five_link_biped.toml").read_text())
@@ -216,6 +224,14 @@ CLI_CASES = [
     ("robot-spec-unknown-key", lambda p: ["run", "--robot", _spec_with_unknown_key(p)],
      "knee_style"),
     ("gait-negative-step", lambda p: ["gait", "--step-length", "-0.3"], "step_length_m"),
+    ("gait-plot-unwritable", lambda p: ["gait", "--plot", "/proc/bipedctl/x.png"], "--plot"),
+    ("table-output-unwritable", lambda p: ["urdf", "from-table", str(_table(p)), "-o",
+                                           "/proc/bipedctl/r.urdf"], "cannot write -o"),
+    ("sweep-unknown", lambda p: ["sweep", "no-such-sweep"], "no-such-sweep"),
+    ("sweep-map-unknown", lambda p: ["sweep", "paper-robustness", "--map", "a,b"], "'a'"),
+    ("sweep-report-not-a-sweep", lambda p: ["sweep", "--report", _empty_dir(p)], "sweep.toml"),
+    ("sweep-samples-zero", lambda p: ["sweep", "paper-robustness", "--samples", "0"],
+     "--samples 0"),
     ("table-missing", lambda p: ["urdf", "from-table", str(p / "none.toml"), "-o",
                                  str(p / "r.urdf")], "none.toml"),
 ]  # fmt: skip

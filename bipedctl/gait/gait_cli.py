@@ -102,6 +102,10 @@ def gait_command(args: argparse.Namespace) -> int:
         )
         robot = robot.with_virtual_ankles()
     gait = PaperGait(robot, **given)
+    if args.plot is not None:
+        from bipedctl.run_folder import check_output_file
+
+        check_output_file(args.plot, "--plot")
     print(f"bipedctl gait: {gait!r}")
     try:
         analysis = analyze_reference(gait)

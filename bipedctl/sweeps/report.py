@@ -156,6 +156,19 @@ def numeric_parameters(spec: SweepSpec) -> list[str]:
             v, bool) for v in p.values))]  # fmt: skip
 
 
+def check_map(spec: SweepSpec, map_over: tuple[str, str] | None) -> None:
+    """Raise SweepError unless both names of ``map_over`` are numeric swept parameters."""
+    from bipedctl.sweeps.spec import SweepError
+
+    numeric = numeric_parameters(spec)
+    for name in map_over or ():
+        if name not in numeric:
+            raise SweepError(
+                f"--map names '{name}', not a numeric swept parameter of '{spec.name}'",
+                f"use two of: {', '.join(numeric) or 'none (this sweep has none)'}",
+            )
+
+
 def write_figures(
     table: pa.Table, spec: SweepSpec, folder: Path, map_over: tuple[str, str] | None = None
 ) -> list[str]:
@@ -230,6 +243,7 @@ def write_report(
     table: pa.Table, spec: SweepSpec, out: Path, map_over: tuple[str, str] | None = None
 ) -> Path:
     """Write ``summary.md`` and ``figures/`` of a results folder; returns summary.md's path."""
+    check_map(spec, map_over)
     figures = write_figures(table, spec, out / "figures", map_over)
     path = out / "summary.md"
     path.write_text(summary_markdown(table, spec, figures), encoding="utf-8")

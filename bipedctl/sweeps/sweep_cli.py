@@ -28,7 +28,7 @@ def add_sweep_parser(sub: Any) -> None:
 def sweep_command(args: argparse.Namespace) -> int:
     """Run or resume the sweep, then write its summary; or only the summary (``--report``)."""
     from bipedctl.sweeps import SweepError, load_sweep, report_sweep, shipped_sweeps
-    from bipedctl.sweeps.report import success_rates, write_report
+    from bipedctl.sweeps.report import check_map, success_rates, write_report
     from bipedctl.sweeps.runner import execute
     from bipedctl.sweeps.spec import runs
 
@@ -44,6 +44,7 @@ def sweep_command(args: argparse.Namespace) -> int:
               " [--scheduler ADDRESS] | bipedctl sweep --report DIR")  # fmt: skip
         return 2
     spec = load_sweep(args.sweep)
+    check_map(spec, map_over)
     if args.samples is not None:
         spec = spec.with_samples(args.samples)
     if args.workers is not None and args.workers < 1:
