@@ -158,9 +158,9 @@ def test_killing_a_worker_mid_sweep_still_gives_every_run_once(tmp_path):
 def test_an_existing_scheduler_gives_the_same_table_as_a_local_cluster(tmp_path):
     spec = load_sweep(_sweep_file(tmp_path, samples=2))
     scheduler_file = tmp_path / "scheduler.json"
-    dask = [sys.executable, "-m", "distributed.cli.dask_scheduler"]
+    dask = [sys.executable, "-m", "dask"]  # the `dask` command of this environment
     scheduler = subprocess.Popen(
-        [*dask, "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
+        [*dask, "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
          "--scheduler-file", str(scheduler_file)],
         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
     )  # fmt: skip
@@ -173,8 +173,7 @@ def test_an_existing_scheduler_gives_the_same_table_as_a_local_cluster(tmp_path)
         address = json.loads(scheduler_file.read_text())["address"]
         assert address.startswith("tcp://127.0.0.1:")
         worker = subprocess.Popen(
-            [sys.executable, "-m", "distributed.cli.dask_worker", address, "--nthreads", "1",
-             "--no-dashboard"],
+            [*dask, "worker", address, "--nthreads", "1", "--no-dashboard"],
             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
         )  # fmt: skip
         remote = sweep_runner.execute(spec, tmp_path / "remote", scheduler=address,
