@@ -189,6 +189,12 @@ class SimulationConfig:
             front (about 1.2 kB per sample for the seed robot), so a run longer than
             this is refused before it starts. Raise it for longer runs if the memory
             is there.
+        double_support: "timed" (the gait's DSP after every touchdown) or "none": the
+            legs swap at the touchdown itself, as in hybrid zero dynamics (ideal plant:
+            the impact of the landing foot alone, the rear foot let go at once).
+        initial_theta_rad: Start from these paper coordinates instead of the gait
+            reference's (with ``initial_dtheta_rad_s``) [rad].
+        initial_dtheta_rad_s: Start with these rates (with ``initial_theta_rad``) [rad/s].
     """
 
     steps: int = 1
@@ -207,6 +213,9 @@ class SimulationConfig:
     fall_torso_pitch_rad: float = 1.2
     max_time_s: float | None = None
     max_samples: int = 1_000_000
+    double_support: Literal["timed", "none"] = "timed"
+    initial_theta_rad: tuple[float, float, float, float, float] | None = None
+    initial_dtheta_rad_s: tuple[float, float, float, float, float] | None = None
 
 
 @dataclass(frozen=True)
@@ -423,6 +432,12 @@ def check_scenario(scenario: Scenario, source: str = "scenario") -> None:
                 f" than the control period {period_s:g} s (torques start and stop at samples)",
                 "give a duration of at least one control period, or raise control_rate_hz",
             )
+    if (sim.initial_theta_rad is None) != (sim.initial_dtheta_rad_s is None):
+        raise ScenarioError(
+            f"{source}: simulation.initial_theta_rad and initial_dtheta_rad_s go together,"
+            " but only one is given",
+            "give both (five angles [rad] and five rates [rad/s]) or neither",
+        )
     if scenario.outputs.animation_rate_hz > sim.control_rate_hz:
         raise ScenarioError(
             f"{source}: outputs.animation_rate_hz = {scenario.outputs.animation_rate_hz} Hz is"

@@ -94,7 +94,8 @@ TRANSITIONS: tuple[Transition, ...] = (
     Transition(
         Phase.SSP, Phase.DSP, "swing_foot_height_m", "state", "touchdown", ("ideal",),
         "touchdown: the armed swing foot reaches the ground, localised in the plant step; "
-        "reset: plastic double impact, both feet held",
+        "reset: plastic double impact, both feet held (with simulation.double_support = "
+        "'none': the landing foot's impact alone and the legs swap at once, no DSP)",
     ),
     Transition(
         Phase.SSP, Phase.DSP, "swing_foot_force_margin_N", "sampled", "touchdown",
@@ -102,7 +103,7 @@ TRANSITIONS: tuple[Transition, ...] = (
         "touchdown: the armed swing foot's normal force rises above the threshold "
         "(touchdown_force_fraction of the robot's weight), sensed at a control sample; "
         "reset: none on the state (the contact model made the impact), DSP reference from "
-        "where the foot is",
+        "where the foot is (with simulation.double_support = 'none': the legs swap at once)",
     ),
     Transition(
         Phase.SSP, Phase.DSP, "late_foot_height_margin_m", "sampled", "touchdown",

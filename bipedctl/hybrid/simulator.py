@@ -183,6 +183,8 @@ class Simulator:
         self.controller = controller or make_controller(
             scenario.controller.name, **scenario.controller.params
         )
+        if initial_state is None and sim.initial_theta_rad is not None:
+            initial_state = (np.array(sim.initial_theta_rad), np.array(sim.initial_dtheta_rad_s))
         if initial_state is not None:
             theta0, dtheta0 = (np.asarray(x, dtype=float) for x in initial_state)
             if theta0.shape != (5,) or dtheta0.shape != (5,):
@@ -859,7 +861,10 @@ class _Run:
         swing = self.swing
         position, velocity = self.plant.foot_state(q, v, swing)
         kinetic_before = self.plant.energy(q, v)[0]
-        v_plus, impulses = self.plant.touch_down(q, v, SIDES)
+        # Without double support the rear foot is let go at the impact: only the
+        # landing foot takes part in it (the ideal plant; the frictional one decides).
+        no_dsp = self.cfg.double_support == "none"
+        v_plus, impulses = self.plant.touch_down(q, v, (swing,) if no_dsp else SIDES)
         time_in_phase = t - self.phase_start_s
         if timing is None:
             late = time_in_phase - self.params.ssp_duration_s
@@ -887,6 +892,10 @@ class _Run:
         self.events.append(event)
         self.armed = False  # a foot lands once per step
         self.touchdown_time_in_ssp_s = time_in_phase
+        if no_dsp:
+            self.phase = Phase.SSP
+            self._swap(t, q, v_plus)
+            return q, v_plus
         # The first sample at or after the touchdown: the next one for a crossing inside
         # a step, this one for a sampled guard (which fires at a sample instant).
         self._start_dsp(t, self._first_sample_at(t))

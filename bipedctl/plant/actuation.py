@@ -99,6 +99,7 @@ def single_support_torques(
             " virtual_ankle_torque = true under [plant] in the scenario to accept a virtual"
             " ankle torque (docs/robots.md), or use an underactuated controller",
         )
+    u[plan.stance_ankle] = 0.0  # no motor: exactly nothing, not the map's rounding
     return u
 
 
