@@ -136,6 +136,10 @@ def _parser() -> argparse.ArgumentParser:
     from bipedctl.robot.table_cli import add_urdf_parser
 
     add_urdf_parser(sub)
+
+    from bipedctl.hzd.hzd_cli import add_hzd_parser
+
+    add_hzd_parser(sub)
     return parser
 
 

@@ -10,6 +10,7 @@ from bipedctl.controllers.anftsm import ANFTSM
 from bipedctl.controllers.base import Controller
 from bipedctl.controllers.contract import check_controller, joint_gains
 from bipedctl.controllers.ctc import CTC, computed_torque, model_bias
+from bipedctl.controllers.hzd import HZD
 from bipedctl.controllers.nftsm import NFTSM
 from bipedctl.controllers.observation import NominalModel, Observation, Phase
 from bipedctl.controllers.pd import PDGravity
@@ -27,6 +28,7 @@ from bipedctl.plant.actuation import allocate_double_support
 __all__ = [
     "ANFTSM",
     "CTC",
+    "HZD",
     "NFTSM",
     "SMC",
     "Controller",

@@ -1,0 +1,211 @@
+"""Hybrid zero dynamics: Bézier outputs, invariance, zero dynamics, Poincaré maps, the law.
+
+The shipped RABBIT gait (bipedctl/hzd/gaits/rabbit.toml) is the subject; nothing is
+optimised here except a deliberately starved NLP that must fail loudly.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import bipedctl as bc
+from bipedctl.controllers import check_controller, make_controller
+from bipedctl.controllers.hzd import hzd_torque
+from bipedctl.errors import ControllerError
+from bipedctl.hzd.bezier import Bezier
+from bipedctl.hzd.design import (
+    DesignSettings,
+    GaitDesignFailed,
+    GaitProblem,
+    decoupling_conditions,
+    design_gait,
+)
+from bipedctl.hzd.gait import GaitFileError, HZDGait, load_gait
+from bipedctl.hzd.impact import ImpactMap, invariant_constraints
+from bipedctl.hzd.poincare import FullOrderMap, stability
+from bipedctl.hzd.virtual_constraints import VirtualConstraints
+from bipedctl.hzd.zero_dynamics import NoPeriodicWalk, actuated_columns, unactuated_row
+
+
+@pytest.fixture(scope="module")
+def rabbit():
+    return bc.load_robot("rabbit")
+
+
+@pytest.fixture(scope="module")
+def gait():
+    return load_gait("rabbit")
+
+
+@pytest.fixture(scope="module")
+def orbit(rabbit, gait):
+    return gait.orbit(rabbit)
+
+
+def test_bezier_derivatives_match_finite_differences_and_end_conditions():
+    rng = np.random.default_rng(0)
+    b = Bezier(rng.normal(size=(4, 6)))
+    for s in (0.0, 0.3, 0.77, 1.0):
+        eps = 1e-6
+        numeric = (b.value(s + eps) - b.value(s - eps)) / (2 * eps)
+        assert np.allclose(b.derivative(s), numeric, atol=1e-8)
+        numeric2 = (b.derivative(s + eps) - b.derivative(s - eps)) / (2 * eps)
+        assert np.allclose(b.second_derivative(s), numeric2, atol=1e-6)
+    a = b.alpha
+    assert np.allclose(b.value(0.0), a[:, 0]) and np.allclose(b.value(1.0), a[:, -1])
+    assert np.allclose(b.derivative(0.0), 5 * (a[:, 1] - a[:, 0]))
+    assert np.allclose(b.derivative(1.0), 5 * (a[:, -1] - a[:, -2]))
+
+
+def test_output_derivatives_match_finite_differences(gait):
+    """ẏ = J_y θ̇ and ÿ = J_y θ̈ + drift, against differences along a random motion."""
+    vc = gait.constraints
+    rng = np.random.default_rng(1)
+    theta0 = vc.surface(0.4).theta + rng.normal(scale=0.05, size=5)
+    dtheta, ddtheta = rng.normal(size=5), rng.normal(size=5)
+
+    def path(t):
+        return theta0 + t * dtheta + 0.5 * t**2 * ddtheta, dtheta + t * ddtheta
+
+    eps = 1e-5
+    out = vc.outputs(*path(0.0))
+    y_plus, y_minus = vc.outputs(*path(eps)).y, vc.outputs(*path(-eps)).y
+    assert np.allclose(out.dy, (y_plus - y_minus) / (2 * eps), atol=1e-8)
+    dy_plus, dy_minus = vc.outputs(*path(eps)).dy, vc.outputs(*path(-eps)).dy
+    assert np.allclose(out.jacobian @ ddtheta + out.drift, (dy_plus - dy_minus) / (2 * eps),
+                       atol=1e-6)  # fmt: skip
+
+
+def test_unactuated_row_is_the_stance_ankle_row(rabbit):
+    coords = bc.StanceCoordinates(rabbit, "left")
+    w = unactuated_row(coords)
+    assert np.allclose(w, [1, 1, 1, -1, -1])  # u_ankle = Σ σ_i Tθ_i
+    assert np.abs(w @ actuated_columns(coords)).max() < 1e-15
+
+
+def test_designed_post_impact_state_is_on_the_surface(rabbit, gait, orbit):
+    """HZD invariance: Δ of the orbit's pre-impact state has y = 0 and ẏ = 0."""
+    after = ImpactMap(rabbit, "left")(orbit.theta_minus, orbit.dtheta_minus)
+    out = gait.constraints.outputs(after.theta_plus, after.dtheta_plus)
+    assert np.abs(out.y).max() <= 1e-8 and np.abs(out.dy).max() <= 1e-8
+    assert abs(out.s) <= 1e-8
+    # the gait file's α_0, α_1 are the ones the impact imposes
+    rebuilt = invariant_constraints(ImpactMap(rabbit, "left"), gait.constraints.output_matrix,
+                                    gait.constraints.phase_weights,
+                                    gait.constraints.theta_minus_rad,
+                                    gait.constraints.bezier.alpha[:, 2:])  # fmt: skip
+    assert np.allclose(rebuilt.bezier.alpha, gait.constraints.bezier.alpha, atol=1e-12)
+
+
+def test_exact_model_on_the_surface_stays_on_it_over_a_step(rabbit, gait, orbit):
+    step = FullOrderMap(rabbit, gait).step(np.concatenate([orbit.theta_plus, orbit.dtheta_plus]),
+                                           samples=300)  # fmt: skip
+    assert np.abs(step.y).max() <= 1e-8
+    assert step.duration_s == pytest.approx(orbit.step_duration_s, rel=1e-6)
+
+
+def test_poincare_fixed_point_and_eigenvalues(rabbit, gait, orbit):
+    """The full-order map's fixed point is the designed one, its largest eigenvalue λ_zd."""
+    report = stability(rabbit, gait)
+    assert report.fixed_point_residual <= 1e-6
+    magnitudes = np.abs(report.full_order_eigenvalues)
+    assert 0.0 < report.restricted_eigenvalue < 1.0 and report.stable
+    # with the outputs converging at 20 rad/s over a 0.56 s step the transverse
+    # eigenvalues are O(e^(-20 T)) ≈ 1e-5 and the largest is the zero dynamics' own
+    assert magnitudes[0] == pytest.approx(report.restricted_eigenvalue, abs=1e-4)
+    assert magnitudes[1] < 1e-3
+
+
+def test_restricted_map_is_the_affine_map_of_its_closed_form(rabbit, gait, orbit):
+    """ζ⁺ → κ²(Φζ⁺ + Ψ): iterating the closed-loop step from a faster start contracts by λ_zd."""
+    full = FullOrderMap(rabbit, gait)
+    x = np.concatenate([orbit.theta_plus, orbit.dtheta_plus * 1.05])  # on the surface, faster
+    c, delta = gait.constraints.phase_weights, gait.constraints.phase_span_rad
+    zeta = [0.5 * (c @ x[5:] / delta) ** 2]
+    for _ in range(2):
+        x = full(x)
+        zeta.append(0.5 * (c @ x[5:] / delta) ** 2)
+    zeta_star = orbit.zeta[0]
+    ratios = [(zeta[k + 1] - zeta_star) / (zeta[k] - zeta_star) for k in range(2)]
+    assert ratios == pytest.approx([orbit.restricted_eigenvalue] * 2, rel=1e-5)
+
+
+def test_decoupling_matrix_is_well_conditioned_along_the_gait(rabbit, gait, orbit):
+    conditions = decoupling_conditions(bc.StanceCoordinates(rabbit, "left"), gait.constraints,
+                                       np.linspace(0, 1, 41))  # fmt: skip
+    assert np.isfinite(conditions).all() and conditions.max() <= 1e3
+
+
+def test_shipped_gait_meets_every_design_constraint(rabbit, gait):
+    settings = DesignSettings(**gait.design["settings"])
+    problem = GaitProblem(rabbit, settings)
+    assert problem.violations(problem.variables_of(gait.constraints)) == {}
+
+
+def test_a_starved_nlp_fails_naming_the_violated_constraints(rabbit):
+    settings = DesignSettings(speed_mps=0.6, max_iterations=1, intervals=10)
+    with pytest.raises(GaitDesignFailed, match="violated: .*") as info:
+        design_gait(rabbit, settings)
+    assert info.value.violations and "no gait was written" in str(info.value)
+
+
+def test_the_law_uses_no_ankle_and_passes_the_contract(rabbit, gait, orbit):
+    check_controller("hzd")  # the shipped gait of the seed robot ("auto")
+    check_controller("hzd", robot=rabbit)
+    coords = bc.StanceCoordinates(rabbit, "left")
+    state = coords.evaluate(orbit.theta[10], orbit.dtheta[10])
+    T_theta, *_ = hzd_torque(gait.constraints, actuated_columns(coords), orbit.theta[10],
+                             orbit.dtheta[10], state.D, state.h, 400.0, 40.0)  # fmt: skip
+    u = coords.joint_torques(T_theta)
+    assert u[4] == 0.0 and u[5] == 0.0
+    assert np.allclose(coords.generalized_torques(u), T_theta, atol=1e-12)
+    # on the orbit the law gives the orbit's torques
+    assert np.allclose(u[:4], orbit.torque_Nm[10], rtol=1e-6, atol=1e-6)
+
+
+def test_singular_decoupling_matrix_is_refused(rabbit, gait):
+    """An output row along w D (the direction no hip or knee torque reaches) is singular."""
+    coords = bc.StanceCoordinates(rabbit, "left")
+    theta = gait.constraints.surface(0.5).theta
+    D = coords.evaluate(theta, np.zeros(5)).D
+    h0 = gait.constraints.output_matrix.copy()
+    h0[0] = unactuated_row(coords) @ D
+    alpha = np.tile((h0 @ theta)[:, None], (1, 6))
+    vc = VirtualConstraints(h0, gait.constraints.phase_weights, gait.constraints.theta_plus_rad,
+                            gait.constraints.theta_minus_rad, Bezier(alpha))  # fmt: skip
+    controller = make_controller("hzd", gait="rabbit")
+    controller.gait = HZDGait("rabbit", vc)
+    observation = bc.controllers.contract.contract_observations(rabbit)[0]
+    observation = dataclasses.replace(
+        observation, theta=theta, dtheta=np.zeros(5),
+        model=bc.controllers.NominalModel(coords, theta, np.zeros(5)),
+    )  # fmt: skip
+    with pytest.raises(ControllerError, match="decoupling matrix is singular"):
+        controller.compute(observation)
+
+
+def test_gait_for_another_robot_is_refused(gait):
+    with pytest.raises(GaitFileError, match="designed for robot 'rabbit', not 'bolt'"):
+        gait.orbit(bc.load_robot("bolt"))
+
+
+def test_a_gait_whose_phase_stalls_is_refused(rabbit, gait):
+    """Lowering the torso's lean far back makes ṡ reach zero: not a walk, said so."""
+    alpha = gait.constraints.bezier.alpha.copy()
+    alpha[1, 2:-1] -= 0.6  # lean back mid-step
+    slow = dataclasses.replace(gait.constraints, bezier=Bezier(alpha))
+    with pytest.raises(NoPeriodicWalk, match="not monotone along the gait"):
+        HZDGait("rabbit", slow).orbit(rabbit)
+
+
+def test_gait_file_round_trip(tmp_path, gait):
+    path = tmp_path / "g.toml"
+    gait.save(path)
+    again = load_gait(path)
+    assert np.array_equal(again.constraints.bezier.alpha, gait.constraints.bezier.alpha)
+    (tmp_path / "bad.toml").write_text('robot = "rabbit"\nspeed = 1\n')
+    with pytest.raises(GaitFileError, match="unknown keys \\['speed'\\]"):
+        load_gait(tmp_path / "bad.toml")
