@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 import bipedctl as bc
+from bipedctl.cli import main
 from bipedctl.controllers import check_controller, make_controller
 from bipedctl.controllers.hzd import hzd_torque
 from bipedctl.errors import ControllerError
@@ -209,3 +210,68 @@ def test_gait_file_round_trip(tmp_path, gait):
     (tmp_path / "bad.toml").write_text('robot = "rabbit"\nspeed = 1\n')
     with pytest.raises(GaitFileError, match="unknown keys \\['speed'\\]"):
         load_gait(tmp_path / "bad.toml")
+
+
+# -- the shipped scenarios -----------------------------------------------------------
+
+
+def _swap_times(traj):
+    return np.array([event["t_s"] for event in traj.events if event["kind"] == "swap"])
+
+
+@pytest.mark.parametrize("robot_name", ["rabbit", "bolt"])
+def test_hzd_scenario_walks_20_steps_physically_valid_on_point_feet(robot_name):
+    """Ideal plant, no virtual ankle: walked, valid, ankles exactly 0, converging at λ_zd."""
+    scenario = bc.load_scenario(f"{robot_name}-hzd")
+    robot = bc.load_robot(robot_name)
+    orbit = load_gait(robot_name).orbit(robot)
+    sim = scenario.simulation
+    # the start is the gait's post-impact state, torso +0.02 rad, every rate +10 %
+    assert np.allclose(sim.initial_theta_rad, orbit.theta_plus + [0, 0, 0.02, 0, 0], atol=1e-12)
+    assert np.allclose(sim.initial_dtheta_rad_s, 1.1 * orbit.dtheta_plus, atol=1e-12)
+    assert not scenario.plant.virtual_ankle_torque and scenario.plant.contact == "ideal"
+    traj = bc.simulate(scenario)
+    summary = bc.summarize(traj)
+    assert summary["outcome"] == "walked" and summary["steps_completed"] == 20
+    assert summary["physically_valid"], summary["validity_reasons"]
+    assert summary["min_normal_force"] > 0.0
+    assert summary["max_friction_ratio"] < scenario.plant.friction_coefficient
+    limits = robot.torque_limits_Nm()[:4]
+    assert (np.array(summary["peak_joint_torque"][:4]) < limits).all()
+    assert (traj.u[:, 4:] == 0.0).all() and (traj.u_command[:, 4:] == 0.0).all()
+    # successive step times converge geometrically at the rate λ_zd of the restricted
+    # map (fitted over steps 1-12; the 1 kHz zero-order hold shifts it by ~0.02)
+    durations = np.diff(_swap_times(traj), prepend=0.0)
+    changes = np.abs(np.diff(durations))[1:13]
+    rate = np.exp(np.polyfit(np.arange(len(changes)), np.log(changes), 1)[0])
+    assert rate == pytest.approx(orbit.restricted_eigenvalue, abs=0.03)
+    assert abs(durations[-1] - orbit.step_duration_s) < 0.01 * orbit.step_duration_s
+
+
+def test_rabbit_hzd_on_the_frictional_floor_walks_on_point_contacts():
+    """Unilateral point contacts, Coulomb friction, motors: the HZD law walks RABBIT.
+
+    The one sample per step whose log shows the former stance foot unloaded is the
+    impact sample: the foot leaves as designed inside that plant step, and the
+    touchdown is sensed at the next control sample.
+    """
+    scenario = bc.load_scenario("rabbit-hzd").on_plant("frictional")
+    scenario = scenario.with_changes(simulation=dataclasses.replace(scenario.simulation, steps=4))
+    traj = bc.simulate(scenario)
+    summary = bc.summarize(traj)
+    assert summary["outcome"] == "walked" and summary["steps_completed"] == 4
+    assert summary["max_friction_ratio"] < scenario.plant.friction_coefficient
+    assert max(summary["max_slip_distance_m"]) == 0.0
+    assert (traj.u[:, 4:] == 0.0).all()
+    stance_force = traj.contact_forces_N[np.arange(len(traj.t_s)), traj.stance, 1]
+    unloaded = traj.t_s[stance_force <= 0.0]
+    touchdowns = np.array([e["t_s"] for e in traj.events if e["kind"] == "touchdown"])
+    assert len(unloaded) == len(touchdowns)
+    assert np.allclose(unloaded, touchdowns - scenario.control_period_s, atol=1e-9)
+
+
+def test_cli_refuses_a_gait_for_another_robot_and_a_bad_speed(capsys):
+    assert main(["hzd", "check", "rabbit", "--robot", "bolt"]) == 2
+    assert "designed for robot 'rabbit', not 'bolt'" in capsys.readouterr().err
+    assert main(["hzd", "design", "bolt", "--speed", "-1", "--out", "x.toml"]) == 2
+    assert "--speed -1.0 is not a positive speed" in capsys.readouterr().err
