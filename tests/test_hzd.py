@@ -146,11 +146,23 @@ def test_shipped_gait_meets_every_design_constraint(rabbit, gait):
     assert problem.violations(problem.variables_of(gait.constraints)) == {}
 
 
-def test_a_starved_nlp_fails_naming_the_violated_constraints(rabbit):
-    settings = DesignSettings(speed_mps=0.6, max_iterations=1, intervals=10)
-    with pytest.raises(GaitDesignFailed, match="violated: .*") as info:
+def test_an_unreachable_step_fails_naming_the_violated_constraints(rabbit):
+    """A 2 m step for 0.8 m legs: the NLP cannot meet it, and says which rows failed."""
+    settings = DesignSettings(speed_mps=0.6, step_length_m=2.0, max_iterations=3, intervals=10)
+    with pytest.raises(GaitDesignFailed, match="violated: .*step length") as info:
         design_gait(rabbit, settings)
-    assert info.value.violations and "no gait was written" in str(info.value)
+    assert "step length" in info.value.violations and "no gait was written" in str(info.value)
+
+
+def test_the_shipped_gait_is_a_solution_of_its_nlp():
+    """SLSQP started at the shipped Bolt gait stops there: a local optimum of the stated NLP."""
+    robot, shipped = bc.load_robot("bolt"), load_gait("bolt")
+    settings = DesignSettings(**shipped.design["settings"])
+    again = design_gait(robot, settings, start=shipped.constraints)
+    assert again.design["iterations"] <= 2
+    assert again.design["torque_cost"] == pytest.approx(shipped.design["torque_cost"], rel=1e-6)
+    assert np.allclose(again.constraints.bezier.alpha, shipped.constraints.bezier.alpha,
+                       atol=1e-6)  # fmt: skip
 
 
 def test_the_law_uses_no_ankle_and_passes_the_contract(rabbit, gait, orbit):

@@ -12,7 +12,8 @@ no shooting, no periodicity equality. The NLP is
     \min_{θ^-, α_{2..M}} \frac{1}{L}\int_0^T \|u\|^2 dt
     \quad\text{s.t.}\quad
     \begin{cases}
-      p^z_{sw}(1) = 0 \text{ (the swing foot lands)}, \quad L / T = V \text{ (the speed)}\\
+      p^z_{sw}(1) = 0 \text{ (the swing foot lands)}, \quad L / T = V \text{ (the speed)},
+      \quad L = L_d \text{ (if a step length is asked)}\\
       ζ(s) ≥ ζ_{min} \text{ (the robot keeps moving forward)}, \quad 0 < λ_{zd} ≤ λ_{max}\\
       F_z ≥ f_{min} m g, \quad |F_x| ≤ μ_d F_z \text{ (stance foot, along the step)}\\
       Λ_z ≥ 0, \quad |Λ_x| ≤ μ_d Λ_z \text{ (landing foot, at the impact)}, \quad
@@ -71,6 +72,7 @@ class DesignSettings:
 
     Attributes:
         speed_mps: V, the average walking speed [m/s].
+        step_length_m: L_d, the step length; None: free (the optimiser picks it) [m].
         degree: M, the Bézier degree.
         intervals: RK4 steps of the zero-dynamics quadrature over a step.
         friction_design: μ_d, the friction ratio the design allows (below the floor's μ).
@@ -86,6 +88,7 @@ class DesignSettings:
     """
 
     speed_mps: float
+    step_length_m: float | None = None
     degree: int = 5
     intervals: int = 30
     friction_design: float = 0.5
@@ -142,12 +145,17 @@ class GaitProblem:
                                constraints.bezier.alpha[:, 2:].T.ravel()])  # fmt: skip
 
     def initial_guess(self) -> np.ndarray:
-        """A symmetric start: legs at ±φ (a step of half a leg length), the swing knee folding.
+        """A symmetric start: legs at ±φ (the asked step, else half a leg), the swing knee folding.
 
         Both legs' knees bent by 0.1 rad, the torso leaning 0.05 rad forward; the swing
         leg's interior Bézier columns fold its knee by 0.6 rad for clearance.
         """
-        phi, bend, lean = np.arcsin(0.5 / 2.0), 0.1, 0.05
+        step = (
+            0.5
+            if self.settings.step_length_m is None
+            else (self.settings.step_length_m / self.leg_length_m)
+        )
+        phi, bend, lean = np.arcsin(min(step, 1.2) / 2.0), 0.1, 0.05
         theta_minus = np.array([phi + bend, phi - bend, lean, phi + bend, phi - bend])
         alpha_0 = OUTPUT_MATRIX.dot(T_SWITCH.dot(theta_minus))
         alpha_m = OUTPUT_MATRIX.dot(theta_minus)
@@ -221,6 +229,8 @@ class GaitProblem:
             "mass denominator": np.sign(orbit.mass_denominator[0]) * orbit.mass_denominator
             / np.abs(orbit.mass_denominator).max() - 0.05,
         }  # fmt: skip
+        if st.step_length_m is not None:  # an equality only when asked (a zero row is singular)
+            rows["eq:step length"] = np.array([orbit.step_length_m / st.step_length_m - 1.0])
         return {name: np.nan_to_num(value, nan=-1e3, posinf=1e3, neginf=-1e3)
                 for name, value in rows.items()}  # fmt: skip
 

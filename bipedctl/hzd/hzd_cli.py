@@ -48,6 +48,8 @@ def add_hzd_parser(
                         help="average walking speed [m/s]")  # fmt: skip
     design.add_argument("--out", type=Path, required=True, metavar="GAIT.toml",
                         help="gait file to write")  # fmt: skip
+    design.add_argument("--step-length", type=float, metavar="M",
+                        help="step length target [m] (default: free)")  # fmt: skip
     design.add_argument("--start", metavar="GAIT", help="start from this gait (name or file)")
     design.add_argument("--max-iterations", type=int, default=150, metavar="N",
                         help="SLSQP iterations (default: %(default)s)")  # fmt: skip
@@ -91,7 +93,12 @@ def design_command(args: argparse.Namespace) -> int:
         start_gait = load_gait(args.start)
         start_gait.check_robot(robot)
         start = start_gait.constraints
-    settings = DesignSettings(speed_mps=args.speed, max_iterations=args.max_iterations)
+    if args.step_length is not None and not (np.isfinite(args.step_length)
+                                             and args.step_length > 0):  # fmt: skip
+        raise ConfigurationError(f"--step-length {args.step_length} is not a positive length",
+                                 "give the step length in m, e.g. --step-length 0.3")  # fmt: skip
+    settings = DesignSettings(speed_mps=args.speed, step_length_m=args.step_length,
+                              max_iterations=args.max_iterations)  # fmt: skip
     print(f"bipedctl hzd design: {robot.name} at {args.speed} m/s (SLSQP, docs/hzd.md)")
 
     def progress(iteration: int, cost: float) -> None:
