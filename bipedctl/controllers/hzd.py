@@ -24,8 +24,6 @@ at the impact, ``simulation.double_support = "none"``).
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 
 from bipedctl.controllers.base import Controller
@@ -48,6 +46,7 @@ def hzd_torque(
     h: np.ndarray,
     kp_per_s2: float,
     kd_per_s: float,
+    max_condition: float = np.inf,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
     """Tθ = B_a u of the law (module docstring), with y, ẏ and cond(A).
 
@@ -60,14 +59,25 @@ def hzd_torque(
         h: The model's h(θ, θ̇) [N·m].
         kp_per_s2: Output stiffness K_p [1/s²].
         kd_per_s: Output damping K_d [1/s].
+        max_condition: Largest cond(A) accepted.
+
+    Raises:
+        ControllerError: cond(A) > ``max_condition`` (a singular decoupling matrix).
     """
     out = constraints.outputs(theta, dtheta)
-    d_inv_b = solve(D, actuated)
-    d_inv_h = solve(D, h)
-    decoupling = out.jacobian.dot(d_inv_b)
+    decoupling = out.jacobian.dot(solve(D, actuated))
+    condition = float(np.linalg.cond(decoupling))
+    if not condition <= max_condition:
+        raise ControllerError(
+            f"hzd: the decoupling matrix is singular at s = {out.s:.3f} (condition number"
+            f" {condition:.3g} > max_condition = {max_condition:g})",
+            "the outputs cannot be driven by the hips and knees here: redesign the gait"
+            " (`bipedctl hzd design`, which keeps the condition bounded along the orbit)"
+            " or start the robot closer to it",
+        )
     v = -kp_per_s2 * out.y - kd_per_s * out.dy
-    u = np.linalg.solve(decoupling, v + out.jacobian.dot(d_inv_h) - out.drift)
-    return actuated.dot(u), out.y, out.dy, float(np.linalg.cond(decoupling))
+    u = np.linalg.solve(decoupling, v + out.jacobian.dot(solve(D, h)) - out.drift)
+    return actuated.dot(u), out.y, out.dy, condition
 
 
 @register_controller("hzd")
@@ -103,9 +113,7 @@ class HZD(Controller):
         self.kp_per_s2 = float(kp_per_s2)
         self.kd_per_s = float(kd_per_s)
         self.max_condition = float(max_condition)
-        self.gait: HZDGait | None = None if gait == "auto" else load_gait(Path(gait)
-                                                                         if Path(gait).is_file()
-                                                                         else gait)  # fmt: skip
+        self.gait: HZDGait | None = None if gait == "auto" else load_gait(gait)
         self._actuated: dict[int, np.ndarray] = {}
         self.reset()
 
@@ -124,17 +132,8 @@ class HZD(Controller):
             actuated = self._actuated[id(coords)] = actuated_columns(coords)
         T_theta, self._y, self._dy, condition = hzd_torque(
             gait.constraints, actuated, observation.theta, observation.dtheta, model.D, model.h,
-            self.kp_per_s2, self.kd_per_s,
+            self.kp_per_s2, self.kd_per_s, self.max_condition,
         )  # fmt: skip
-        if condition > self.max_condition:
-            raise ControllerError(
-                f"hzd: the decoupling matrix is singular at s = "
-                f"{gait.constraints.phase(observation.theta):.3f} (condition number"
-                f" {condition:.3g} > max_condition = {self.max_condition:g})",
-                "the outputs cannot be driven by the hips and knees here: redesign the gait"
-                " (`bipedctl hzd design`, which keeps the condition bounded along the orbit)"
-                " or start the robot closer to it",
-            )
         self._phase = np.array([gait.constraints.phase(observation.theta)])
         self._condition = np.array([condition])
         return T_theta

@@ -17,7 +17,8 @@ no shooting, no periodicity equality. The NLP is
       ζ(s) ≥ ζ_{min} \text{ (the robot keeps moving forward)}, \quad 0 < λ_{zd} ≤ λ_{max}\\
       F_z ≥ f_{min} m g, \quad |F_x| ≤ μ_d F_z \text{ (stance foot, along the step)}\\
       Λ_z ≥ 0, \quad |Λ_x| ≤ μ_d Λ_z \text{ (landing foot, at the impact)}, \quad
-      \dot p^z_{rear}(0^+) ≥ v_{lift} \text{ (the rear foot leaves)}\\
+      \dot p^z_{rear}(0^+) ≥ v_{lift} \text{ (the rear foot leaves)}, \quad
+      |\dot p^x_{sw}(1^-)| ≤ r_l V \text{ (a gentle strike)}\\
       |u_i| ≤ r_u\, u_{i,max}, \quad q_{min} + m_q ≤ q ≤ q_{max} − m_q \\
       p^z_{sw}(s) ≥ H_c\, 4 s (1 - s) \text{ (clearance)}, \quad
       \operatorname{cond} A(Θ(s)) ≤ κ_{max}
@@ -46,7 +47,7 @@ from bipedctl.errors import BipedctlError
 from bipedctl.hzd.gait import HZDGait
 from bipedctl.hzd.impact import ImpactMap, invariant_constraints
 from bipedctl.hzd.virtual_constraints import VirtualConstraints
-from bipedctl.hzd.zero_dynamics import Orbit, ZeroDynamics
+from bipedctl.hzd.zero_dynamics import Orbit, ZeroDynamics, actuated_columns
 from bipedctl.robot import Robot
 
 #: Outputs: θ2 … θ5 (stance thigh, torso, swing thigh, swing shank).
@@ -80,6 +81,8 @@ class DesignSettings:
         torque_fraction: r_u, of each motor's limit (room for the feedback).
         clearance_fraction: H_c, the swing foot's mid-step height, of the leg length.
         lift_velocity_mps: v_lift, the rear foot's upward velocity after the impact [m/s].
+        landing_speed_ratio: r_l: the landing foot's horizontal speed at the strike, at
+            most this multiple of the walking speed (inf: unbounded).
         joint_margin_rad: m_q, kept from every hip and knee limit [rad].
         min_zeta: ζ_min = ṡ²/2 [1/s²].
         max_eigenvalue: λ_max of the restricted Poincaré map.
@@ -96,6 +99,7 @@ class DesignSettings:
     torque_fraction: float = 0.8
     clearance_fraction: float = 0.04
     lift_velocity_mps: float = 0.02
+    landing_speed_ratio: float = np.inf
     joint_margin_rad: float = 0.05
     min_zeta: float = 0.05
     max_eigenvalue: float = 0.9
@@ -229,6 +233,9 @@ class GaitProblem:
             "mass denominator": np.sign(orbit.mass_denominator[0]) * orbit.mass_denominator
             / np.abs(orbit.mass_denominator).max() - 0.05,
         }  # fmt: skip
+        if np.isfinite(st.landing_speed_ratio):
+            bound, vx = st.landing_speed_ratio * st.speed_mps, orbit.landing_foot_velocity_mps[0]
+            rows["landing foot speed"] = np.array([bound - vx, bound + vx]) / st.speed_mps
         if st.step_length_m is not None:  # an equality only when asked (a zero row is singular)
             rows["eq:step length"] = np.array([orbit.step_length_m / st.step_length_m - 1.0])
         return {name: np.nan_to_num(value, nan=-1e3, posinf=1e3, neginf=-1e3)
@@ -257,8 +264,6 @@ def decoupling_conditions(
     coords: StanceCoordinates, constraints: VirtualConstraints, s: np.ndarray
 ) -> np.ndarray:
     """Condition numbers of the decoupling matrix A = J_y D⁻¹ B_a along the surface Θ(s)."""
-    from bipedctl.hzd.zero_dynamics import actuated_columns
-
     actuated = actuated_columns(coords)
     out = []
     for x in s:
@@ -328,6 +333,6 @@ def design_gait(
         "restricted_eigenvalue": orbit.restricted_eigenvalue,
         "peak_torque_Nm": np.abs(orbit.torque_Nm).max(axis=0).tolist(),
         "iterations": int(result.nit),
-        "settings": {k: v for k, v in asdict(settings).items()},
+        "settings": asdict(settings),
     }
     return HZDGait(robot.name, vc, summary)

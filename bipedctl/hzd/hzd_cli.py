@@ -14,8 +14,13 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from bipedctl.hzd.gait import HZDGait
+    from bipedctl.robot import Robot
 
 
 def add_hzd_parser(
@@ -133,7 +138,8 @@ def check_command(args: argparse.Namespace) -> int:
     return 0 if report.stable else 1
 
 
-def _print_orbit(robot, gait) -> None:  # type: ignore[no-untyped-def]
+def _print_orbit(robot: Robot, gait: HZDGait) -> None:
+    """Speed, step, cost, peak torques, forces and the impact of the gait's orbit."""
     orbit = gait.orbit(robot)
     force = orbit.ground_force_N
     print(f"  speed {orbit.speed_mps:.4g} m/s, step {orbit.step_length_m:.4g} m in"

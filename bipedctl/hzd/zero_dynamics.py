@@ -78,6 +78,7 @@ class Orbit:
         impact_gain: κ = ṡ⁺ / ṡ⁻.
         front_impulse_Ns: Landing foot's impulse at the impact (x, z) [N·s].
         rear_foot_velocity_mps: The former stance foot's velocity after it (x, z) [m/s].
+        landing_foot_velocity_mps: The swing foot's velocity just before it (x, z) [m/s].
         theta_minus, dtheta_minus: Pre-impact state of the orbit [rad], [rad/s].
         theta_plus, dtheta_plus: Post-impact state [rad], [rad/s].
         actuator_power_W: u · (B_aᵀ θ̇) per actuator along the grid (len(s) × 4) [W].
@@ -96,6 +97,7 @@ class Orbit:
     impact_gain: float
     front_impulse_Ns: np.ndarray
     rear_foot_velocity_mps: np.ndarray
+    landing_foot_velocity_mps: np.ndarray
     theta_minus: np.ndarray
     dtheta_minus: np.ndarray
     theta_plus: np.ndarray
@@ -260,6 +262,8 @@ class ZeroDynamics:
             restricted_eigenvalue=float(eigenvalue), impact_gain=kappa,
             front_impulse_Ns=after.front_impulse_Ns * sd_minus,
             rear_foot_velocity_mps=after.rear_foot_velocity_mps * sd_minus,
+            landing_foot_velocity_mps=coords.swing_foot(end.theta, end.dtheta_ds)[1].dot(
+                end.dtheta_ds) * sd_minus,
             theta_minus=end.theta, dtheta_minus=end.dtheta_ds * sd_minus,
             theta_plus=after.theta_plus, dtheta_plus=after.dtheta_plus * sd_minus,
             actuator_power_W=np.array(power),
