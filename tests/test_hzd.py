@@ -252,12 +252,40 @@ def test_hzd_scenario_walks_20_steps_physically_valid_on_point_feet(robot_name):
     assert (np.array(summary["peak_joint_torque"][:4]) < limits).all()
     assert (traj.u[:, 4:] == 0.0).all() and (traj.u_command[:, 4:] == 0.0).all()
     # successive step times converge geometrically at the rate λ_zd of the restricted
-    # map (fitted over steps 1-12; the 1 kHz zero-order hold shifts it by ~0.02)
+    # map (fitted over steps 1-12; the 1 kHz zero-order hold shifts it by ~0.02) to the
+    # designed step time, shifted by the hold too (measured 0.3 % on RABBIT, 2 % on
+    # Bolt; first order in the hold period: next test)
     durations = np.diff(_swap_times(traj), prepend=0.0)
     changes = np.abs(np.diff(durations))[1:13]
     rate = np.exp(np.polyfit(np.arange(len(changes)), np.log(changes), 1)[0])
     assert rate == pytest.approx(orbit.restricted_eigenvalue, abs=0.03)
-    assert abs(durations[-1] - orbit.step_duration_s) < 0.01 * orbit.step_duration_s
+    assert abs(durations[-1] - orbit.step_duration_s) < 0.03 * orbit.step_duration_s
+
+
+def test_the_simulator_walks_the_designed_step_to_first_order_in_the_hold_period():
+    """The simulator's first step from the designed fixed point takes the designed time.
+
+    Up to an error proportional to the control period (the law is held between
+    samples; the floating-base plant, Baumgarte contacts and localised impact add
+    nothing visible), with the designed impulse.
+    """
+    robot = bc.load_robot("bolt")
+    orbit = load_gait("bolt").orbit(robot)
+    scenario = bc.load_scenario("bolt-hzd")
+    errors, impulses = [], []
+    for rate_hz in (1000.0, 4000.0):
+        simulation = dataclasses.replace(
+            scenario.simulation, control_rate_hz=rate_hz, plant_dt_s=1.0 / rate_hz, steps=1,
+            initial_theta_rad=tuple(orbit.theta_plus),
+            initial_dtheta_rad_s=tuple(orbit.dtheta_plus),
+        )  # fmt: skip
+        traj = bc.simulate(scenario.with_changes(simulation=simulation))
+        errors.append(abs(_swap_times(traj)[0] - orbit.step_duration_s))
+        touchdown = next(e for e in traj.events if e["kind"] == "touchdown")
+        impulses.append(np.array(touchdown["impulses_Ns"][touchdown["side"]]))
+    assert errors[0] < 1e-3 * orbit.step_duration_s
+    assert 3.0 < errors[0] / errors[1] < 5.0  # a 4× shorter hold: a 4× smaller error
+    assert np.allclose(impulses[1], orbit.front_impulse_Ns, rtol=0.01)
 
 
 def test_rabbit_hzd_on_the_frictional_floor_walks_on_point_contacts():

@@ -99,7 +99,7 @@ class DesignSettings:
     torque_fraction: float = 0.8
     clearance_fraction: float = 0.04
     lift_velocity_mps: float = 0.02
-    landing_speed_ratio: float = np.inf
+    landing_speed_ratio: float = 1.0
     joint_margin_rad: float = 0.05
     min_zeta: float = 0.05
     max_eigenvalue: float = 0.9
@@ -274,6 +274,29 @@ def decoupling_conditions(
     return np.array(out)
 
 
+def land_exactly(problem: GaitProblem, x: np.ndarray) -> np.ndarray:
+    """The variables x with θ⁻ moved (secant method) so that the foot lands exactly at s = 1.
+
+    SLSQP meets the landing equality to its tolerance (~1e-8 m); a foot a few
+    nanometres up lands before s = 1 and shifts the next step's state by ~1e-7, so
+    the posture is made to land exactly (to 1e-14 m) before the gait is written.
+    """
+
+    def height(theta_minus: float) -> float:
+        vc = problem.constraints_of(np.concatenate([[theta_minus], x[1:]]))
+        end = vc.surface(1.0).theta
+        return float(problem.coords.swing_foot(end, np.zeros(5))[0][1])
+
+    a, b = float(x[0]), float(x[0]) + 1e-6
+    ha, hb = height(a), height(b)
+    for _ in range(20):
+        if abs(hb) < 1e-14 or hb == ha:
+            break
+        a, b, ha = b, b - hb * (b - a) / (hb - ha), hb
+        hb = height(b)
+    return np.concatenate([[b], x[1:]])
+
+
 def design_gait(
     robot: Robot,
     settings: DesignSettings,
@@ -311,7 +334,8 @@ def design_gait(
     result = minimize(problem.cost, x0, method="SLSQP", constraints=[constraint(n) for n in names],
                       callback=callback, options={"maxiter": settings.max_iterations,
                                                   "ftol": 1e-7})  # fmt: skip
-    violations = problem.violations(result.x)
+    x = land_exactly(problem, result.x)
+    violations = problem.violations(x)
     if violations or not result.success:
         worst = max(violations, key=violations.get) if violations else "none"  # type: ignore[arg-type]
         raise GaitDesignFailed(
@@ -322,9 +346,16 @@ def design_gait(
             " or relax its margin (DesignSettings); no gait was written",
             violations,
         )
-    vc, orbit = problem.evaluate(result.x)
+    vc, orbit = problem.evaluate(x)
     assert vc is not None and orbit is not None  # no violation ⇒ defined
-    summary = {
+    return HZDGait(robot.name, vc, design_summary(robot, orbit, settings, int(result.nit)))
+
+
+def design_summary(
+    robot: Robot, orbit: Orbit, settings: DesignSettings, iterations: int
+) -> dict[str, object]:
+    """What a gait file's [design] table records: the orbit's figures and the settings."""
+    return {
         "speed_mps": orbit.speed_mps,
         "step_length_m": orbit.step_length_m,
         "step_duration_s": orbit.step_duration_s,
@@ -332,7 +363,6 @@ def design_gait(
         "cost_of_transport": orbit.cost_of_transport(robot.total_mass_kg, robot.gravity_mps2),
         "restricted_eigenvalue": orbit.restricted_eigenvalue,
         "peak_torque_Nm": np.abs(orbit.torque_Nm).max(axis=0).tolist(),
-        "iterations": int(result.nit),
+        "iterations": iterations,
         "settings": asdict(settings),
     }
-    return HZDGait(robot.name, vc, summary)

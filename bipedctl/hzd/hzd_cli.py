@@ -152,3 +152,5 @@ def _print_orbit(robot: Robot, gait: HZDGait) -> None:
           f" {np.abs(force[:, 0] / force[:, 1]).max():.3g}; impact: Λ = "
           f"({orbit.front_impulse_Ns[0]:.3g}, {orbit.front_impulse_Ns[1]:.3g}) N·s, rear foot"
           f" lifts at {orbit.rear_foot_velocity_mps[1]:.3g} m/s")  # fmt: skip
+    strike = orbit.landing_foot_velocity_mps
+    print(f"  the swing foot strikes at ({strike[0]:.3g}, {strike[1]:.3g}) m/s")
