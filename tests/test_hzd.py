@@ -315,3 +315,11 @@ def test_cli_refuses_a_gait_for_another_robot_and_a_bad_speed(capsys):
     assert "designed for robot 'rabbit', not 'bolt'" in capsys.readouterr().err
     assert main(["hzd", "design", "bolt", "--speed", "-1", "--out", "x.toml"]) == 2
     assert "--speed -1.0 is not a positive speed" in capsys.readouterr().err
+
+
+def test_auto_gait_on_a_robot_without_one_says_what_to_do():
+    observation = bc.controllers.contract.contract_observations(
+        bc.load_robot("rabbit").with_virtual_ankles()
+    )[0]
+    with pytest.raises(ControllerError, match="no shipped HZD gait for robot 'rabbit\\[virtual"):
+        make_controller("hzd").compute(observation)

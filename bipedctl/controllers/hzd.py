@@ -31,7 +31,7 @@ from bipedctl.controllers.observation import Observation
 from bipedctl.controllers.registry import register_controller
 from bipedctl.coordinates import StanceCoordinates
 from bipedctl.errors import ControllerError
-from bipedctl.hzd.gait import HZDGait, load_gait
+from bipedctl.hzd.gait import HZDGait, load_gait, shipped_gaits
 from bipedctl.hzd.virtual_constraints import VirtualConstraints
 from bipedctl.hzd.zero_dynamics import actuated_columns
 from bipedctl.linalg import solve
@@ -150,6 +150,14 @@ class HZD(Controller):
 
     def _gait_for(self, coords: StanceCoordinates) -> HZDGait:
         if self.gait is None:
-            self.gait = load_gait(coords.robot.name)
+            name = coords.robot.name
+            if name not in shipped_gaits():
+                raise ControllerError(
+                    f"hzd: no shipped HZD gait for robot '{name}' (gait = \"auto\")",
+                    f"design one (`bipedctl hzd design ROBOT --speed V --out GAIT.toml`) and"
+                    f' pass gait = "GAIT.toml"; shipped: {", ".join(sorted(shipped_gaits()))}'
+                    " (point feet, no virtual ankles: scenarios rabbit-hzd, bolt-hzd)",
+                )
+            self.gait = load_gait(name)
         self.gait.check_robot(coords.robot)
         return self.gait
