@@ -30,8 +30,9 @@ rows), each evaluation is one zero-dynamics quadrature (milliseconds), and
 SLSQP is already a dependency; IPOPT through CasADi would need the dynamics in
 CasADi symbols, which pip's Pinocchio (no ``pinocchio.casadi``) cannot give.
 
-A run that ends with any constraint violated raises :class:`GaitDesignFailed`
-naming the worst one: never a silent bad gait.
+After SLSQP, θ⁻ is moved (:func:`land_exactly`, ~1e-8 rad) so that the foot lands at
+s = 1 to 1e-14 m. A run that ends with any constraint violated raises
+:class:`GaitDesignFailed` naming each one: never a silent bad gait.
 """
 
 from __future__ import annotations
