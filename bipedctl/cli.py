@@ -146,6 +146,10 @@ def _parser() -> argparse.ArgumentParser:
     from bipedctl.sweeps.sweep_cli import add_sweep_parser
 
     add_sweep_parser(sub)
+
+    from bipedctl.hzd.hzd_cli import add_hzd_parser
+
+    add_hzd_parser(sub)
     return parser
 
 

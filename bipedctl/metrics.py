@@ -77,9 +77,27 @@ def mechanical_work_J(traj: Trajectory, weights_s: np.ndarray) -> float:
     return float((np.abs(traj.u * traj.actuator_velocity).sum(axis=1) * weights_s).sum())
 
 
+def unsensed_handover(traj: Trajectory) -> np.ndarray:
+    """(N, 2): touchdowns that happened but are not sensed yet.
+
+    True where a foot the phase has down carries no load while the other foot, in
+    the air for the phase, carries the robot. On the frictional plant the landing
+    foot takes the weight inside a plant step and the rear foot may lift at once (an
+    instantaneous double support), while the phase machine learns of the touchdown
+    only at a later control sample (a force sensor).
+    Those samples are a sensing latency, not a floor that pulls: they are counted
+    (``handover_samples``) and left out of the tension check. A normal force < 0
+    (the ideal plant's bilateral feet pulling) is never one.
+    """
+    normals = traj.contact_forces_N[..., 1]
+    down = traj.in_contact
+    loaded_in_air = (normals > 0.0) & ~down
+    return down & (normals == 0.0) & loaded_in_air[:, ::-1]
+
+
 def normal_forces_in_contact(traj: Trajectory) -> np.ndarray:
-    """Normal forces of the feet on the ground, flattened [N]."""
-    return traj.contact_forces_N[..., 1][traj.in_contact]
+    """Normal forces of the feet on the ground (but unsensed handovers), flattened [N]."""
+    return traj.contact_forces_N[..., 1][traj.in_contact & ~unsensed_handover(traj)]
 
 
 def friction_ratios(traj: Trajectory) -> np.ndarray:
@@ -220,7 +238,8 @@ def validity_reasons(traj: Trajectory, summary: dict[str, Any] | None = None) ->
     s = summary if summary is not None else summarize(traj)
     reasons = []
     t = traj.t_s
-    normals = np.where(traj.in_contact, traj.contact_forces_N[..., 1], np.inf)
+    counted = traj.in_contact & ~unsensed_handover(traj)
+    normals = np.where(counted, traj.contact_forces_N[..., 1], np.inf)
     if normals.size and normals.min() <= 0.0:
         n, foot = np.unravel_index(int(np.argmin(normals)), normals.shape)
         first = int(np.argmax((normals <= 0.0).any(axis=1)))
@@ -371,6 +390,7 @@ def summarize(traj: Trajectory) -> dict[str, Any]:
         "min_normal_force": float(normals.min()) if normals.size else None,
         "max_friction_ratio": float(ratios.max()) if ratios.size else None,
         "tensile_contact_fraction": tensile_contact_fraction(traj),
+        "handover_samples": int(unsensed_handover(traj).any(axis=1).sum()),
         "max_slip_distance_m": slip_distances_m(traj),
         "actuation": actuation_summary(traj),
         "contact_solver": traj.meta.get("contact_solver"),

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
+import bipedctl as bc
 from bipedctl import metrics
 from bipedctl.hybrid.trajectory import Trajectory
 from bipedctl.robot.spec import SoleSpec
@@ -168,3 +171,32 @@ def test_limit_violations_measure_the_excursion_beyond_the_bounds():
     assert joints["left_knee"] == pytest.approx(0.05) and joints["left_hip"] == 0.0
     paper = metrics.paper_limit_violation_rad(traj)
     assert paper[2] == pytest.approx(0.2) and paper[0] == 0.0
+
+
+def test_an_unsensed_handover_is_not_tension_but_a_pulling_floor_is():
+    """A lifting rear foot while the unsensed landing foot carries the robot: not tension.
+
+    A negative force (a bilateral foot pulling) and a lift-off with nothing loaded stay
+    tension.
+    """
+    from bipedctl.metrics import unsensed_handover
+
+    traj = bc.simulate(bc.load_scenario("paper"))
+    n = len(traj)
+    forces = np.zeros((n, 2, 2))
+    forces[:, 0, 1] = 300.0  # the left foot carries the robot ...
+    forces[-1] = [[0.0, 0.0], [0.0, 290.0]]  # ... until the right one lands, unsensed
+    in_contact = np.zeros((n, 2), dtype=bool)
+    in_contact[:, 0] = True  # the phase: left foot down all along
+    handover = dataclasses.replace(traj, contact_forces_N=forces, in_contact=in_contact)
+    assert unsensed_handover(handover).sum() == 1 and unsensed_handover(handover)[-1, 0]
+    assert not any("tension" in r for r in metrics.validity_reasons(handover))
+    pulling = forces.copy()
+    pulling[-1] = [[0.0, -5.0], [0.0, 290.0]]
+    pulled = dataclasses.replace(traj, contact_forces_N=pulling, in_contact=in_contact)
+    assert not unsensed_handover(pulled).any()
+    assert any("tension" in r for r in metrics.validity_reasons(pulled))
+    both_lifted = forces.copy()
+    both_lifted[-1] = 0.0  # nothing carries the robot: a real lift-off, still flagged
+    lifted = dataclasses.replace(traj, contact_forces_N=both_lifted, in_contact=in_contact)
+    assert any("tension" in r for r in metrics.validity_reasons(lifted))
