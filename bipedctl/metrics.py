@@ -184,10 +184,12 @@ def torque_at_limit(traj: Trajectory) -> np.ndarray:
     """(samples, actuators): the applied torque is at its limit, or beyond it.
 
     At the limit: the motor clipped the command, or the feasibility layer held it
-    there; beyond it only in runs without torque limits (the paper's replica).
+    there; beyond it only in runs without torque limits (the paper's replica). A joint
+    whose limit is 0 has no motor (a point foot's ankle): it is never "at its limit".
     """
     limits = np.asarray(traj.meta.get("torque_limits_Nm") or np.full(traj.u.shape[1], np.inf))
-    return np.abs(traj.u) >= limits - _FORCE_SLACK
+    limits = np.asarray([np.inf if x is None else x for x in limits], dtype=float)
+    return (np.abs(traj.u) >= limits - _FORCE_SLACK) & (limits > 0.0)
 
 
 def saturation_fraction(traj: Trajectory) -> np.ndarray:

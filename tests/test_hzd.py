@@ -313,6 +313,7 @@ def test_rabbit_hzd_on_the_frictional_floor_walks_on_point_contacts():
     assert summary["handover_samples"] == len(touchdowns) == 4
     assert summary["physically_valid"], summary["validity_reasons"]
     assert summary["min_normal_force"] > 100.0  # N: every counted foot-down sample presses
+    assert summary["saturation_fraction"][4:] == [0.0, 0.0]  # no motor is never "at its limit"
 
 
 def test_cli_refuses_a_gait_for_another_robot_and_a_bad_speed(capsys):
