@@ -201,21 +201,40 @@ def write_figures(
         bins = 8
         x_edges = np.linspace(np.nanmin(x), np.nanmax(x), bins + 1)
         y_edges = np.linspace(np.nanmin(y), np.nanmax(y), bins + 1)
-        width = 3.2 * len(spec.controllers)
-        figure, axes = plt.subplots(1, len(spec.controllers), squeeze=False,
-                                    figsize=(width, 3.2), sharey=True)  # fmt: skip
-        for axis, controller in zip(axes[0], spec.controllers, strict=True):
-            mask = controllers == controller
-            total, _, _ = np.histogram2d(x[mask], y[mask], [x_edges, y_edges])
-            hits, _, _ = np.histogram2d(x[mask], y[mask], [x_edges, y_edges],
-                                        weights=success[mask])  # fmt: skip
-            with np.errstate(invalid="ignore", divide="ignore"):
-                rate = np.where(total > 0, hits / total, np.nan)
-            image = axis.pcolormesh(x_edges, y_edges, rate.T, vmin=0, vmax=1, cmap="RdYlGn")
-            axis.set_title(controller)
+        # One row per level of a choice/grid parameter (the plant, say): rates of
+        # different floors in one bin would average what should be compared.
+        levelled = [p.name for p in spec.parameters if p.kind in ("choice", "grid")
+                    and p.name not in pair]  # fmt: skip
+        split = levelled[0] if levelled else None
+        values = np.array(columns[split], dtype=object) if split else None
+        levels = sorted(set(columns[split]), key=str) if split else [None]
+        figure, axes = plt.subplots(
+            len(levels),
+            len(spec.controllers),
+            squeeze=False,
+            sharex=True,
+            sharey=True,
+            figsize=(3.0 * len(spec.controllers) + 1.2, 2.8 * len(levels) + 0.6),
+            constrained_layout=True,
+        )
+        for row, level in zip(axes, levels, strict=True):
+            for axis, controller in zip(row, spec.controllers, strict=True):
+                mask = controllers == controller
+                if values is not None:
+                    mask = mask & (values == level)
+                total, _, _ = np.histogram2d(x[mask], y[mask], [x_edges, y_edges])
+                hits, _, _ = np.histogram2d(x[mask], y[mask], [x_edges, y_edges],
+                                            weights=success[mask])  # fmt: skip
+                with np.errstate(invalid="ignore", divide="ignore"):
+                    rate = np.where(total > 0, hits / total, np.nan)
+                image = axis.pcolormesh(x_edges, y_edges, rate.T, vmin=0, vmax=1,
+                                        cmap="RdYlGn")  # fmt: skip
+                title = controller if split is None else f"{controller}, {split} = {level}"
+                axis.set_title(title, fontsize=8)
+            row[0].set_ylabel(y_name)
+        for axis in axes[-1]:
             axis.set_xlabel(x_name)
-        axes[0][0].set_ylabel(y_name)
-        figure.colorbar(image, ax=axes[0].tolist(), label="success rate")
+        figure.colorbar(image, ax=axes.ravel().tolist(), label="success rate")
         name = f"success_map_{x_name}_{y_name}.png"
         figure.savefig(folder / name, dpi=90)
         plt.close(figure)

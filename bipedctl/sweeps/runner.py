@@ -13,9 +13,11 @@ stored.
 from __future__ import annotations
 
 import io
+import logging
 import os
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -158,6 +160,7 @@ def execute(
                 threads_per_worker=1,
                 processes=True,
                 dashboard_address=None,
+                silence_logs=logging.CRITICAL,  # a worker's heartbeat at shutdown is no error
             )
             client = Client(cluster)
         else:
@@ -177,10 +180,23 @@ def execute(
         _collect(as_completed(futures, with_results=True), len(todo), store, out, progress)
         _store_outliers(spec, store, out, client)
     finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+        with _quiet("distributed"):  # closing races heartbeats; they log tracebacks
+            client.close()
+            if cluster is not None:
+                cluster.close()
     return store
+
+
+@contextmanager
+def _quiet(logger_name: str) -> Iterator[None]:
+    """Silence a library's logger for the length of a block."""
+    logger = logging.getLogger(logger_name)
+    level = logger.level
+    logger.setLevel(logging.CRITICAL)
+    try:
+        yield
+    finally:
+        logger.setLevel(level)
 
 
 def execute_serial(spec: SweepSpec, out: Path, *, progress: bool = False) -> ResultStore:
