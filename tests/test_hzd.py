@@ -233,6 +233,25 @@ def _swap_times(traj):
 
 
 @pytest.mark.parametrize("robot_name", ["rabbit", "bolt"])
+def test_hzd_scenario_walks_20_steps_physically_valid_on_a_frictional_floor(robot_name):
+    """Unilateral point contacts with Coulomb friction and the motors' limits: 20 steps, valid.
+
+    One sample per step is an unsensed handover (the rear foot lifts inside the impact's
+    plant step, the landing foot carries the robot): counted, not tension.
+    """
+    scenario = bc.load_scenario(f"{robot_name}-hzd").on_plant("frictional")
+    traj = bc.simulate(scenario)
+    summary = bc.summarize(traj)
+    assert summary["outcome"] == "walked" and summary["steps_completed"] == 20
+    assert summary["physically_valid"], summary["validity_reasons"]
+    assert summary["handover_samples"] == 20
+    assert summary["min_normal_force"] > 0.0
+    assert summary["max_friction_ratio"] < scenario.plant.friction_coefficient
+    assert max(summary["max_slip_distance_m"]) == 0.0
+    assert (traj.u[:, 4:] == 0.0).all()  # no ankle torque, ever
+
+
+@pytest.mark.parametrize("robot_name", ["rabbit", "bolt"])
 def test_hzd_scenario_walks_20_steps_physically_valid_on_point_feet(robot_name):
     """Ideal plant, no virtual ankle: walked, valid, ankles exactly 0, converging at λ_zd."""
     scenario = bc.load_scenario(f"{robot_name}-hzd")
