@@ -1,0 +1,1 @@
+"""Designed HZD gaits shipped with bipedctl (data: one TOML per robot, docs/hzd.md)."""
