@@ -15,6 +15,7 @@ NOT_ON_THE_SIMULATE_PATH = (
     "scipy.linalg", "numpy.testing", "matplotlib", "meshcat", "yourdfpy", "trimesh",
     "scipy.spatial", "lxml",
     "email", "bipedctl.plots", "bipedctl.visualization", "bipedctl.gait.reference_analysis",
+    "bipedctl.hzd", "bipedctl.sweeps", "dask", "distributed", "pyarrow", "scipy.optimize",
 )  # fmt: skip
 
 

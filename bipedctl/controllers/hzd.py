@@ -24,6 +24,8 @@ at the impact, ``simulation.double_support = "none"``).
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from bipedctl.controllers.base import Controller
@@ -31,10 +33,11 @@ from bipedctl.controllers.observation import Observation
 from bipedctl.controllers.registry import register_controller
 from bipedctl.coordinates import StanceCoordinates
 from bipedctl.errors import ControllerError
-from bipedctl.hzd.gait import HZDGait, load_gait, shipped_gaits
-from bipedctl.hzd.virtual_constraints import VirtualConstraints
-from bipedctl.hzd.zero_dynamics import actuated_columns
 from bipedctl.linalg import solve
+
+if TYPE_CHECKING:  # the HZD machinery loads with the first hzd controller, not at import
+    from bipedctl.hzd.gait import HZDGait
+    from bipedctl.hzd.virtual_constraints import VirtualConstraints
 
 
 def hzd_torque(
@@ -113,6 +116,8 @@ class HZD(Controller):
         self.kp_per_s2 = float(kp_per_s2)
         self.kd_per_s = float(kd_per_s)
         self.max_condition = float(max_condition)
+        from bipedctl.hzd.gait import load_gait
+
         self.gait: HZDGait | None = None if gait == "auto" else load_gait(gait)
         self._actuated: dict[int, np.ndarray] = {}
         self.reset()
@@ -129,6 +134,8 @@ class HZD(Controller):
         gait = self._gait_for(coords)
         actuated = self._actuated.get(id(coords))
         if actuated is None:
+            from bipedctl.hzd.zero_dynamics import actuated_columns
+
             actuated = self._actuated[id(coords)] = actuated_columns(coords)
         T_theta, self._y, self._dy, condition = hzd_torque(
             gait.constraints, actuated, observation.theta, observation.dtheta, model.D, model.h,
@@ -144,6 +151,8 @@ class HZD(Controller):
                 "decoupling_condition": self._condition.copy()}  # fmt: skip
 
     def _gait_for(self, coords: StanceCoordinates) -> HZDGait:
+        from bipedctl.hzd.gait import load_gait, shipped_gaits
+
         if self.gait is None:
             name = coords.robot.name
             if name not in shipped_gaits():
