@@ -131,26 +131,33 @@ def test_more_samples_extend_a_finished_sweep(tmp_path):
 
 
 def test_killing_a_worker_mid_sweep_still_gives_every_run_once(tmp_path):
-    spec = load_sweep(_sweep_file(tmp_path, samples=5))
-    killed: list[int] = []
+    """SIGKILL one worker once a run has finished and others are still to come."""
+    spec = load_sweep(_sweep_file(tmp_path, samples=8))
+    killed: list[tuple[int, int, int]] = []  # (pid, runs finished, runs not yet finished)
 
     def kill_one_worker(client):
         pids = sorted(client.run(os.getpid).values())
 
         def kill():
-            time.sleep(1.0)  # the tasks are running by then
-            os.kill(pids[0], signal.SIGKILL)
-            killed.append(pids[0])
+            deadline = time.monotonic() + 120
+            while time.monotonic() < deadline:
+                states = [future.status for future in client.futures.values()]
+                done = states.count("finished")
+                if done and len(states) - done >= 4:  # mid-sweep: some done, most to come
+                    os.kill(pids[0], signal.SIGKILL)
+                    killed.append((pids[0], done, len(states) - done))
+                    return
+                time.sleep(0.005)
 
         threading.Thread(target=kill, daemon=True).start()
 
     table = sweep_runner.execute(spec, tmp_path / "out", workers=2, progress=False,
                                  on_client=kill_one_worker).table()  # fmt: skip
-    assert killed, "no worker was killed"
+    assert killed, "the worker was not killed mid-sweep"
     with pytest.raises(ProcessLookupError):
-        os.kill(killed[0], 0)
-    assert table.column("run_id").to_pylist() == list(range(10))
-    assert table.column("error").to_pylist() == [None] * 10
+        os.kill(killed[0][0], 0)
+    assert table.column("run_id").to_pylist() == list(range(16))
+    assert table.column("error").to_pylist() == [None] * 16
     reference = sweep_runner.execute_serial(spec, tmp_path / "serial").table()
     assert _without_timings(table) == _without_timings(reference)
 
