@@ -301,7 +301,7 @@ def nominal_robot(scenario: Scenario) -> Robot:
     plant = scenario.plant
     robot = load_robot(scenario.robot)
     frictional = plant.contact == "frictional"
-    has_foot = robot.spec.foot is not None
+    has_foot = robot.spec.has_foot_bodies
     where = f"scenario '{scenario.name}' on robot '{robot.name}'"
     if plant.virtual_ankle_torque:
         if frictional:
@@ -319,6 +319,13 @@ def nominal_robot(scenario: Scenario) -> Robot:
             "add a [foot] table (mass_kg, inertia_kgm2, com_m) to the spec (docs/model.md),"
             " or set plant.feet = 'point'",
         )
+    if robot.spec.urdf_ankles and plant.feet == "point":
+        raise ScenarioError(
+            f"{where}: plant.feet = 'point', but the robot's feet are bodies of its URDF"
+            " (legs.*.ankle_joint)",
+            "set plant.feet = 'auto' or 'sole'",
+        )
+    soles = soles or robot.spec.urdf_ankles
     if frictional and not soles and robot.spec.ankle_actuated:
         raise ScenarioError(
             f"{where}: plant.contact = 'frictional' with point feet, but the robot has ankle"

@@ -268,7 +268,7 @@ class FootServo:
 
     def __init__(self, robot: Robot, bandwidth_hz: float = 20.0) -> None:
         """Gains from the spec's [foot]; the pitch of each foot as one row over q."""
-        foot = robot.spec.foot
+        foot = robot.foot
         if foot is None or not robot.has_soles:
             raise ConfigurationError(
                 f"robot '{robot.name}' has no foot bodies to hold level",

@@ -155,7 +155,7 @@ class FeasibilityLayer:
         names = robot.actuator_names
         self.ankles = {side: names.index(f"{side}_ankle") for side in SIDES}
         sole = robot.spec.sole
-        foot = robot.spec.foot
+        foot = robot.foot
         self.soles = robot.has_soles
         self.heel_m, self.toe_m, self.sole_z_m = sole.heel_m[0], sole.toe_m[0], sole.height_m
         self.sole_length_m = sole.length_m

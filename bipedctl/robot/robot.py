@@ -13,7 +13,7 @@ controller never share one.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -22,7 +22,7 @@ import numpy as np
 import pinocchio as pin
 
 from bipedctl.errors import ConfigurationError, RobotNotFoundError, SpecError, URDFError
-from bipedctl.robot.spec import SIDES, RobotSpec, load_spec
+from bipedctl.robot.spec import SIDES, FootSpec, RobotSpec, load_spec
 from bipedctl.robot.validation import validate_urdf
 
 #: Velocity indices of the planar root: world x, world z, pitch about +y.
@@ -156,6 +156,20 @@ class Robot:
         return self._legs["left"].has_sole
 
     @property
+    def foot(self) -> FootSpec | None:
+        """The foot body on each ankle: the spec's ``[foot]``, or the URDF's foot measured.
+
+        For URDF ankles (``legs.*.ankle_joint``) the foot is everything the ankle
+        joint moves: its mass, its COM (x, z) and rotational inertia about the COM's
+        y axis in the ``{side}_sole`` frame, and the ankle's range and velocity
+        limit from the URDF (the left foot's; :func:`build_robot` checks that the
+        right one is its mirror image). None for point feet.
+        """
+        if not self._spec.urdf_ankles:
+            return self._spec.foot
+        return _urdf_foot(self._model, self._legs["left"])
+
+    @property
     def total_mass_kg(self) -> float:
         """Total mass [kg]."""
         return float(sum(inertia.mass for inertia in self._model.inertias))
@@ -179,14 +193,17 @@ class Robot:
         """Torque limit per actuator [N·m], in :attr:`actuator_names` order.
 
         The spec's ``torque_limits_Nm`` if it names the actuator, else the URDF's
-        ``effort`` for hips and knees and ``ankle_torque_limit_Nm`` for the ankles
-        (0 without an ankle motor).
+        ``effort`` for hips and knees (and for URDF ankles), ``ankle_torque_limit_Nm``
+        for the ankles a ``[foot]`` or a point foot has (0 without an ankle motor).
         """
         spec = self._spec
         efforts = [self._model.effortLimit[j] for s in SIDES
                    for j in (self._legs[s].hip_v, self._legs[s].knee_v)]  # fmt: skip
         ankle = spec.ankle_torque_limit_Nm if spec.ankle_actuated else 0.0
-        defaults = dict(zip(self._actuator_names, (*efforts, ankle, ankle), strict=True))
+        ankles = [ankle, ankle]
+        if spec.urdf_ankles:
+            ankles = [self._model.effortLimit[self._legs[s].ankle_v] for s in SIDES]
+        defaults = dict(zip(self._actuator_names, (*efforts, *ankles), strict=True))
         return np.array(
             [spec.torque_limits_Nm.get(name, limit) for name, limit in defaults.items()]
         )
@@ -250,14 +267,14 @@ class Robot:
         Raises:
             SpecError: The spec has no ``[foot]`` table.
         """
+        if self.has_soles:
+            return self
         foot = self._spec.foot
         if foot is None:
             raise SpecError(
                 f"robot '{self.name}' has point feet: its spec has no [foot] table",
                 "add a [foot] table (mass_kg, inertia_kgm2, com_m; docs/model.md) to the spec",
             )
-        if self.has_soles:
-            return self
         model = self._model
         data = model.createData()
         pin.framesForwardKinematics(model, data, pin.neutral(model))
@@ -370,8 +387,10 @@ class Robot:
         planar = full
         if self._spec.locked_joints:
             ids = _locked_ids(full, self._spec)
-            planar, geometry = pin.buildReducedModel(full, geometry, ids, pin.neutral(full))
-        if self.has_soles:
+            planar, geometry = pin.buildReducedModel(
+                full, geometry, ids, locked_configuration(full, self._spec)
+            )
+        if self.has_soles and not self._spec.urdf_ankles:
             # with_feet renumbered the joints (frames keep their ids): re-attach by name.
             for visual in geometry.geometryObjects:
                 visual.parentJoint = self._model.getJointId(planar.names[visual.parentJoint])
@@ -552,7 +571,39 @@ def build_robot(spec: RobotSpec) -> Robot:
     validate_urdf(urdf_path, spec)
     model = _planar_model(urdf_path, spec)
     _check_model(model, spec)
-    return Robot(model, spec, spec.package_dirs)
+    robot = Robot(model, spec, spec.package_dirs)
+    if spec.urdf_ankles:
+        _check_mirrored_feet(robot)
+    return robot
+
+
+def _check_mirrored_feet(robot: Robot) -> None:
+    """Raise SpecError unless the right URDF foot is the left one's mirror image (1e-9)."""
+    left, right = (_urdf_foot(robot.model, robot.leg(side)) for side in SIDES)
+    for key, a in asdict(left).items():
+        b = asdict(right)[key]
+        if not np.allclose(a, b, rtol=1e-9, atol=1e-12):
+            raise SpecError(
+                f"{robot.spec.source}: the feet differ: left {key} = {a}, right {key} = {b}",
+                "bipedctl's foot servo and feasibility layer take one foot for both legs:"
+                " use a URDF whose feet are mirror images",
+            )
+
+
+def _urdf_foot(model: pin.Model, leg: Leg) -> FootSpec:
+    """The foot that ``leg``'s URDF ankle joint moves, as a :class:`FootSpec`."""
+    assert leg.ankle_joint_id is not None and leg.ankle_v is not None
+    # Every joint below the ankle is locked (validate_urdf): the foot is one body.
+    assert leg.sole_frame_id is not None
+    in_sole = model.frames[leg.sole_frame_id].placement.actInv(model.inertias[leg.ankle_joint_id])
+    return FootSpec(
+        mass_kg=float(in_sole.mass),
+        inertia_kgm2=float(in_sole.inertia[1, 1]),
+        com_m=(float(in_sole.lever[0]), float(in_sole.lever[2])),
+        ankle_lower_rad=float(model.lowerPositionLimit[leg.ankle_v]),
+        ankle_upper_rad=float(model.upperPositionLimit[leg.ankle_v]),
+        ankle_velocity_limit_rad_s=float(model.velocityLimit[leg.ankle_v]),
+    )
 
 
 def _full_model(urdf_path: Path) -> pin.Model:
@@ -572,11 +623,57 @@ def _locked_ids(model: pin.Model, spec: RobotSpec) -> list[int]:
     return [model.getJointId(name) for name in spec.locked_joints]
 
 
+def locked_configuration(model: pin.Model, spec: RobotSpec) -> np.ndarray:
+    """The full model's configuration that holds each locked joint at its stated position.
+
+    Every other joint is at 0 (``pin.neutral``); a locked joint at
+    ``locked_positions_rad`` (a continuous joint's angle is stored as cos, sin).
+    """
+    q = np.asarray(pin.neutral(model)).copy()
+    for name, position in spec.locked_positions_rad.items():
+        joint = model.joints[model.getJointId(name)]
+        if joint.nq == 1:
+            q[joint.idx_q] = position
+        elif joint.nq == 2:
+            q[joint.idx_q : joint.idx_q + 2] = np.cos(position), np.sin(position)
+        else:
+            raise SpecError(
+                f"{spec.source}: locked_positions_rad.{name}: joint '{name}' is a"
+                f" {joint.shortname()} with nq = {joint.nq}, not a hinge or slider",
+                "remove its position (it is then locked at its neutral configuration)",
+            )
+    return q
+
+
 def _planar_model(urdf_path: Path, spec: RobotSpec) -> pin.Model:
     model = _full_model(urdf_path)
-    if not spec.locked_joints:
-        return model
-    return pin.buildReducedModel(model, _locked_ids(model, spec), pin.neutral(model))
+    if spec.locked_joints:
+        model = pin.buildReducedModel(
+            model, _locked_ids(model, spec), locked_configuration(model, spec)
+        )
+    if spec.urdf_ankles:
+        _add_ankle_frames(model, spec)
+    return model
+
+
+def _add_ankle_frames(model: pin.Model, spec: RobotSpec) -> None:
+    """Add, per leg, the ankle point on the shank and the sole frame on the URDF ankle.
+
+    ``{side}_ankle_point`` (rigid on the shank at the ankle's axis) plays the point
+    foot's part; ``{side}_sole`` (a BODY frame on the ankle joint, at its origin,
+    with the world's axes at the zero posture) is the frame of the heel and toe, as
+    for the feet :meth:`Robot.with_feet` adds.
+    """
+    data = model.createData()
+    pin.forwardKinematics(model, data, pin.neutral(model))
+    for side in SIDES:
+        ankle_id = model.getJointId(spec.legs[side].ankle_joint)
+        parent = model.parents[ankle_id]
+        model.addFrame(pin.Frame(f"{side}_ankle_point", parent, model.jointPlacements[ankle_id],
+                                 pin.FrameType.OP_FRAME))  # fmt: skip
+        world_rotation = data.oMi[ankle_id].rotation
+        model.addFrame(pin.Frame(f"{side}_sole", ankle_id, pin.SE3(world_rotation.T, np.zeros(3)),
+                                 pin.FrameType.BODY))  # fmt: skip
 
 
 def _locate(name_or_path: str | Path, spec: str | Path | None) -> tuple[Path, Path | None]:
@@ -610,14 +707,14 @@ def _resolve_leg(model: pin.Model, spec: RobotSpec, side: str) -> Leg:
     names = spec.legs[side]
     hip_id = model.getJointId(names.hip_joint)
     knee_id = model.getJointId(names.knee_joint)
-    foot_id = model.getFrameId(names.foot_frame)
+    foot_id = model.getFrameId(names.foot_frame or f"{side}_ankle_point")
     data = model.createData()
     pin.framesForwardKinematics(model, data, pin.neutral(model))
     hip = data.oMi[hip_id].translation
     knee = data.oMi[knee_id].translation
     foot = data.oMf[foot_id].translation
     ankle: dict[str, Any] = {}
-    if model.existFrame(f"{side}_sole"):  # added by Robot.with_feet
+    if model.existFrame(f"{side}_sole"):  # added by Robot.with_feet or for URDF ankles
         sole_id = model.getFrameId(f"{side}_sole")
         ankle_id = model.frames[sole_id].parentJoint
         ankle = {
@@ -653,8 +750,14 @@ def _axis_sign(model: pin.Model, data: pin.Data, joint_id: int) -> float:
 
 
 def _check_model(model: pin.Model, spec: RobotSpec) -> None:
-    """Checks that need the kinematic model: 1-DOF revolute joints, axes along ±y, one hip."""
-    for name in spec.actuated_joints():
+    """Checks that need the kinematic model: 1-DOF hinges, axes along ±y, one hip.
+
+    The model is the planar one, its locked joints at their positions: a hinge
+    whose axis leaves ±y there is reported with the locked joints that tilt it.
+    """
+    hinges = (*spec.actuated_joints(), *(spec.legs[s].ankle_joint for s in SIDES))
+    hinges = tuple(name for name in hinges if name)
+    for name in hinges:
         joint = model.joints[model.getJointId(name)]
         if joint.nq != 1 or joint.nv != 1:
             raise URDFError(
@@ -666,14 +769,26 @@ def _check_model(model: pin.Model, spec: RobotSpec) -> None:
             )
     data = model.createData()
     pin.framesForwardKinematics(model, data, pin.neutral(model))
-    for name in spec.actuated_joints():
+    tilted = {name: x for name, x in spec.locked_positions_rad.items() if x != 0.0}
+    for name in hinges:
         joint_id = model.getJointId(name)
         axis = _world_axis(model, data, joint_id)
         if abs(abs(axis[1]) - 1.0) > _AXIS_TOLERANCE:
-            raise URDFError(
-                f"joint '{name}' turns about {np.round(axis, 6).tolist()} in the world, not ±y",
+            fix = (
                 "planar bipeds turn about the y axis: set <axis xyz='0 1 0'/> and give the "
-                "joint origin no roll or yaw",
+                "joint origin no roll or yaw"
+            )
+            if tilted:
+                held = ", ".join(f"{joint} = {x:g}" for joint, x in tilted.items())
+                fix = (
+                    f"the locked joints held off zero ({held}) may tilt it out of the"
+                    " sagittal plane: hold the roll and yaw joints at 0 in"
+                    " locked_positions_rad, or " + fix
+                )
+            raise URDFError(
+                f"joint '{name}' turns about {np.round(axis, 6).tolist()} in the world, not ±y"
+                " (the legs do not move in parallel sagittal planes)",
+                fix,
             )
     hips = [data.oMi[model.getJointId(spec.legs[s].hip_joint)].translation for s in SIDES]
     gap = float(np.hypot(*(hips[0] - hips[1])[[0, 2]]))

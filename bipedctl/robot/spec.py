@@ -26,11 +26,26 @@ SIDES: tuple[str, str] = ("left", "right")
 
 @dataclass(frozen=True)
 class LegSpec:
-    """Names of one leg's joints and foot frame in the URDF."""
+    """Names of one leg's joints and foot in the URDF.
+
+    A leg ends either in a point foot or in a foot body on an ankle pitch joint of
+    the URDF; give exactly one of:
+
+    Attributes:
+        hip_joint: Hip pitch joint (torso side).
+        knee_joint: Knee joint.
+        foot_frame: A link rigid on the shank at its tip: the point foot (optionally
+            given a foot body by the spec's ``[foot]``).
+        ankle_joint: The URDF's ankle pitch joint, whose child subtree is the foot
+            (a humanoid's). The sole's heel and toe are then given in the frame
+            ``{side}_sole`` that bipedctl puts on the ankle, level with the world at
+            the zero posture.
+    """
 
     hip_joint: str
     knee_joint: str
-    foot_frame: str
+    foot_frame: str = ""
+    ankle_joint: str = ""
 
 
 @dataclass(frozen=True)
@@ -128,7 +143,10 @@ class RobotSpec:
             ``ankle_torque_limit_Nm`` [N·m].
         joint_limits_rad: Optional stated joint limits [rad]; must match the URDF.
         paper_limits: Optional limits in paper coordinates.
-        locked_joints: URDF joints locked at 0 to make the model planar.
+        locked_joints: URDF joints locked to make the model planar (Pinocchio's
+            reduced model: their bodies are lumped into the link they hang from).
+        locked_positions_rad: Where a locked joint is held [rad or m]; a locked joint
+            not named here is held at 0.
         urdf_package: If set, ``urdf`` is relative to that package's robots folder
             (:mod:`bipedctl.robot.packages`), e.g. "example-robot-data".
     """
@@ -146,6 +164,7 @@ class RobotSpec:
     joint_limits_rad: dict[str, tuple[float, float]] = field(default_factory=dict)
     paper_limits: PaperLimits | None = None
     locked_joints: tuple[str, ...] = ()
+    locked_positions_rad: dict[str, float] = field(default_factory=dict)
     urdf_package: str = ""
     source: Path | None = None
 
@@ -165,6 +184,16 @@ class RobotSpec:
         if self.urdf_package:
             return (str(package_robots_dir(self.urdf_package)[1]),)
         return ()
+
+    @property
+    def urdf_ankles(self) -> bool:
+        """Whether the legs end in the URDF's own feet on ankle joints (``ankle_joint``)."""
+        return bool(self.legs["left"].ankle_joint)
+
+    @property
+    def has_foot_bodies(self) -> bool:
+        """Whether the robot can have foot bodies: the URDF's or the spec's ``[foot]``."""
+        return self.urdf_ankles or self.foot is not None
 
     def actuated_joints(self) -> tuple[str, ...]:
         """Hip and knee joint names, in the fixed actuator order (left hip, knee, right ...)."""
@@ -199,6 +228,9 @@ def load_spec(path: Path) -> RobotSpec:
             f" (missing: {missing or 'none'}, unknown: {extra or 'none'})",
             "name the legs 'left' and 'right'",
         )
+    problem = _legs_problem(spec)
+    if problem is not None:
+        raise SpecError(f"{path}: {problem[0]}", problem[1])
     for joint, (lower, upper) in spec.joint_limits_rad.items():
         if not lower < upper:
             raise SpecError(
@@ -233,6 +265,49 @@ def load_spec(path: Path) -> RobotSpec:
                 "give the actuator's peak torque in N·m (> 0)",
             )
     return replace(spec, source=path.resolve())
+
+
+def _legs_problem(spec: RobotSpec) -> tuple[str, str] | None:
+    """(problem, fix) of the first inconsistency between the legs, feet and locks, else None."""
+    for side in SIDES:
+        leg = spec.legs[side]
+        if bool(leg.foot_frame) == bool(leg.ankle_joint):
+            return (
+                f"legs.{side} gives {'both' if leg.foot_frame else 'neither of'} foot_frame and"
+                " ankle_joint",
+                "give foot_frame (a point foot at the shank tip) or ankle_joint (the URDF's"
+                " ankle pitch joint, whose subtree is the foot), not both",
+            )
+    if bool(spec.legs["left"].ankle_joint) != bool(spec.legs["right"].ankle_joint):
+        return (
+            "one leg has an ankle_joint and the other a foot_frame",
+            "give both legs the same kind of foot",
+        )
+    if spec.urdf_ankles and spec.foot is not None:
+        return (
+            "a [foot] table with URDF ankles (legs.*.ankle_joint): the feet are the URDF's",
+            "remove [foot]; the foot bodies, ankle ranges and efforts are read from the URDF",
+        )
+    if spec.urdf_ankles and math.isfinite(spec.ankle_torque_limit_Nm):
+        return (
+            "ankle_torque_limit_Nm with URDF ankles: their limit is the URDF's effort",
+            "remove it; to override the URDF, set torque_limits_Nm.left_ankle / right_ankle",
+        )
+    if spec.urdf_ankles and not spec.ankle_actuated:
+        return (
+            "ankle_actuated = false with URDF ankles (legs.*.ankle_joint)",
+            "remove ankle_actuated: a URDF ankle joint is driven by its motor",
+        )
+    unknown = sorted(set(spec.locked_positions_rad) - set(spec.locked_joints))
+    if unknown:
+        return (
+            f"locked_positions_rad names '{unknown[0]}', which is not in locked_joints",
+            "add it to locked_joints, or remove its position",
+        )
+    bad = [name for name, x in spec.locked_positions_rad.items() if not math.isfinite(x)]
+    if bad:
+        return f"locked_positions_rad.{bad[0]} is not a finite number", "give the angle in rad"
+    return None
 
 
 def feet_problem(

@@ -12,7 +12,6 @@ pulls in trimesh and SciPy (docs/simulation.md, Speed).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 from xml.etree import ElementTree
@@ -118,9 +117,11 @@ def validate_urdf(urdf_path: Path, spec: RobotSpec) -> UrdfTree:
     """Check that the URDF at ``urdf_path`` is the planar biped ``spec`` describes.
 
     Checks: the file parses; the torso is the root link; every leg is
-    torso -hip-> thigh -knee-> shank -fixed...-> foot with revolute hip and knee
-    turning about ±y in their own frames; every link moved by a joint has an
-    inertial with positive mass; no other moving joint exists unless locked.
+    torso -hip-> thigh -knee-> shank, then a point foot below the shank or an ankle
+    joint on it, with revolute hips, knees and ankles (joints between them fixed or
+    locked); every link moved by a joint has an inertial with positive mass; no other
+    moving joint exists unless locked. That the hinges turn about ±y is checked in the
+    world, on the model with the locked joints at their positions.
 
     Returns:
         The URDF's tree.
@@ -148,12 +149,13 @@ def validate_urdf(urdf_path: Path, spec: RobotSpec) -> UrdfTree:
     for side in SIDES:
         _check_leg(spec, side, joints, links, parent_joint, where)
 
-    declared = set(spec.actuated_joints()) | set(spec.locked_joints)
+    ankles = {spec.legs[side].ankle_joint for side in SIDES} - {""}
+    declared = set(spec.actuated_joints()) | set(spec.locked_joints) | ankles
     for joint in tree.joints:
         if joint.type in _MOVING and joint.name not in declared:
             raise URDFError(
                 f"{where} has a moving joint '{joint.name}' ({joint.type}) that the spec does not"
-                " name as a hip or knee",
+                " name as a hip, knee or ankle",
                 "bipedctl models two-segment legs (hip, knee, point foot): lock it with "
                 f"locked_joints = ['{joint.name}'] in the spec, or make it fixed",
             )
@@ -178,7 +180,10 @@ def _check_leg(
     where: str,
 ) -> None:
     leg = spec.legs[side]
-    for role, name in (("hip_joint", leg.hip_joint), ("knee_joint", leg.knee_joint)):
+    roles = [("hip_joint", leg.hip_joint), ("knee_joint", leg.knee_joint)]
+    if leg.ankle_joint:
+        roles.append(("ankle_joint", leg.ankle_joint))
+    for role, name in roles:
         joint = joints.get(name)
         if joint is None:
             raise URDFError(
@@ -188,32 +193,43 @@ def _check_leg(
         if joint.type not in ("revolute", "continuous"):
             raise URDFError(
                 f"joint '{name}' (legs.{side}.{role}) is '{joint.type}', not revolute",
-                "hips and knees must be revolute or continuous joints",
-            )
-        norm = math.sqrt(sum(x * x for x in joint.axis))
-        axis = [x / norm for x in joint.axis] if norm > 0 else list(joint.axis)
-        if len(axis) != 3 or abs(abs(axis[1]) - 1.0) > 1e-9:
-            raise URDFError(
-                f"joint '{name}' (legs.{side}.{role}) has axis {axis}, not ±y",
-                "planar bipeds turn about y: use <axis xyz='0 1 0'/> (or '0 -1 0')",
+                "hips, knees and ankles must be revolute or continuous joints",
             )
     hip, knee = joints[leg.hip_joint], joints[leg.knee_joint]
-    link = hip.parent
-    while link != spec.torso_link:
-        joint = parent_joint.get(link)
-        if joint is None or (joint.type in _MOVING and joint.name not in spec.locked_joints):
-            raise URDFError(
-                f"hip joint '{hip.name}' hangs from link '{hip.parent}', which is not fixed to"
-                f" the torso '{spec.torso_link}'",
-                "the hip must join the torso (or a link fixed or locked to it) to the thigh",
-            )
-        link = joint.parent
-    if knee.parent != hip.child:
+    locked = set(spec.locked_joints)
+
+    def hangs_rigidly(link: str, ancestor: str) -> bool:
+        """Whether ``link`` is ``ancestor`` or joined to it by fixed or locked joints only."""
+        while link != ancestor:
+            joint = parent_joint.get(link)
+            if joint is None or (joint.type in _MOVING and joint.name not in locked):
+                return False
+            link = joint.parent
+        return True
+
+    if not hangs_rigidly(hip.parent, spec.torso_link):
+        raise URDFError(
+            f"hip joint '{hip.name}' hangs from link '{hip.parent}', which is not fixed to"
+            f" the torso '{spec.torso_link}'",
+            "the hip must join the torso (or a link fixed or locked to it) to the thigh",
+        )
+    if not hangs_rigidly(knee.parent, hip.child):
         raise URDFError(
             f"knee joint '{knee.name}' hangs from '{knee.parent}', not from the thigh"
             f" '{hip.child}' moved by '{hip.name}'",
-            "each leg must be torso -hip-> thigh -knee-> shank",
+            "each leg must be torso -hip-> thigh -knee-> shank (joints between hip and knee"
+            " may be fixed or listed in locked_joints)",
         )
+    if leg.ankle_joint:
+        ankle = joints[leg.ankle_joint]
+        if not hangs_rigidly(ankle.parent, knee.child):
+            raise URDFError(
+                f"ankle joint '{ankle.name}' (legs.{side}.ankle_joint) hangs from"
+                f" '{ankle.parent}', not from the shank '{knee.child}' moved by '{knee.name}'",
+                "name the ankle pitch joint below that leg's knee (joints between may be"
+                " fixed or locked)",
+            )
+        return
     if leg.foot_frame not in links:
         raise URDFError(
             f"{where} has no foot link '{leg.foot_frame}' (spec legs.{side}.foot_frame)",
@@ -228,11 +244,11 @@ def _check_leg(
                 f" '{knee.child}' of knee '{knee.name}'",
                 "name the point-foot link at the tip of that leg's shank",
             )
-        if joint.type in _MOVING and joint.name not in spec.locked_joints:
+        if joint.type in _MOVING and joint.name not in locked:
             raise URDFError(
                 f"leg '{side}' has a third segment: joint '{joint.name}' between knee"
                 f" '{knee.name}' and foot '{leg.foot_frame}'",
                 "bipedctl models two-segment legs with point feet: make that joint fixed or"
-                " lock it (locked_joints)",
+                " lock it (locked_joints), or name it the leg's ankle_joint (a foot body)",
             )
         link = joint.parent
