@@ -118,8 +118,11 @@ def _parser() -> argparse.ArgumentParser:
                           help="where the package folder goes (default: here)")  # fmt: skip
     scaffold.set_defaults(func=new_controller_command)
 
-    robots = sub.add_parser("robots", help="list shipped robots")
+    from bipedctl.robot.import_cli import add_import_parser
+
+    robots = sub.add_parser("robots", help="list shipped robots; import a humanoid URDF")
     robots.set_defaults(func=robots_command)
+    add_import_parser(robots.add_subparsers(title="robots commands", metavar="COMMAND"))
 
     scenarios = sub.add_parser("scenarios", help="list shipped scenarios")
     scenarios.set_defaults(func=scenarios_command)
@@ -281,11 +284,14 @@ def summary_table(summary: dict[str, Any]) -> str:
         f"u{i}" for i in range(1, len(summary["peak_joint_torque"]) + 1)
     ]
 
+    # Columns fit the longest actuator name (a humanoid's joints: "leg_left_3_joint").
+    width = max(12, 2 + max(len(name) for name in (*coordinates, *actuators)))
+
     def row(label: str, values: list[float], scale: float = 1.0) -> str:
-        return f"  {label:20s}" + "".join(f"{v * scale:>12.4g}" for v in values)
+        return f"  {label:20s}" + "".join(f"{v * scale:>{width}.4g}" for v in values)
 
     def header(names: list[str]) -> str:
-        return f"  {'':20s}" + "".join(f"{name:>12s}" for name in names)
+        return f"  {'':20s}" + "".join(f"{name:>{width}s}" for name in names)
 
     outcome = summary["outcome"] + (f" ({summary['fall_reason']})" if summary["fell"] else "")
     if summary.get("stop_reason"):

@@ -13,7 +13,7 @@ controller never share one.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -578,10 +578,10 @@ def build_robot(spec: RobotSpec) -> Robot:
 
 
 def _check_mirrored_feet(robot: Robot) -> None:
-    """Raise SpecError unless the right URDF foot is the left one's mirror image (1e-9)."""
+    """Raise SpecError unless the right URDF foot's mass, COM and inertia are the left's (1e-9)."""
     left, right = (_urdf_foot(robot.model, robot.leg(side)) for side in SIDES)
-    for key, a in asdict(left).items():
-        b = asdict(right)[key]
+    for key in ("mass_kg", "inertia_kgm2", "com_m"):
+        a, b = getattr(left, key), getattr(right, key)
         if not np.allclose(a, b, rtol=1e-9, atol=1e-12):
             raise SpecError(
                 f"{robot.spec.source}: the feet differ: left {key} = {a}, right {key} = {b}",

@@ -119,7 +119,8 @@ def validate_urdf(urdf_path: Path, spec: RobotSpec) -> UrdfTree:
     Checks: the file parses; the torso is the root link; every leg is
     torso -hip-> thigh -knee-> shank, then a point foot below the shank or an ankle
     joint on it, with revolute hips, knees and ankles (joints between them fixed or
-    locked); every link moved by a joint has an inertial with positive mass; no other
+    locked); every moving body (a link with the links fixed or locked below it) has
+    positive mass; no other
     moving joint exists unless locked. That the hinges turn about ±y is checked in the
     world, on the model with the locked joints at their positions.
 
@@ -159,13 +160,27 @@ def validate_urdf(urdf_path: Path, spec: RobotSpec) -> UrdfTree:
                 "bipedctl models two-segment legs (hip, knee, point foot): lock it with "
                 f"locked_joints = ['{joint.name}'] in the spec, or make it fixed",
             )
-    moved = {joint.child for joint in tree.joints if joint.type in _MOVING}
-    for name in sorted(moved | {spec.torso_link}):
-        mass = links.get(name)
-        if mass is None or not mass > 0:
+    kept = {joint.child for joint in tree.joints
+            if joint.type in _MOVING and joint.name not in spec.locked_joints}  # fmt: skip
+    children: dict[str, list[str]] = {}
+    for joint in tree.joints:
+        if joint.type not in _MOVING or joint.name in spec.locked_joints:
+            children.setdefault(joint.parent, []).append(joint.child)
+    for name in sorted(kept | {spec.torso_link}):
+        # A moving body is its link and every link fixed or locked below it.
+        body, stack = [], [name]
+        while stack:
+            link = stack.pop()
+            body.append(link)
+            stack.extend(children.get(link, []))
+        masses = [links.get(link) for link in body]
+        if not sum(m or 0.0 for m in masses) > 0:
+            own = links.get(name)
+            rest = " (nor the links fixed or locked to it)" if len(body) > 1 else ""
             raise URDFError(
                 f"link '{name}' in {where} moves but has "
-                + ("no <inertial>" if mass is None else f"mass {mass}"),
+                + ("no <inertial>" if own is None else f"mass {own}")
+                + rest,
                 "give it an <inertial> with mass > 0 and its inertia about the COM",
             )
     return tree

@@ -75,12 +75,25 @@ _MARKER_HEIGHT_M = 0.012  # markers sit just above the ground so they do not fli
 _ZMP_RADIUS_M = 0.022
 _COM_RADIUS_M = 0.018
 _REFERENCE_LEG_M = 0.634
+_REFERENCE_HEIGHT_M = 1.12
 
 
 def size_scale(robot: Robot) -> float:
-    """Leg length relative to the seed robot's: scales the camera and the markers."""
+    """The robot's size relative to the seed robot's: scales the camera and the markers.
+
+    The larger of two ratios: the leg length to the seed's 0.634 m, and the height
+    of the highest frame above the feet at the zero posture to the seed's standing
+    height, 1.12 m (legs and torso). The seed robot's, RABBIT's and Bolt's frames end
+    at the hip or just above, so their legs set the scale; a humanoid's head does.
+    """
     leg = robot.leg("left")
-    return (leg.thigh_length_m + leg.shank_length_m) / _REFERENCE_LEG_M
+    model = robot.model
+    data = model.createData()
+    pin.framesForwardKinematics(model, data, robot.neutral_configuration())
+    heights = [frame.translation[2] for frame in data.oMf]
+    foot_z = min(data.oMf[robot.leg(side).foot_frame_id].translation[2] for side in SIDES)
+    legs = (leg.thigh_length_m + leg.shank_length_m) / _REFERENCE_LEG_M
+    return float(max(legs, (max(heights) - foot_z) / _REFERENCE_HEIGHT_M))
 
 
 #: Scale of a node hidden by :func:`show_frame` (a live viewer).

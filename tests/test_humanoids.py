@@ -1,0 +1,232 @@
+"""Humanoids of example-robot-data planarized: model, import, feet, walking.
+
+The planarized model is checked against the 3-D model Pinocchio builds from the same
+URDF with a free-flyer base, the locked joints held at the spec's posture; the feet
+and limits against the URDF's XML; `bipedctl robots import` against the shipped
+specs; the shipped walks against the physical-validity rules.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+from xml.etree import ElementTree
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import bipedctl as bc
+from bipedctl.cli import main
+from bipedctl.config import mapping_toml
+from bipedctl.robot.importer import EXAMPLE_ROBOTS, import_robot
+from bipedctl.robot.spec import load_spec
+
+#: The humanoids shipped as planarized robots, each with its `<name>-walk` scenario.
+HUMANOIDS = ("talos", "g1")
+
+
+def _free_flyer_model(robot: bc.Robot) -> pin.Model:
+    return pin.buildModelFromUrdf(str(robot.urdf_path), pin.JointModelFreeFlyer())
+
+
+def _lift(robot: bc.Robot, full: pin.Model, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The 3-D configuration of planar ``q`` and the velocity map J (v_3d = J v_planar)."""
+    x, z, pitch = q[:3]
+    q_full = np.asarray(pin.neutral(full)).copy()
+    rotation = pin.utils.rotate("y", pitch)
+    q_full[:3] = (x, 0.0, z)
+    q_full[3:7] = pin.Quaternion(rotation).coeffs()
+    for name, value in robot.spec.locked_positions_rad.items():
+        q_full[full.joints[full.getJointId(name)].idx_q] = value
+    J = np.zeros((full.nv, robot.model.nv))
+    J[0:3, 0] = rotation.T @ [1.0, 0.0, 0.0]  # the free flyer's linear velocity is local
+    J[0:3, 1] = rotation.T @ [0.0, 0.0, 1.0]
+    J[4, 2] = 1.0  # angular velocity about y, the same in the local frame
+    for j in range(2, robot.model.njoints):
+        name = robot.model.names[j]
+        planar_joint = robot.model.joints[j]
+        full_joint = full.joints[full.getJointId(name)]
+        q_full[full_joint.idx_q] = q[planar_joint.idx_q]
+        J[full_joint.idx_v, planar_joint.idx_v] = 1.0
+    return q_full, J
+
+
+@pytest.mark.parametrize("name", HUMANOIDS)
+def test_the_planar_model_is_the_3d_model_with_the_locked_joints_held(name):
+    """M = Jᵀ M₃ J and g = Jᵀ g₃ at random postures, to 1e-12 of their size."""
+    robot = bc.load_robot(name)
+    full = _free_flyer_model(robot)
+    data, full_data = robot.model.createData(), full.createData()
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        q = rng.uniform(-0.6, 0.6, robot.model.nq)
+        q_full, J = _lift(robot, full, q)
+        M = pin.crba(robot.model, data, q)
+        M3 = pin.crba(full, full_data, q_full)
+        M3 = np.triu(M3) + np.triu(M3, 1).T
+        M = np.triu(M) + np.triu(M, 1).T
+        assert np.abs(M - J.T @ M3 @ J).max() <= 1e-12 * np.abs(M).max()
+        g = pin.computeGeneralizedGravity(robot.model, data, q)
+        g3 = pin.computeGeneralizedGravity(full, full_data, q_full)
+        assert np.abs(g - J.T @ g3).max() <= 1e-12 * np.abs(g).max()
+
+
+def _urdf(robot: bc.Robot) -> ElementTree.Element:
+    return ElementTree.parse(robot.urdf_path).getroot()
+
+
+@pytest.mark.parametrize("name", HUMANOIDS)
+def test_the_feet_and_limits_are_the_urdfs(name):
+    """Foot mass = the links below the ankle; limits = the kept joints' <limit effort>."""
+    robot = bc.load_robot(name)
+    root = _urdf(robot)
+    children: dict[str, list[str]] = {}
+    child_of_joint = {}
+    for joint in root.findall("joint"):
+        parent, child = joint.find("parent").get("link"), joint.find("child").get("link")
+        children.setdefault(parent, []).append(child)
+        child_of_joint[joint.get("name")] = child
+    masses = {
+        link.get("name"): float(link.find("inertial/mass").get("value"))
+        for link in root.findall("link")
+        if link.find("inertial/mass") is not None
+    }
+    stack, foot_mass = [child_of_joint[robot.spec.legs["left"].ankle_joint]], 0.0
+    while stack:
+        link = stack.pop()
+        foot_mass += masses.get(link, 0.0)
+        stack += children.get(link, [])
+    assert robot.foot is not None
+    assert robot.foot.mass_kg == pytest.approx(foot_mass, rel=1e-12)
+    efforts = {j.get("name"): float(j.find("limit").get("effort")) for j in root.findall("joint")
+               if j.find("limit") is not None}  # fmt: skip
+    legs = robot.spec.legs
+    names = [legs[s].hip_joint for s in ("left",)] + [legs["left"].knee_joint]
+    names += [legs["right"].hip_joint, legs["right"].knee_joint]
+    names += [legs["left"].ankle_joint, legs["right"].ankle_joint]
+    expected = [robot.spec.torque_limits_Nm.get(a, efforts[n])
+                for a, n in zip(robot.actuator_names, names, strict=True)]  # fmt: skip
+    assert robot.torque_limits_Nm().tolist() == expected
+
+
+def test_the_sole_frame_is_level_at_the_ankle_and_the_sole_under_the_foot():
+    """Talos: the sole frame is on the ankle axis, level at the zero posture.
+
+    And the imported sole plane is the lowest point of the foot's collision meshes.
+    """
+    robot = bc.load_robot("talos")
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, robot.neutral_configuration())
+    for side in ("left", "right"):
+        leg = robot.leg(side)
+        sole, ankle = data.oMf[leg.sole_frame_id], data.oMi[leg.ankle_joint_id]
+        assert np.abs(sole.rotation - np.eye(3)).max() < 1e-12
+        assert np.abs(sole.translation - ankle.translation).max() < 1e-12
+        assert np.abs(data.oMf[leg.foot_frame_id].translation - ankle.translation).max() < 1e-12
+    # Talos' sole link is 0.107 m below the ankle (the URDF's leg_*_sole_fix_joint);
+    # the collision mesh's lowest vertex is within 0.5 mm of it.
+    assert robot.spec.sole.height_m == pytest.approx(-0.107, abs=5e-4)
+
+
+@pytest.mark.parametrize("name", HUMANOIDS)
+def test_import_reproduces_the_shipped_spec(name):
+    shipped = load_spec(Path(bc.load_robot(name).spec.source))
+    imported = import_robot(name)
+    text = imported.toml(f"bipedctl robots import {name} --out {name}.toml")
+    assert Path(shipped.source).read_text() == text
+    assert imported.guesses  # every rule applied is reported
+
+
+def test_the_import_command_writes_a_spec_that_loads(tmp_path, capsys):
+    out = tmp_path / "g1.toml"
+    assert main(["robots", "import", "g1", "--out", str(out)]) == 0
+    assert out.read_text() == Path(bc.load_robot("g1").spec.source).read_text()
+    printed = capsys.readouterr().out
+    assert "9 DOF" in printed and "left_ankle_pitch_joint" in printed
+    assert main(["robots", "import", "g1", "--out", str(out)]) == 2  # no --overwrite
+    assert "--overwrite" in capsys.readouterr().err
+
+
+def test_cassie_fails_naming_its_closed_chain():
+    with pytest.raises(bc.URDFError, match="closed kinematic chain: link 'left-hip-pitch'") as e:
+        import_robot("cassie")
+    assert "left-pitch-rod-joint" in str(e.value) and "fix:" in str(e.value)
+
+
+def _talos_spec(tmp_path: Path, edit) -> Path:
+    spec = tomllib.loads(Path(bc.load_robot("talos").spec.source).read_text())
+    edit(spec)
+    path = tmp_path / "talos.toml"
+    path.write_text(mapping_toml(spec))
+    return path
+
+
+def _tilt_hip_roll(spec):
+    spec["locked_positions_rad"]["leg_left_2_joint"] = 0.1
+
+
+def _both_feet(spec):
+    spec["legs"]["left"]["foot_frame"] = "left_sole_link"
+
+
+def _unlisted_position(spec):
+    spec["locked_positions_rad"]["leg_left_3_joint"] = 0.2
+
+
+def _foot_table(spec):
+    spec["foot"] = {"mass_kg": 1.0, "inertia_kgm2": 0.01}
+
+
+def _ankle_limit(spec):
+    spec["ankle_torque_limit_Nm"] = 100.0
+
+
+@pytest.mark.parametrize(
+    ("edit", "error", "needles"),
+    [
+        (_tilt_hip_roll, bc.URDFError, ("leg_left_3_joint", "leg_left_2_joint = 0.1")),
+        (_both_feet, bc.SpecError, ("legs.left", "both foot_frame and ankle_joint")),
+        (_unlisted_position, bc.SpecError, ("leg_left_3_joint", "not in locked_joints")),
+        (_foot_table, bc.SpecError, ("[foot]", "URDF ankles")),
+        (_ankle_limit, bc.SpecError, ("ankle_torque_limit_Nm", "torque_limits_Nm.left_ankle")),
+    ],
+    ids=["lock-tilts-the-leg", "two-kinds-of-foot", "position-of-a-kept-joint",
+         "foot-table-with-urdf-feet", "ankle-limit-with-urdf-feet"],
+)  # fmt: skip
+def test_a_bad_planarization_spec_names_the_item(tmp_path, edit, error, needles):
+    with pytest.raises(error) as info:
+        bc.load_robot(_talos_spec(tmp_path, edit))
+    for needle in needles:
+        assert needle in str(info.value)
+    assert "fix:" in str(info.value)
+
+
+def test_import_refuses_what_it_cannot_planarize(tmp_path):
+    with pytest.raises(bc.RobotNotFoundError, match="talos"):
+        import_robot("asimo")
+    with pytest.raises(bc.RobotNotFoundError, match="nowhere.urdf"):
+        import_robot(str(tmp_path / "nowhere.urdf"))
+    with pytest.raises(bc.RobotNotFoundError, match="half_sitting"):
+        import_robot("talos", posture="lotus")
+    # The seed robot is planar already, but its URDF works as a URDF path: point feet.
+    seed = Path(bc.load_robot("five_link").spec.source).parent / "five_link_biped.urdf"
+    imported = import_robot(str(seed), spec_folder=seed.parent)
+    assert imported.table["legs"]["left"] == {"hip_joint": "left_hip",
+                                              "knee_joint": "left_knee",
+                                              "foot_frame": "left_foot"}  # fmt: skip
+    assert set(EXAMPLE_ROBOTS) >= set(HUMANOIDS)
+
+
+@pytest.mark.parametrize("name", HUMANOIDS)
+def test_the_humanoid_walks_ten_physically_valid_steps(name):
+    """`<name>-walk`: 10 steps on the frictional plant, valid, torques within the URDF's."""
+    scenario = bc.load_scenario(f"{name}-walk")
+    traj = bc.simulate(scenario)
+    summary = bc.summarize(traj)
+    assert summary["outcome"] == "walked" and summary["steps_completed"] == 10
+    assert summary["physically_valid"], summary["validity_reasons"]
+    limits = bc.load_robot(name).torque_limits_Nm()
+    assert np.all(np.abs(traj.u).max(axis=0) <= limits + 1e-9)
+    assert summary["max_friction_ratio"] <= scenario.plant.friction_coefficient + 1e-9
+    assert summary["tensile_contact_fraction"] == 0.0
