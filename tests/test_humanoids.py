@@ -23,7 +23,7 @@ from bipedctl.robot.importer import EXAMPLE_ROBOTS, import_robot
 from bipedctl.robot.spec import load_spec
 
 #: The humanoids shipped as planarized robots, each with its `<name>-walk` scenario.
-HUMANOIDS = ("talos", "g1")
+HUMANOIDS = ("talos", "g1", "icub", "simple_humanoid")
 
 
 def _free_flyer_model(robot: bc.Robot) -> pin.Model:
@@ -34,7 +34,8 @@ def _lift(robot: bc.Robot, full: pin.Model, q: np.ndarray) -> tuple[np.ndarray, 
     """The 3-D configuration of planar ``q`` and the velocity map J (v_3d = J v_planar)."""
     x, z, pitch = q[:3]
     q_full = np.asarray(pin.neutral(full)).copy()
-    rotation = pin.utils.rotate("y", pitch)
+    # The torso link's orientation: the base pitch, after the spec's turn of the torso.
+    rotation = pin.utils.rotate("y", pitch) @ pin.utils.rotate("z", robot.spec.base_yaw_rad)
     q_full[:3] = (x, 0.0, z)
     q_full[3:7] = pin.Quaternion(rotation).coeffs()
     for name, value in robot.spec.locked_positions_rad.items():
@@ -42,7 +43,7 @@ def _lift(robot: bc.Robot, full: pin.Model, q: np.ndarray) -> tuple[np.ndarray, 
     J = np.zeros((full.nv, robot.model.nv))
     J[0:3, 0] = rotation.T @ [1.0, 0.0, 0.0]  # the free flyer's linear velocity is local
     J[0:3, 1] = rotation.T @ [0.0, 0.0, 1.0]
-    J[4, 2] = 1.0  # angular velocity about y, the same in the local frame
+    J[3:6, 2] = rotation.T @ [0.0, 1.0, 0.0]  # the pitch rate, in the local frame
     for j in range(2, robot.model.njoints):
         name = robot.model.names[j]
         planar_joint = robot.model.joints[j]
@@ -92,13 +93,14 @@ def test_the_feet_and_limits_are_the_urdfs(name):
         for link in root.findall("link")
         if link.find("inertial/mass") is not None
     }
-    stack, foot_mass = [child_of_joint[robot.spec.legs["left"].ankle_joint]], 0.0
-    while stack:
-        link = stack.pop()
-        foot_mass += masses.get(link, 0.0)
-        stack += children.get(link, [])
-    assert robot.foot is not None
-    assert robot.foot.mass_kg == pytest.approx(foot_mass, rel=1e-12)
+    for side in ("left", "right"):
+        stack, foot_mass = [child_of_joint[robot.spec.legs[side].ankle_joint]], 0.0
+        while stack:
+            link = stack.pop()
+            foot_mass += masses.get(link, 0.0)
+            stack += children.get(link, [])
+        foot = robot.foot(side)
+        assert foot is not None and foot.mass_kg == pytest.approx(foot_mass, rel=1e-12)
     efforts = {j.get("name"): float(j.find("limit").get("effort")) for j in root.findall("joint")
                if j.find("limit") is not None}  # fmt: skip
     legs = robot.spec.legs
@@ -129,13 +131,55 @@ def test_the_sole_frame_is_level_at_the_ankle_and_the_sole_under_the_foot():
     assert robot.spec.sole.height_m == pytest.approx(-0.107, abs=5e-4)
 
 
+def _overrides(text: str) -> set[str]:
+    """Keys a shipped spec says it sets by hand: ``# Override: a, b, c. Why ...``."""
+    keys: set[str] = set()
+    for line in text.splitlines():
+        if line.startswith("# Override:"):
+            keys |= {key.strip() for key in line.split(":", 1)[1].split(".")[0].split(",")}
+    return keys
+
+
 @pytest.mark.parametrize("name", HUMANOIDS)
 def test_import_reproduces_the_shipped_spec(name):
-    shipped = load_spec(Path(bc.load_robot(name).spec.source))
+    """The same file, or the same spec but for the keys whose override it documents."""
+    source = Path(bc.load_robot(name).spec.source)
+    shipped = load_spec(source)
     imported = import_robot(name)
     text = imported.toml(f"bipedctl robots import {name} --out {name}.toml")
-    assert Path(shipped.source).read_text() == text
+    overrides = _overrides(source.read_text())
+    if not overrides:
+        assert source.read_text() == text
+    path = source.parent / f".{name}.imported.toml"
+    try:
+        path.write_text(text)
+        fresh = load_spec(path)
+    finally:
+        path.unlink()
+    differ = {f for f in shipped.__dataclass_fields__ if f != "source"
+              and getattr(shipped, f) != getattr(fresh, f)}  # fmt: skip
+    assert differ == overrides
     assert imported.guesses  # every rule applied is reported
+
+
+def test_icub_is_turned_to_face_x_and_its_collada_feet_stand_up():
+    """The iCub URDF faces −x and its meshes are Y_UP COLLADA: the import turns both.
+
+    The sole it measures lies on the URDF's own ``l_sole`` frame (0.041 m below the
+    ankle) and reaches further forward than back (a foot, not a foot lying on its side).
+    """
+    imported = import_robot("icub")
+    assert imported.table["base_yaw_rad"] == pytest.approx(np.pi)
+    assert imported.table["legs"]["left"]["hip_joint"] == "l_hip_pitch"
+    robot = bc.load_robot("icub")
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, robot.neutral_configuration())
+    left = robot.leg("left")
+    ankle = data.oMi[left.ankle_joint_id].translation
+    assert ankle[1] > 0  # the left leg is at +y once turned
+    sole_link = data.oMf[robot.model.getFrameId("l_sole")].translation
+    assert robot.spec.sole.height_m == pytest.approx(sole_link[2] - ankle[2], abs=1e-4)
+    assert robot.spec.sole.toe_m[0] > 2 * abs(robot.spec.sole.heel_m[0])
 
 
 def test_the_import_command_writes_a_spec_that_loads(tmp_path, capsys):

@@ -120,8 +120,8 @@ def test_plant_and_controller_never_share_a_model(robot):
          "legs.left.ankle"),
         (None, lambda s: s.replace("heel_m = [-0.05, 0.0]", 'heel_m = "back"'), bc.SpecError,
          "sole.heel_m"),
-        (None, lambda s: s.replace("left_hip = [-1.6, 1.1]", "left_hip = [-1.5, 1.1]"),
-         bc.SpecError, "left_hip"),
+        (None, lambda s: s.replace("left_hip = [-1.6, 1.1]", "left_elbow = [-1.5, 1.1]"),
+         bc.SpecError, "left_elbow"),
         (None, lambda s: s.replace("heel_m = [-0.05, 0.0]", "heel_m = [0.2, 0.0]"), bc.SpecError,
          "not behind toe"),
         (None, lambda s: s.replace("heel_m = [-0.05, 0.0]", "heel_m = [-0.05, -0.01]"),
@@ -141,7 +141,7 @@ def test_plant_and_controller_never_share_a_model(robot):
     ],
     ids=["unknown-foot-frame", "axis-not-y", "zero-mass", "no-inertial", "malformed-xml",
          "joint-without-parent", "unknown-spec-key",
-         "unknown-nested-key", "wrong-type", "limits-disagree", "heel-ahead-of-toe",
+         "unknown-nested-key", "wrong-type", "limits-of-no-leg-joint", "heel-ahead-of-toe",
          "sole-points-off-plane", "sole-not-under-ankle", "torque-limit-zero",
          "torque-limit-unknown-actuator", "ankle-limit-negative", "foot-massless",
          "foot-without-ankle-motor"],
@@ -152,6 +152,18 @@ def test_bad_robot_input_names_the_item(tmp_path, urdf_edit, spec_edit, error, n
         bc.load_robot(spec)
     assert names in str(info.value)
     assert "fix:" in str(info.value)
+
+
+def test_spec_joint_limits_override_the_urdfs(tmp_path):
+    """joint_limits_rad replaces the URDF's <limit> in the model the gait check reads."""
+    spec = _copy_seed(tmp_path, spec_edit=lambda s: s.replace(
+        "left_hip = [-1.6, 1.1]", "left_hip = [-1.2, 0.9]"))  # fmt: skip
+    robot = bc.load_robot(spec)
+    index = robot.model.joints[robot.leg("left").hip_joint_id].idx_q
+    assert (robot.model.lowerPositionLimit[index], robot.model.upperPositionLimit[index]) == (
+        -1.2, 0.9)  # fmt: skip
+    urdf = bc.load_robot("five_link").model
+    assert (urdf.lowerPositionLimit[index], urdf.upperPositionLimit[index]) == (-1.6, 1.1)
 
 
 def test_a_torque_limit_for_an_ankle_without_a_motor_is_refused(tmp_path):

@@ -6,7 +6,7 @@ in its own stance frame) and five constraints are checked at every sample:
 * **reach**: both legs can span hip–foot, margin
   min(l_t + l_s − |d|, |d| − |l_t − l_s|) > 0 [m] (:mod:`bipedctl.gait.leg_ik`);
 * **joint limits**: the URDF position limits of the hip and knee joints (which
-  the spec's ``joint_limits_rad`` must equal), for both legs in both roles:
+  the spec's ``joint_limits_rad`` override), for both legs in both roles:
   θ_d is mapped to joint angles by ``StanceCoordinates(robot, stance).to_generalized``;
 * **paper limits**: ``robot.spec.paper_limits`` on θ, if the spec has them;
 * **knee bend**: θ1 − θ2 and θ4 − θ5 ≥ 0, no hyper-extension;

@@ -267,9 +267,8 @@ class FootServo:
     """
 
     def __init__(self, robot: Robot, bandwidth_hz: float = 20.0) -> None:
-        """Gains from the spec's [foot]; the pitch of each foot as one row over q."""
-        foot = robot.foot
-        if foot is None or not robot.has_soles:
+        """Gains from each foot body (``robot.foot(side)``); each foot's pitch as a row over q."""
+        if not robot.has_soles:
             raise ConfigurationError(
                 f"robot '{robot.name}' has no foot bodies to hold level",
                 "use robot.with_feet() (spec [foot]) for the foot servo",
@@ -280,10 +279,17 @@ class FootServo:
                 "set actuation.foot_servo_hz to e.g. 20",
             )
         omega = 2.0 * math.pi * bandwidth_hz
-        inertia = foot.inertia_kgm2 + foot.mass_kg * (foot.com_m[0] ** 2 + foot.com_m[1] ** 2)
-        self.kp_Nm_per_rad = inertia * omega**2
-        self.kd_Nms_per_rad = 2.0 * inertia * omega
-        self.weight_moment_Nm = foot.mass_kg * robot.gravity_mps2 * foot.com_m[0]
+        kp, kd, weight = [], [], []
+        for side in SIDES:
+            foot = robot.foot(side)
+            assert foot is not None  # a robot with soles has foot bodies
+            inertia = foot.inertia_kgm2 + foot.mass_kg * (foot.com_m[0] ** 2 + foot.com_m[1] ** 2)
+            kp.append(inertia * omega**2)
+            kd.append(2.0 * inertia * omega)
+            weight.append(foot.mass_kg * robot.gravity_mps2 * foot.com_m[0])
+        #: K_p, K_d and m_f g c_x per foot, in SIDES order.
+        self.kp_Nm_per_rad, self.kd_Nms_per_rad = np.array(kp), np.array(kd)
+        self.weight_moment_Nm = np.array(weight)
         self._pitch_rows = np.zeros((2, robot.model.nv))
         for row, side in enumerate(SIDES):
             leg = robot.leg(side)
@@ -301,7 +307,11 @@ class FootServo:
         """
         row = SIDES.index(side)
         pitch, rate = self._pitch_rows[row].dot(q), self._pitch_rows[row].dot(v)
-        return self.kp_Nm_per_rad * pitch + self.kd_Nms_per_rad * rate + self.weight_moment_Nm
+        return float(
+            self.kp_Nm_per_rad[row] * pitch
+            + self.kd_Nms_per_rad[row] * rate
+            + self.weight_moment_Nm[row]
+        )
 
     def ankle_index(self, side: str) -> int:
         """The actuator index of the ankle on ``side``."""

@@ -155,14 +155,15 @@ class FeasibilityLayer:
         names = robot.actuator_names
         self.ankles = {side: names.index(f"{side}_ankle") for side in SIDES}
         sole = robot.spec.sole
-        foot = robot.foot
         self.soles = robot.has_soles
         self.heel_m, self.toe_m, self.sole_z_m = sole.heel_m[0], sole.toe_m[0], sole.height_m
         self.sole_length_m = sole.length_m
-        #: A foot body's weight moment about its ankle [N·m] (0 for a point foot).
-        self.foot_weight_moment_Nm = (
-            foot.mass_kg * self.gravity_mps2 * foot.com_m[0] if self.soles and foot else 0.0
-        )
+        #: Each foot body's weight moment about its ankle [N·m] (0 for a point foot).
+        self.foot_weight_moment_Nm = {side: 0.0 for side in SIDES}
+        for side in SIDES:
+            foot = robot.foot(side)
+            if self.soles and foot is not None:
+                self.foot_weight_moment_Nm[side] = foot.mass_kg * self.gravity_mps2 * foot.com_m[0]
         self.ankle_actuated = robot.spec.ankle_actuated
         self._plans: dict[tuple[str, str, tuple[int, ...]], _Plan] = {}
 
@@ -304,7 +305,7 @@ class FeasibilityLayer:
             constants=np.array(constants),
             moment_rows=np.array(moment_rows),
             # M = u_ankle − m_f g c_x: the weight's moment is the offset.
-            moment_offsets=np.full(len(blocks), -self.foot_weight_moment_Nm),
+            moment_offsets=np.array([-self.foot_weight_moment_Nm[side] for _, side in feet]),
             names=names + [f"{self.robot.actuator_names[i]} torque limit" for i in free] * 2,
             upper=upper,
             bounds_C=np.vstack((np.eye(n), -np.eye(n))),

@@ -15,21 +15,24 @@ user as a guess to confirm (:attr:`ImportedSpec.guesses`):
   held at 0, which keeps both legs in parallel sagittal planes; the others (waist,
   arms, head) at the SRDF posture when one is given, else at 0.
 * **Sole**: heel, toe and sole plane are the bounds, in the ``{side}_sole`` frame
-  (the ankle's origin, world axes), of the foot's collision geometry: every
-  vertex of a mesh, every corner of a primitive's bounding box, of the links the
-  ankle moves. The lowest z is the sole plane; of the points within 5 mm of it (the
-  ones a flat floor touches), the rearmost x is the heel and the foremost the toe;
-  rounded to 0.1 mm. A foot without collision geometry uses its visual geometry; a
-  foot with neither gets the default sole (both reported).
-* **Forward** is +x: the knees must bend forward (their range lies on the side
-  that moves the foot backwards); a robot facing −x is refused.
+  (the ankle's origin, world axes), of the foot's collision geometry: every vertex
+  of a mesh (a COLLADA mesh turned to Z-up, :mod:`bipedctl.robot.collada`), every
+  corner of a primitive's bounding box, of the links the ankle moves. The lowest z
+  is the sole plane; of the points within 5 mm of it (the ones a flat floor
+  touches), the rearmost x is the heel and the foremost the toe; rounded to 0.1 mm.
+  A foot without collision geometry uses its visual geometry; a foot with neither
+  gets the default sole (both reported).
+* **Forward** is +x: a knee bends forward (its posture angle, or the middle of its
+  range, moves the foot backwards). A robot whose knees bend the other way faces
+  −x: its torso is turned by ``base_yaw_rad = π`` on the planar base.
 * **Limits**: effort, range and velocity are the URDF's (the spec overrides them
-  with ``torque_limits_Nm``); a kept hinge with no positive ``effort`` is reported.
+  with ``torque_limits_Nm`` and ``joint_limits_rad``); reported: a kept hinge with
+  no positive ``effort``, left and right limits that differ, a posture outside them.
 
 A robot that cannot be planarized fails with an error naming the joint or link: a
 closed kinematic chain (a link that is the child of two joints, as in Cassie's
-SDF), a leg with fewer than two ±y hinges, a foot facing −x, a kept hinge tilted
-out of the sagittal plane by the locks.
+SDF), a leg with fewer than two ±y hinges, a kept hinge tilted out of the sagittal
+plane by the locks.
 """
 
 from __future__ import annotations
@@ -37,7 +40,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from xml.etree import ElementTree
 
@@ -46,7 +49,9 @@ import pinocchio as pin
 
 from bipedctl.config import mapping_toml
 from bipedctl.errors import RobotNotFoundError, URDFError
+from bipedctl.robot.collada import up_axis_rotation
 from bipedctl.robot.packages import package_robots_dir
+from bipedctl.robot.robot import turn_root_body
 from bipedctl.robot.spec import SIDES
 
 _PACKAGE = "example-robot-data"
@@ -155,7 +160,16 @@ def import_robot(
     if source.path.suffix == ".sdf":
         _check_sdf(source.path)
     robot_name = name or (name_or_path if name_or_path in EXAMPLE_ROBOTS else source.path.stem)
-    return _Planarizer(source, robot_name).run()
+    try:
+        return _Planarizer(source, robot_name).run()
+    except _FacesBackwards as backwards:
+        imported = _Planarizer(source, robot_name, base_yaw_rad=math.pi).run()
+        guess = f"{backwards.problem}: base_yaw_rad = π turns it to face +x"
+        return replace(imported, guesses=(guess, *imported.guesses))
+
+
+class _FacesBackwards(URDFError):
+    """The robot faces −x (the import then turns its torso by π)."""
 
 
 def _source(
@@ -226,15 +240,18 @@ def _check_sdf(path: Path) -> None:
 class _Planarizer:
     """The rules of the module docstring, applied to one URDF."""
 
-    def __init__(self, source: _Source, name: str) -> None:
+    def __init__(self, source: _Source, name: str, base_yaw_rad: float = 0.0) -> None:
         self.source = source
         self.name = name
+        self.base_yaw_rad = base_yaw_rad
         self.guesses: list[str] = []
         path = str(source.path)
         try:
             self.model = pin.buildModelFromUrdf(path)
         except (RuntimeError, ValueError) as exc:
             raise URDFError(f"Pinocchio cannot parse '{path}': {exc}") from exc
+        if base_yaw_rad:
+            turn_root_body(self.model, 0, base_yaw_rad)
         self.data = self.model.createData()
         self.tree = ElementTree.parse(source.path).getroot()
         #: link -> (the joint it is the child of, that joint's parent link, its type)
@@ -289,6 +306,7 @@ class _Planarizer:
             **self.source.spec_keys,
             "description": self._description(legs, len(locked)),
             "torso_link": torso,
+            **({"base_yaw_rad": self.base_yaw_rad} if self.base_yaw_rad else {}),
             "locked_joints": locked,
         }
         if positions:
@@ -298,7 +316,7 @@ class _Planarizer:
         if sole is not None:
             table["sole"] = sole
         self._check_planar(legs, locked, posture)
-        self._check_efforts(legs)
+        self._check_limits(legs, posture)
         return ImportedSpec(self.name, table, tuple(self.guesses))
 
     # -- legs and roles -------------------------------------------------------------
@@ -396,11 +414,9 @@ class _Planarizer:
         if abs(bend) < 1e-6:
             self.guesses.append(f"'{knee}' is straight and its range symmetric: assumed +x")
         elif sign * bend < 0:
-            raise URDFError(
+            raise _FacesBackwards(
                 f"knee '{knee}' bends backwards along x ({evidence}, {bend:.3g} rad, moves the"
-                " foot forward): the robot faces −x",
-                "bipedctl walks in +x: turn the URDF's root link by 180° about z (edit its"
-                " first joints' origins) so that the robot faces +x",
+                " foot forward): the robot faces −x"
             )
 
     def _axis_is_y(self, joint_id: int) -> bool:
@@ -471,16 +487,36 @@ class _Planarizer:
                 if abs(dy) > 0.05:
                     self.guesses.append(f"'{name}' is {dy:+.3f} m from its hip in y")
 
-    def _check_efforts(self, legs: dict) -> None:
+    def _check_limits(self, legs: dict, posture: np.ndarray) -> None:
+        """Report kept hinges without effort, left/right ranges that differ, postures outside."""
         model = self.model
+        ranges: dict[str, list[tuple[float, float, float]]] = {}
         for side in SIDES:
             for name in legs[side][0]:
-                effort = float(model.effortLimit[model.joints[model.getJointId(name)].idx_v])
+                joint = model.joints[model.getJointId(name)]
+                effort = float(model.effortLimit[joint.idx_v])
+                lower = float(model.lowerPositionLimit[joint.idx_q])
+                upper = float(model.upperPositionLimit[joint.idx_q])
+                ranges.setdefault(side, []).append((lower, upper, effort))
                 if not (math.isfinite(effort) and effort > 0):
                     self.guesses.append(
                         f"'{name}' has no positive URDF effort ({effort:g}): set"
-                        f" torque_limits_Nm for it"
+                        " torque_limits_Nm for it"
                     )
+                held = float(posture[joint.idx_q])
+                if self.source.posture and not lower <= held <= upper:
+                    self.guesses.append(
+                        f"the posture puts '{name}' at {held:g} rad, outside its URDF range"
+                        f" [{lower:g}, {upper:g}]: check the URDF's <limit> (joint_limits_rad"
+                        " overrides it)"
+                    )
+        roles = ("hip", "knee", "ankle")
+        for role, left, right in zip(roles, ranges["left"], ranges["right"], strict=False):
+            if left != right:
+                self.guesses.append(
+                    f"the {role}s' URDF limits differ: left (range, effort) {left}, right"
+                    f" {right}: check them (joint_limits_rad, torque_limits_Nm override)"
+                )
 
     def _description(self, legs: dict, locked: int) -> str:
         kind = "foot on ankle pitch" if "ankle_joint" in legs["left"][2] else "point foot"
@@ -548,7 +584,7 @@ class _Planarizer:
                 continue
             shape = item.geometry
             if hasattr(shape, "vertices") and shape.num_vertices > 0:
-                local = np.asarray(shape.vertices())
+                local = np.asarray(shape.vertices()) @ up_axis_rotation(item.meshPath).T
             else:
                 shape.computeLocalAABB()
                 low, high = shape.aabb_local.min_, shape.aabb_local.max_

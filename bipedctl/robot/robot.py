@@ -22,6 +22,7 @@ import numpy as np
 import pinocchio as pin
 
 from bipedctl.errors import ConfigurationError, RobotNotFoundError, SpecError, URDFError
+from bipedctl.robot.collada import up_axis_rotation
 from bipedctl.robot.spec import SIDES, FootSpec, RobotSpec, load_spec
 from bipedctl.robot.validation import validate_urdf
 
@@ -155,19 +156,18 @@ class Robot:
         """Whether the feet are bodies on ankle joints with soles (:meth:`with_feet`)."""
         return self._legs["left"].has_sole
 
-    @property
-    def foot(self) -> FootSpec | None:
-        """The foot body on each ankle: the spec's ``[foot]``, or the URDF's foot measured.
+    def foot(self, side: str) -> FootSpec | None:
+        """The foot body on the ankle of ``side``: the spec's ``[foot]``, or the URDF's.
 
-        For URDF ankles (``legs.*.ankle_joint``) the foot is everything the ankle
-        joint moves: its mass, its COM (x, z) and rotational inertia about the COM's
-        y axis in the ``{side}_sole`` frame, and the ankle's range and velocity
-        limit from the URDF (the left foot's; :func:`build_robot` checks that the
-        right one is its mirror image). None for point feet.
+        For URDF ankles (``legs.*.ankle_joint``) the foot is what the ankle joint
+        moves, measured: its mass, its COM (x, z) and rotational inertia about the
+        COM's y axis in the ``{side}_sole`` frame, and the ankle's range and
+        velocity limit. None for point feet.
         """
+        check_side(side)
         if not self._spec.urdf_ankles:
             return self._spec.foot
-        return _urdf_foot(self._model, self._legs["left"])
+        return _urdf_foot(self._model, self._legs[side])
 
     @property
     def total_mass_kg(self) -> float:
@@ -371,7 +371,7 @@ class Robot:
         Raises:
             URDFError: A mesh named by the URDF cannot be found.
         """
-        full = _full_model(self.urdf_path)
+        full = _full_model(self.urdf_path, self._spec.base_yaw_rad)
         try:
             geometry = pin.buildGeomFromUrdf(
                 full,
@@ -384,6 +384,14 @@ class Robot:
                 f"cannot load the visuals of '{self.urdf_path}': {exc}",
                 "install the package holding its meshes, or fix the mesh paths",
             ) from exc
+        for visual in geometry.geometryObjects:  # COLLADA meshes that are not Z-up
+            turn = up_axis_rotation(visual.meshPath)
+            if not np.array_equal(turn, np.eye(3)):
+                visual.placement = visual.placement * pin.SE3(turn, np.zeros(3))
+                # Draw the triangles coal loaded (scaled already), not the file: meshcat's
+                # COLLADA loader would turn it again, and fails on iCub's multi-part meshes.
+                visual.meshPath = ""
+                visual.meshScale = np.ones(3)
         planar = full
         if self._spec.locked_joints:
             ids = _locked_ids(full, self._spec)
@@ -571,23 +579,7 @@ def build_robot(spec: RobotSpec) -> Robot:
     validate_urdf(urdf_path, spec)
     model = _planar_model(urdf_path, spec)
     _check_model(model, spec)
-    robot = Robot(model, spec, spec.package_dirs)
-    if spec.urdf_ankles:
-        _check_mirrored_feet(robot)
-    return robot
-
-
-def _check_mirrored_feet(robot: Robot) -> None:
-    """Raise SpecError unless the right URDF foot's mass, COM and inertia are the left's (1e-9)."""
-    left, right = (_urdf_foot(robot.model, robot.leg(side)) for side in SIDES)
-    for key in ("mass_kg", "inertia_kgm2", "com_m"):
-        a, b = getattr(left, key), getattr(right, key)
-        if not np.allclose(a, b, rtol=1e-9, atol=1e-12):
-            raise SpecError(
-                f"{robot.spec.source}: the feet differ: left {key} = {a}, right {key} = {b}",
-                "bipedctl's foot servo and feasibility layer take one foot for both legs:"
-                " use a URDF whose feet are mirror images",
-            )
+    return Robot(model, spec, spec.package_dirs)
 
 
 def _urdf_foot(model: pin.Model, leg: Leg) -> FootSpec:
@@ -606,11 +598,32 @@ def _urdf_foot(model: pin.Model, leg: Leg) -> FootSpec:
     )
 
 
-def _full_model(urdf_path: Path) -> pin.Model:
+def _full_model(urdf_path: Path, base_yaw_rad: float = 0.0) -> pin.Model:
     try:
-        return pin.buildModelFromUrdf(str(urdf_path), planar_root_joint(), "root_joint")
+        model = pin.buildModelFromUrdf(str(urdf_path), planar_root_joint(), "root_joint")
     except (RuntimeError, ValueError) as exc:
         raise URDFError(f"Pinocchio cannot parse '{urdf_path}': {exc}") from exc
+    if base_yaw_rad:
+        turn_root_body(model, 1, base_yaw_rad)
+    return model
+
+
+def turn_root_body(model: pin.Model, joint_id: int, yaw_rad: float) -> None:
+    """Turn everything ``joint_id`` carries by ``yaw_rad`` about its z axis, in place.
+
+    The body of the joint (the URDF's root link), its frames and the placements of
+    its child joints are re-expressed in a frame turned by the yaw: the joint's own
+    coordinates keep their meaning (x forward, z up) while the robot on it faces
+    another way. ``robots import`` uses π for a URDF whose robot faces −x (iCub).
+    """
+    turn = pin.SE3(pin.utils.rotate("z", yaw_rad), np.zeros(3))
+    model.inertias[joint_id] = turn.act(model.inertias[joint_id])
+    for child in range(joint_id + 1, model.njoints):
+        if model.parents[child] == joint_id:
+            model.jointPlacements[child] = turn * model.jointPlacements[child]
+    for frame in model.frames:
+        if frame.parentJoint == joint_id and frame.name not in ("universe", "root_joint"):
+            frame.placement = turn * frame.placement
 
 
 def _locked_ids(model: pin.Model, spec: RobotSpec) -> list[int]:
@@ -646,13 +659,17 @@ def locked_configuration(model: pin.Model, spec: RobotSpec) -> np.ndarray:
 
 
 def _planar_model(urdf_path: Path, spec: RobotSpec) -> pin.Model:
-    model = _full_model(urdf_path)
+    model = _full_model(urdf_path, spec.base_yaw_rad)
     if spec.locked_joints:
         model = pin.buildReducedModel(
             model, _locked_ids(model, spec), locked_configuration(model, spec)
         )
     if spec.urdf_ankles:
         _add_ankle_frames(model, spec)
+    for name, (lower, upper) in spec.joint_limits_rad.items():
+        if model.existJointName(name):  # _check_model names the others
+            idx = model.joints[model.getJointId(name)].idx_q
+            model.lowerPositionLimit[idx], model.upperPositionLimit[idx] = lower, upper
     return model
 
 
@@ -798,17 +815,11 @@ def _check_model(model: pin.Model, spec: RobotSpec) -> None:
             f" {gap:.4g} m apart in the x-z plane",
             "both hip joints must share one point in the sagittal plane (they may differ in y)",
         )
-    for name, (lower, upper) in spec.joint_limits_rad.items():
-        if not model.existJointName(name):
+    for name in spec.joint_limits_rad:
+        if not model.existJointName(name) or name in spec.locked_joints:
+            kept = (*spec.actuated_joints(), *(spec.legs[s].ankle_joint for s in SIDES))
             raise SpecError(
-                f"{spec.source}: joint_limits_rad names '{name}', not a joint of the URDF",
-                f"use one of: {', '.join(spec.actuated_joints())}",
-            )
-        idx = model.joints[model.getJointId(name)].idx_q
-        urdf = (float(model.lowerPositionLimit[idx]), float(model.upperPositionLimit[idx]))
-        if not np.allclose(urdf, (lower, upper), atol=1e-12):
-            raise SpecError(
-                f"{spec.source}: joint_limits_rad.{name} = [{lower}, {upper}] but the URDF says"
-                f" [{urdf[0]}, {urdf[1]}]",
-                "make the spec and the URDF <limit> agree",
+                f"{spec.source}: joint_limits_rad names '{name}', not a hip, knee or ankle"
+                " of the model",
+                f"use one of: {', '.join(name for name in kept if name)}",
             )

@@ -141,12 +141,14 @@ class RobotSpec:
         torque_limits_Nm: Torque limits by actuator name (hip and knee joint names,
             ``left_ankle``, ``right_ankle``) overriding the URDF's ``effort`` and
             ``ankle_torque_limit_Nm`` [N·m].
-        joint_limits_rad: Optional stated joint limits [rad]; must match the URDF.
+        joint_limits_rad: Joint limits [rad] by joint name, overriding the URDF's ``<limit>``.
         paper_limits: Optional limits in paper coordinates.
         locked_joints: URDF joints locked to make the model planar (Pinocchio's
             reduced model: their bodies are lumped into the link they hang from).
         locked_positions_rad: Where a locked joint is held [rad or m]; a locked joint
             not named here is held at 0.
+        base_yaw_rad: The torso link turned by this yaw on the planar base, for a URDF
+            whose robot faces another way than +x (π for one facing −x) [rad].
         urdf_package: If set, ``urdf`` is relative to that package's robots folder
             (:mod:`bipedctl.robot.packages`), e.g. "example-robot-data".
     """
@@ -165,6 +167,7 @@ class RobotSpec:
     paper_limits: PaperLimits | None = None
     locked_joints: tuple[str, ...] = ()
     locked_positions_rad: dict[str, float] = field(default_factory=dict)
+    base_yaw_rad: float = 0.0
     urdf_package: str = ""
     source: Path | None = None
 
@@ -298,6 +301,8 @@ def _legs_problem(spec: RobotSpec) -> tuple[str, str] | None:
             "ankle_actuated = false with URDF ankles (legs.*.ankle_joint)",
             "remove ankle_actuated: a URDF ankle joint is driven by its motor",
         )
+    if not (math.isfinite(spec.base_yaw_rad) and abs(spec.base_yaw_rad) <= 2 * math.pi):
+        return f"base_yaw_rad = {spec.base_yaw_rad}", "give a yaw in [-2π, 2π] rad (π: turn around)"
     unknown = sorted(set(spec.locked_positions_rad) - set(spec.locked_joints))
     if unknown:
         return (
