@@ -9,6 +9,7 @@ specs; the shipped walks against the physical-validity rules.
 from __future__ import annotations
 
 import tomllib
+from dataclasses import replace
 from pathlib import Path
 from xml.etree import ElementTree
 
@@ -19,7 +20,11 @@ import pytest
 import bipedctl as bc
 from bipedctl.cli import main
 from bipedctl.config import mapping_toml
+from bipedctl.robot.collada import up_axis_rotation
 from bipedctl.robot.importer import EXAMPLE_ROBOTS, import_robot
+from bipedctl.robot.robot import _world_axis as world_axis
+from bipedctl.robot.robot import build_robot, urdf_xml
+from bipedctl.robot.rounding import snapped_urdf
 from bipedctl.robot.spec import load_spec
 
 #: The humanoids shipped as planarized robots, each with its `<name>-walk` scenario.
@@ -27,7 +32,8 @@ HUMANOIDS = ("talos", "g1", "icub", "simple_humanoid")
 
 
 def _free_flyer_model(robot: bc.Robot) -> pin.Model:
-    return pin.buildModelFromUrdf(str(robot.urdf_path), pin.JointModelFreeFlyer())
+    """The 3-D model of the URDF the spec reads (its rounded angles snapped, if it says so)."""
+    return pin.buildModelFromXML(urdf_xml(robot.spec), pin.JointModelFreeFlyer())
 
 
 def _lift(robot: bc.Robot, full: pin.Model, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -71,6 +77,30 @@ def test_the_planar_model_is_the_3d_model_with_the_locked_joints_held(name):
         g = pin.computeGeneralizedGravity(robot.model, data, q)
         g3 = pin.computeGeneralizedGravity(full, full_data, q_full)
         assert np.abs(g - J.T @ g3).max() <= 1e-12 * np.abs(g).max()
+
+
+def test_snapping_makes_rounded_right_angles_exact_and_leaves_the_rest():
+    text = '<origin xyz="0.1 0 1.5708" rpy="0 1.5708 -3.14159"/><axis xyz="0 -1 6.1e-17"/>'
+    snapped, changed = snapped_urdf(text + '<origin rpy="0.3 1.5707 0"/>', 1e-5)
+    assert changed == 3
+    assert f'rpy="0 {np.pi / 2!r} {-np.pi!r}"' in snapped  # 1.5708, -3.14159
+    assert 'xyz="0 -1 0.0"' in snapped and 'xyz="0.1 0 1.5708"' in snapped  # origins kept
+    assert 'rpy="0.3 1.5707 0"' in snapped  # 9.6e-5 from π/2: not a rounding at 1e-5
+
+
+def test_icub_as_written_tilts_its_hinges_and_snapped_is_exactly_planar():
+    """The iCub URDF's 1.5708 and 3.14159 tilt its hinges by µrad; snapping removes it all."""
+    shipped = bc.load_robot("icub")
+    as_written = build_robot(replace(shipped.spec, snap_angles_rad=0.0))
+
+    def largest_tilt_rad(robot: bc.Robot) -> float:
+        data = robot.model.createData()
+        pin.forwardKinematics(robot.model, data, robot.neutral_configuration())
+        axes = [world_axis(robot.model, data, j) for j in range(2, robot.model.njoints)]
+        return max(float(np.hypot(axis[0], axis[2])) for axis in axes)
+
+    assert 1e-6 < largest_tilt_rad(as_written) < 1e-5
+    assert largest_tilt_rad(shipped) < 1e-15
 
 
 def _urdf(robot: bc.Robot) -> ElementTree.Element:
@@ -274,3 +304,33 @@ def test_the_humanoid_walks_ten_physically_valid_steps(name):
     assert np.all(np.abs(traj.u).max(axis=0) <= limits + 1e-9)
     assert summary["max_friction_ratio"] <= scenario.plant.friction_coefficient + 1e-9
     assert summary["tensile_contact_fraction"] == 0.0
+
+
+@pytest.mark.parametrize("name", HUMANOIDS)
+def test_the_replay_draws_every_urdf_visual_where_the_3d_model_puts_it(name):
+    """The animation's meshes: all of the URDF's visuals, the locked ones at the posture.
+
+    Each visual's world placement on the planar model equals the 3-D free-flyer
+    model's at the lifted configuration (a COLLADA mesh that is not Z-up carries its
+    up-axis turn on the right, bipedctl.robot.collada).
+    """
+    robot = bc.load_robot(name)
+    full = _free_flyer_model(robot)
+    planar_geometry = robot.visual_model()
+    full_geometry = pin.buildGeomFromUrdfString(full, urdf_xml(robot.spec),
+                                                pin.GeometryType.VISUAL,
+                                                package_dirs=list(robot.package_dirs))  # fmt: skip
+    urdf_visuals = len(_urdf(robot).findall("link/visual"))
+    assert planar_geometry.ngeoms == full_geometry.ngeoms == urdf_visuals
+    q = np.random.default_rng(1).uniform(-0.5, 0.5, robot.model.nq)
+    q_full, _ = _lift(robot, full, q)
+    planar_data = pin.GeometryData(planar_geometry)
+    full_data = pin.GeometryData(full_geometry)
+    pin.updateGeometryPlacements(robot.model, robot.model.createData(), planar_geometry,
+                                 planar_data, q)  # fmt: skip
+    pin.updateGeometryPlacements(full, full.createData(), full_geometry, full_data, q_full)
+    for k, visual in enumerate(full_geometry.geometryObjects):
+        turn = up_axis_rotation(visual.meshPath)
+        expected = full_data.oMg[k] * pin.SE3(turn, np.zeros(3))
+        placed = planar_data.oMg[planar_geometry.getGeometryId(visual.name)]
+        assert np.abs(placed.homogeneous - expected.homogeneous).max() < 1e-9, visual.name

@@ -52,11 +52,15 @@ from bipedctl.errors import RobotNotFoundError, URDFError
 from bipedctl.robot.collada import up_axis_rotation
 from bipedctl.robot.packages import package_robots_dir
 from bipedctl.robot.robot import turn_root_body
+from bipedctl.robot.rounding import snapped_urdf
 from bipedctl.robot.spec import SIDES
 
 _PACKAGE = "example-robot-data"
 _AXIS_TOLERANCE = 1e-9
 _SOLE_DECIMALS = 4  # 0.1 mm
+#: A hinge within this of ±y is in the sagittal plane [rad]; rounding is snapped at _SNAP_RAD.
+_PLANAR_RAD = 1e-12
+_SNAP_RAD = 1e-5
 _SOLE_BAND_M = 5e-3
 
 
@@ -160,12 +164,34 @@ def import_robot(
     if source.path.suffix == ".sdf":
         _check_sdf(source.path)
     robot_name = name or (name_or_path if name_or_path in EXAMPLE_ROBOTS else source.path.stem)
-    try:
-        return _Planarizer(source, robot_name).run()
-    except _FacesBackwards as backwards:
-        imported = _Planarizer(source, robot_name, base_yaw_rad=math.pi).run()
-        guess = f"{backwards.problem}: base_yaw_rad = π turns it to face +x"
-        return replace(imported, guesses=(guess, *imported.guesses))
+    guesses: list[str] = []
+    yaw, snap = 0.0, 0.0
+    while True:
+        planarizer = _Planarizer(source, robot_name, base_yaw_rad=yaw, snap_angles_rad=snap)
+        try:
+            imported = planarizer.run()
+        except _FacesBackwards as backwards:
+            if yaw:
+                raise
+            yaw = math.pi
+            guesses.append(f"{backwards.problem}: base_yaw_rad = π turns it to face +x")
+            continue
+        if snap or planarizer.max_tilt_rad <= _PLANAR_RAD:
+            break
+        trial = _Planarizer(source, robot_name, base_yaw_rad=yaw, snap_angles_rad=_SNAP_RAD)
+        if not trial.snapped or (trial.run(), trial.max_tilt_rad)[1] > _PLANAR_RAD:
+            guesses.append(
+                f"the hinges tilt up to {planarizer.max_tilt_rad:.2g} rad out of ±y (not a"
+                " rounding of π/2): the legs are planar to that angle only"
+            )
+            break
+        snap = _SNAP_RAD
+        guesses.append(
+            f"the URDF's rotations are rounded ({trial.snapped} values within {snap:g} rad of"
+            f" a multiple of π/2): its hinges tilt up to {planarizer.max_tilt_rad:.2g} rad out"
+            f" of ±y as written; snap_angles_rad = {snap:g} reads them exactly"
+        )
+    return replace(imported, guesses=(*guesses, *imported.guesses))
 
 
 class _FacesBackwards(URDFError):
@@ -240,16 +266,25 @@ def _check_sdf(path: Path) -> None:
 class _Planarizer:
     """The rules of the module docstring, applied to one URDF."""
 
-    def __init__(self, source: _Source, name: str, base_yaw_rad: float = 0.0) -> None:
+    def __init__(
+        self, source: _Source, name: str, base_yaw_rad: float = 0.0, snap_angles_rad: float = 0.0
+    ) -> None:
         self.source = source
         self.name = name
         self.base_yaw_rad = base_yaw_rad
+        self.snap_angles_rad = snap_angles_rad
         self.guesses: list[str] = []
-        path = str(source.path)
+        #: Largest angle between a kept hinge's axis and ±y at the spec's posture [rad].
+        self.max_tilt_rad = 0.0
+        self.xml = source.path.read_text()
+        #: How many numbers snapping changed.
+        self.snapped = 0
+        if snap_angles_rad:
+            self.xml, self.snapped = snapped_urdf(self.xml, snap_angles_rad)
         try:
-            self.model = pin.buildModelFromUrdf(path)
+            self.model = pin.buildModelFromXML(self.xml)
         except (RuntimeError, ValueError) as exc:
-            raise URDFError(f"Pinocchio cannot parse '{path}': {exc}") from exc
+            raise URDFError(f"Pinocchio cannot parse '{source.path}': {exc}") from exc
         if base_yaw_rad:
             turn_root_body(self.model, 0, base_yaw_rad)
         self.data = self.model.createData()
@@ -307,6 +342,7 @@ class _Planarizer:
             "description": self._description(legs, len(locked)),
             "torso_link": torso,
             **({"base_yaw_rad": self.base_yaw_rad} if self.base_yaw_rad else {}),
+            **({"snap_angles_rad": self.snap_angles_rad} if self.snap_angles_rad else {}),
             "locked_joints": locked,
         }
         if positions:
@@ -471,6 +507,8 @@ class _Planarizer:
                 j = model.getJointId(name)
                 motion = np.asarray(data.joints[j].S).reshape(6, -1)
                 axis = data.oMi[j].rotation @ motion[3:, 0]
+                tilt = float(math.atan2(math.hypot(axis[0], axis[2]), abs(axis[1])))
+                self.max_tilt_rad = max(self.max_tilt_rad, tilt)
                 if abs(abs(axis[1]) - 1.0) > _AXIS_TOLERANCE:
                     raise URDFError(
                         f"with the locked joints at the posture, '{name}' ({side} leg) turns"
@@ -567,9 +605,9 @@ class _Planarizer:
     ) -> np.ndarray | None:
         """World points bounding the geometry on ``joints``, or None if it has none."""
         try:
-            geometry = pin.buildGeomFromUrdf(
+            geometry = pin.buildGeomFromUrdfString(
                 self.model,
-                str(self.source.path),
+                self.xml,
                 geometry_type,
                 package_dirs=list(self.source.package_dirs),
             )

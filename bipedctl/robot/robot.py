@@ -23,6 +23,7 @@ import pinocchio as pin
 
 from bipedctl.errors import ConfigurationError, RobotNotFoundError, SpecError, URDFError
 from bipedctl.robot.collada import up_axis_rotation
+from bipedctl.robot.rounding import snapped_urdf
 from bipedctl.robot.spec import SIDES, FootSpec, RobotSpec, load_spec
 from bipedctl.robot.validation import validate_urdf
 
@@ -371,11 +372,11 @@ class Robot:
         Raises:
             URDFError: A mesh named by the URDF cannot be found.
         """
-        full = _full_model(self.urdf_path, self._spec.base_yaw_rad)
+        full = _full_model(self._spec)
         try:
-            geometry = pin.buildGeomFromUrdf(
+            geometry = pin.buildGeomFromUrdfString(
                 full,
-                str(self.urdf_path),
+                urdf_xml(self._spec),
                 pin.GeometryType.VISUAL,
                 package_dirs=list(self._package_dirs),
             )
@@ -598,13 +599,25 @@ def _urdf_foot(model: pin.Model, leg: Leg) -> FootSpec:
     )
 
 
-def _full_model(urdf_path: Path, base_yaw_rad: float = 0.0) -> pin.Model:
+def urdf_xml(spec: RobotSpec) -> str:
+    """The URDF text Pinocchio parses: the file, its rounded angles snapped if the spec says.
+
+    See :mod:`bipedctl.robot.rounding` (``snap_angles_rad``).
+    """
+    text = spec.urdf_path.read_text()
+    if spec.snap_angles_rad:
+        text = snapped_urdf(text, spec.snap_angles_rad)[0]
+    return text
+
+
+def _full_model(spec: RobotSpec) -> pin.Model:
+    """The URDF's model on the planar root, its torso turned by ``base_yaw_rad``."""
     try:
-        model = pin.buildModelFromUrdf(str(urdf_path), planar_root_joint(), "root_joint")
+        model = pin.buildModelFromXML(urdf_xml(spec), planar_root_joint(), "root_joint")
     except (RuntimeError, ValueError) as exc:
-        raise URDFError(f"Pinocchio cannot parse '{urdf_path}': {exc}") from exc
-    if base_yaw_rad:
-        turn_root_body(model, 1, base_yaw_rad)
+        raise URDFError(f"Pinocchio cannot parse '{spec.urdf_path}': {exc}") from exc
+    if spec.base_yaw_rad:
+        turn_root_body(model, 1, spec.base_yaw_rad)
     return model
 
 
@@ -659,7 +672,7 @@ def locked_configuration(model: pin.Model, spec: RobotSpec) -> np.ndarray:
 
 
 def _planar_model(urdf_path: Path, spec: RobotSpec) -> pin.Model:
-    model = _full_model(urdf_path, spec.base_yaw_rad)
+    model = _full_model(spec)
     if spec.locked_joints:
         model = pin.buildReducedModel(
             model, _locked_ids(model, spec), locked_configuration(model, spec)

@@ -149,6 +149,9 @@ class RobotSpec:
             not named here is held at 0.
         base_yaw_rad: The torso link turned by this yaw on the planar base, for a URDF
             whose robot faces another way than +x (π for one facing −x) [rad].
+        snap_angles_rad: Read the URDF's rotations within this of a multiple of π/2
+            (and axis components within it of 0, ±1) as exact, undoing rounding such
+            as 1.5708 for π/2 (:mod:`bipedctl.robot.rounding`); 0: read as written.
         urdf_package: If set, ``urdf`` is relative to that package's robots folder
             (:mod:`bipedctl.robot.packages`), e.g. "example-robot-data".
     """
@@ -168,6 +171,7 @@ class RobotSpec:
     locked_joints: tuple[str, ...] = ()
     locked_positions_rad: dict[str, float] = field(default_factory=dict)
     base_yaw_rad: float = 0.0
+    snap_angles_rad: float = 0.0
     urdf_package: str = ""
     source: Path | None = None
 
@@ -303,6 +307,11 @@ def _legs_problem(spec: RobotSpec) -> tuple[str, str] | None:
         )
     if not (math.isfinite(spec.base_yaw_rad) and abs(spec.base_yaw_rad) <= 2 * math.pi):
         return f"base_yaw_rad = {spec.base_yaw_rad}", "give a yaw in [-2π, 2π] rad (π: turn around)"
+    if not 0.0 <= spec.snap_angles_rad <= 1e-3:
+        return (
+            f"snap_angles_rad = {spec.snap_angles_rad} is outside [0, 1e-3] rad",
+            "give the URDF's rounding error, e.g. 1e-5 for angles written to 5 digits",
+        )
     unknown = sorted(set(spec.locked_positions_rad) - set(spec.locked_joints))
     if unknown:
         return (
