@@ -321,8 +321,11 @@ def test_the_replay_draws_every_urdf_visual_where_the_3d_model_puts_it(name):
                                                 pin.GeometryType.VISUAL,
                                                 package_dirs=list(robot.package_dirs))  # fmt: skip
     urdf_visuals = len(_urdf(robot).findall("link/visual"))
-    assert planar_geometry.ngeoms == full_geometry.ngeoms == urdf_visuals
     q = np.random.default_rng(1).uniform(-0.5, 0.5, robot.model.nq)
+    if urdf_visuals == 0:
+        _check_stick_figure(robot, planar_geometry, q)
+        return
+    assert planar_geometry.ngeoms == full_geometry.ngeoms == urdf_visuals
     q_full, _ = _lift(robot, full, q)
     planar_data = pin.GeometryData(planar_geometry)
     full_data = pin.GeometryData(full_geometry)
@@ -334,3 +337,24 @@ def test_the_replay_draws_every_urdf_visual_where_the_3d_model_puts_it(name):
         expected = full_data.oMg[k] * pin.SE3(turn, np.zeros(3))
         placed = planar_data.oMg[planar_geometry.getGeometryId(visual.name)]
         assert np.abs(placed.homogeneous - expected.homogeneous).max() < 1e-9, visual.name
+
+
+def _check_stick_figure(robot: bc.Robot, geometry: pin.GeometryModel, q: np.ndarray) -> None:
+    """A URDF without visuals is drawn as sticks whose ends are its joints and feet."""
+    data = robot.model.createData()
+    pin.framesForwardKinematics(robot.model, data, q)
+    geometry_data = pin.GeometryData(geometry)
+    pin.updateGeometryPlacements(robot.model, data, geometry, geometry_data, q)
+    for side in ("left", "right"):
+        leg = robot.leg(side)
+        points = {"thigh": (data.oMi[leg.hip_joint_id], data.oMi[leg.knee_joint_id]),
+                  "shank": (data.oMi[leg.knee_joint_id], data.oMf[leg.foot_frame_id])}  # fmt: skip
+        for link, (top, bottom) in points.items():
+            k = geometry.getGeometryId(f"stick_{side}_{link}")
+            stick = geometry_data.oMg[k]
+            half = geometry.geometryObjects[k].geometry.halfLength
+            a, b = (stick.act(np.array([0.0, 0.0, z])) for z in (-half, half))
+            t, u = top.translation, bottom.translation
+            gap = min(max(np.linalg.norm(a - t), np.linalg.norm(b - u)),
+                      max(np.linalg.norm(a - u), np.linalg.norm(b - t)))  # fmt: skip
+            assert gap < 1e-12, (side, link, gap)

@@ -399,13 +399,47 @@ class Robot:
             planar, geometry = pin.buildReducedModel(
                 full, geometry, ids, locked_configuration(full, self._spec)
             )
+        drawn = geometry.ngeoms > 0
         if self.has_soles and not self._spec.urdf_ankles:
             # with_feet renumbered the joints (frames keep their ids): re-attach by name.
             for visual in geometry.geometryObjects:
                 visual.parentJoint = self._model.getJointId(planar.names[visual.parentJoint])
+        if self.has_soles and not (self._spec.urdf_ankles and drawn):
             for side in SIDES:
                 geometry.addGeometryObject(self._sole_visual(side))
+        if not drawn:  # a URDF without visuals (the simple humanoid): a stick figure
+            for visual in self._stick_figure():
+                geometry.addGeometryObject(visual)
         return geometry
+
+    def _stick_figure(self) -> list[pin.GeometryObject]:
+        """Cylinders for torso, thighs and shanks, for a URDF that draws nothing.
+
+        Each link is a cylinder between its joint and the next one down the chain (the
+        shank ends at the foot frame); the torso runs from the hip through its COM to
+        as far beyond it.
+        """
+        import coal
+
+        model, radius_m = self._model, 0.025
+        hip = model.jointPlacements[self._legs["left"].hip_joint_id].translation
+        torso_com = model.inertias[1].lever
+        segments = [("torso", 1, hip, 2.0 * torso_com - hip)]
+        for side, leg in self._legs.items():
+            knee = model.jointPlacements[leg.knee_joint_id].translation
+            foot = model.frames[leg.foot_frame_id].placement.translation
+            segments += [(f"{side}_thigh", leg.hip_joint_id, np.zeros(3), knee),
+                         (f"{side}_shank", leg.knee_joint_id, np.zeros(3), foot)]  # fmt: skip
+        visuals = []
+        for name, joint, start, end in segments:
+            along = end - start
+            length = float(np.linalg.norm(along))
+            turn = pin.Quaternion.FromTwoVectors(np.array([0.0, 0.0, 1.0]), along).matrix()
+            visual = pin.GeometryObject(f"stick_{name}", joint, pin.SE3(turn, 0.5 * (start + end)),
+                                        coal.Cylinder(radius_m, length))  # fmt: skip
+            visual.meshColor = np.array([0.55, 0.57, 0.62, 1.0])
+            visuals.append(visual)
+        return visuals
 
     def _sole_visual(self, side: str) -> pin.GeometryObject:
         """A flat box from heel to toe under the ankle of the foot on ``side``."""
