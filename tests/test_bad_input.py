@@ -234,6 +234,18 @@ CLI_CASES = [
      "--samples 0"),
     ("table-missing", lambda p: ["urdf", "from-table", str(p / "none.toml"), "-o",
                                  str(p / "r.urdf")], "none.toml"),
+    ("import-unknown", lambda p: ["robots", "import", "asimo", "--out", str(p / "a.toml")],
+     "asimo"),
+    ("import-closed-chain", lambda p: ["robots", "import", "cassie", "--out",
+                                       str(p / "c.toml")], "closed kinematic chain"),
+    ("import-out-not-toml", lambda p: ["robots", "import", "g1", "--out", str(p / "g1.txt")],
+     "not a .toml"),
+    ("import-out-unwritable", lambda p: ["robots", "import", "g1", "--out",
+                                         "/proc/bipedctl/g1.toml"], "cannot write"),
+    ("import-no-posture", lambda p: ["robots", "import", "talos", "--posture", "lotus",
+                                     "--out", str(p / "t.toml")], "lotus"),
+    ("import-missing-urdf", lambda p: ["robots", "import", str(p / "none.urdf"), "--out",
+                                       str(p / "n.toml")], "none.urdf"),
 ]  # fmt: skip
 
 
