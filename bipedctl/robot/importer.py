@@ -54,6 +54,7 @@ from bipedctl.robot.packages import package_robots_dir
 from bipedctl.robot.robot import turn_root_body
 from bipedctl.robot.rounding import snapped_urdf
 from bipedctl.robot.spec import SIDES
+from bipedctl.robot.validation import read_urdf_tree
 
 _PACKAGE = "example-robot-data"
 _AXIS_TOLERANCE = 1e-9
@@ -288,21 +289,16 @@ class _Planarizer:
         if base_yaw_rad:
             turn_root_body(self.model, 0, base_yaw_rad)
         self.data = self.model.createData()
-        self.tree = ElementTree.parse(source.path).getroot()
         #: link -> (the joint it is the child of, that joint's parent link, its type)
-        self.child_of: dict[str, tuple[str, str, str | None]] = {}
-        for joint in self.tree.findall("joint"):
-            child = joint.find("child")
-            parent = joint.find("parent")
-            assert child is not None and parent is not None
-            link = child.attrib["link"]
-            if link in self.child_of:
+        self.child_of: dict[str, tuple[str, str, str]] = {}
+        for joint in read_urdf_tree(source.path).joints:
+            if joint.child in self.child_of:
                 raise URDFError(
-                    f"'{source.path.name}' has a closed kinematic chain: link '{link}' is the"
-                    f" child of joints '{self.child_of[link][0]}' and '{joint.get('name')}'",
+                    f"'{source.path.name}' has a closed kinematic chain: link '{joint.child}' is"
+                    f" the child of joints '{self.child_of[joint.child][0]}' and '{joint.name}'",
                     "bipedctl models open chains: cut the loop into a tree",
                 )
-            self.child_of[link] = (joint.attrib["name"], parent.attrib["link"], joint.get("type"))
+            self.child_of[joint.child] = (joint.name, joint.parent, joint.type)
 
     def run(self) -> ImportedSpec:
         """Find torso, legs, roles, locks and soles; return the spec."""
