@@ -103,7 +103,10 @@ def _load(name: str) -> bc.Robot:
     return robot.with_feet() if feet else robot
 
 
-@pytest.mark.parametrize("name", ["five_link", "five_link+feet", "rabbit", "bolt"])
+@pytest.mark.parametrize(
+    "name",
+    ["five_link", "five_link+feet", "rabbit", "bolt", "talos", "g1", "icub", "simple_humanoid"],
+)
 @pytest.mark.parametrize("stance", ["left", "right"])
 def test_stance_rooted_dynamics_equal_the_floating_base_projection(name, stance, rng):
     robot = _load(name).perturbed(mass_scale=1.3, inertia_scale=0.8)
@@ -122,7 +125,7 @@ def test_stance_rooted_dynamics_equal_the_floating_base_projection(name, stance,
         )
 
 
-@pytest.mark.parametrize("name", ["five_link", "five_link+feet"])
+@pytest.mark.parametrize("name", ["five_link", "five_link+feet", "icub"])
 def test_phi_is_the_derivative_of_the_generalized_configuration(name, rng):
     coords = bc.StanceCoordinates(_load(name), stance="right")
     eps = 1e-6
