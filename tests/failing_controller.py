@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from bipedctl.controllers import Controller, Observation
+from bipedctl.errors import ControllerError
 
 
 class Failing(Controller):
@@ -16,13 +17,14 @@ class Failing(Controller):
 
     Args:
         at_s: When to fail [s].
-        mode: "raise", "nan", "shape" or "interrupt".
+        mode: "raise", "refuse" (a ControllerError with its own fix), "nan", "shape"
+            or "interrupt".
     """
 
     def __init__(self, *, at_s: float = 0.2, mode: str = "raise") -> None:
         """Store when and how to fail."""
-        if mode not in ("raise", "nan", "shape", "interrupt"):
-            raise ValueError(f"mode {mode!r} is not one of raise, nan, shape, interrupt")
+        if mode not in ("raise", "refuse", "nan", "shape", "interrupt"):
+            raise ValueError(f"mode {mode!r} is not one of raise, refuse, nan, shape, interrupt")
         self.at_s = at_s
         self.mode = mode
 
@@ -34,6 +36,8 @@ class Failing(Controller):
         if observation.t_s >= self.at_s:
             if self.mode == "raise":
                 raise RuntimeError("deliberate failure")
+            if self.mode == "refuse":
+                raise ControllerError("no gait for this robot", "design one with the tool")
             if self.mode == "interrupt":
                 raise KeyboardInterrupt
             return np.full(5, np.nan) if self.mode == "nan" else np.zeros(3)

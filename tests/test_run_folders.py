@@ -190,6 +190,15 @@ def test_a_bad_command_names_the_controller_not_a_fall(mode, what):
     assert info.value.trajectory.meta["outcome"] == "controller failed"  # type: ignore[attr-defined]
 
 
+def test_a_controller_that_refuses_on_purpose_keeps_its_own_fix():
+    """A ControllerError from compute() (the hzd law without a gait) passes on its fix."""
+    controller = bc.make_controller("failing_controller:Failing", mode="refuse")
+    with pytest.raises(bc.ControllerFailure) as info:
+        bc.simulate(bc.load_scenario("paper"), controller=controller)
+    assert "'Failing' refused: no gait for this robot at t = 0.2000 s" in info.value.problem
+    assert info.value.fix == "design one with the tool"
+
+
 def test_ctrl_c_mid_run_saves_the_samples_marked_incomplete():
     controller = bc.make_controller("failing_controller:Failing", at_s=0.3, mode="interrupt")
     with pytest.raises(bc.RunInterrupted) as info:

@@ -32,7 +32,7 @@ import numpy as np
 
 from bipedctl.controllers import Controller, NominalModel, Observation, make_controller
 from bipedctl.coordinates import StanceCoordinates
-from bipedctl.errors import ConfigurationError, ControllerError
+from bipedctl.errors import BipedctlError, ConfigurationError, ControllerError
 from bipedctl.phase import Phase
 from bipedctl.plant import IdealPlant, Plant
 from bipedctl.plant.actuation import (
@@ -58,9 +58,17 @@ class CommandError(ControllerError):
         what: What the controller did ("raised ...", "returned Tθ = ...").
     """
 
-    def __init__(self, what: str, cause: BaseException | None = None) -> None:
-        """Keep ``what`` for the caller's message (which adds the time and the phase)."""
-        super().__init__(what, "fix the controller's compute() (check_controller exercises it)")
+    def __init__(
+        self, what: str, cause: BaseException | None = None, fix: str | None = None
+    ) -> None:
+        """Keep ``what`` for the caller's message (which adds the time and the phase).
+
+        ``fix`` is the controller's own when it raised a bipedctl error on purpose
+        (e.g. the hzd law on a robot it has no gait for), else the generic one.
+        """
+        super().__init__(
+            what, fix or "fix the controller's compute() (check_controller exercises it)"
+        )
         self.what = what
         self.cause = cause
 
@@ -174,6 +182,8 @@ class ClosedLoop:
         """
         try:
             T_theta = np.asarray(self.controller.compute(observation), dtype=float)
+        except BipedctlError as exc:  # raised on purpose, with its own fix
+            raise CommandError(f"refused: {exc.problem}", exc, exc.fix) from exc
         except Exception as exc:  # a plug-in may raise anything
             raise CommandError(f"raised {exc!r}", exc) from exc
         if T_theta.shape != (5,) or not np.isfinite(T_theta).all():

@@ -555,7 +555,7 @@ class _Run:
             T_theta = loop.command(observation)
             u_command, u, result = loop.actuate(observation, T_theta, q, v)
         except CommandError as exc:
-            self._controller_failed(observation.t_s, exc.what, exc.cause)
+            self._controller_failed(observation.t_s, exc.what, exc.cause, exc.fix)
         if result is not None:
             infeasible = result.status == FeasibilityStatus.INFEASIBLE
             if infeasible and self.actuation_status != FeasibilityStatus.INFEASIBLE:
@@ -569,7 +569,7 @@ class _Run:
         return T_theta, u_command, u
 
     def _controller_failed(
-        self, t: float, what: str, cause: BaseException | None = None
+        self, t: float, what: str, cause: BaseException | None = None, fix: str | None = None
     ) -> NoReturn:
         """Stop the run: a :class:`ControllerFailure` naming the controller, time and phase."""
         name = self.sim.controller.name or type(self.sim.controller).__name__
@@ -580,7 +580,8 @@ class _Run:
         self.events.append(events.ControllerFailed(t, problem))
         raise ControllerFailure(
             problem + f"; the {self.log.count} samples before it are kept",
-            "fix the controller's compute() (check_controller exercises it on the contract's"
+            fix
+            or "fix the controller's compute() (check_controller exercises it on the contract's"
             " states)",
             trajectory=self._trajectory(time.perf_counter() - self.wall_start_s),
         ) from cause
