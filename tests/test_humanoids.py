@@ -222,6 +222,21 @@ def test_the_import_command_writes_a_spec_that_loads(tmp_path, capsys):
     assert "--overwrite" in capsys.readouterr().err
 
 
+def test_a_urdf_path_imports_with_its_mesh_packages(tmp_path):
+    """Talos by path: the same legs, soles and locks as by name, meshes found above it."""
+    by_name = bc.load_robot("talos")
+    known = EXAMPLE_ROBOTS["talos"]
+    robots = by_name.urdf_path.parents[2]  # .../robots/talos_data/robots/x.urdf
+    out = tmp_path / "talos.toml"
+    code = main(["robots", "import", str(by_name.urdf_path), "--srdf", str(robots / known.srdf),
+                 "--posture", "half_sitting", "--name", "talos", "--out", str(out)])  # fmt: skip
+    assert code == 0
+    by_path = bc.load_robot(out)
+    for key in ("legs", "sole", "locked_joints", "locked_positions_rad", "torso_link"):
+        assert getattr(by_path.spec, key) == getattr(by_name.spec, key), key
+    assert by_path.visual_model().ngeoms == by_name.visual_model().ngeoms > 40
+
+
 def test_cassie_fails_naming_its_closed_chain():
     with pytest.raises(bc.URDFError, match="closed kinematic chain: link 'left-hip-pitch'") as e:
         import_robot("cassie")

@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
@@ -132,7 +133,7 @@ class _Source:
     """Where the description is and how a spec names it."""
 
     path: Path
-    spec_keys: dict[str, str]
+    spec_keys: dict[str, object]
     package_dirs: tuple[str, ...]
     srdf: Path | None
     posture: str
@@ -166,6 +167,8 @@ def import_robot(
         _check_sdf(source.path)
     robot_name = name or (name_or_path if name_or_path in EXAMPLE_ROBOTS else source.path.stem)
     guesses: list[str] = []
+    if "packages" in source.spec_keys:
+        guesses.append(f"package:// meshes: looked up below {source.package_dirs[0]}")
     yaw, snap = 0.0, 0.0
     while True:
         planarizer = _Planarizer(source, robot_name, base_yaw_rad=yaw, snap_angles_rad=snap)
@@ -229,12 +232,37 @@ def _source(
             f"URDF file '{path}' does not exist", "check the path (relative to the cwd)"
         )
     folder = (spec_folder or Path.cwd()).resolve()
+    urdf = path.resolve()
+    packages = _package_folders(urdf)
+    keys: dict[str, object] = {"urdf": os.path.relpath(urdf, folder)}
+    if packages:
+        keys["packages"] = [os.path.relpath(packages, folder)]
     return _Source(
-        path=path.resolve(),
-        spec_keys={"urdf": os.path.relpath(path.resolve(), folder)},
-        package_dirs=(str(path.resolve().parent),),
+        path=urdf,
+        spec_keys=keys,
+        package_dirs=(str(packages),) if packages else (),
         srdf=Path(srdf) if srdf is not None else None,
         posture=posture or "",
+    )
+
+
+def _spec_path(path: Path, folder: Path) -> str:
+    """``path`` for the spec in ``folder``: relative unless that climbs three folders or more."""
+    relative = os.path.relpath(path, folder)
+    return relative if not relative.startswith(os.path.join("..", "..", "..")) else str(path)
+
+
+def _package_folders(urdf: Path) -> Path | None:
+    """The nearest folder above ``urdf`` holding every package its ``package://`` URIs name."""
+    names = set(re.findall(r"package://([^/\"']+)/", urdf.read_text()))
+    if not names:
+        return None
+    for folder in urdf.parents:
+        if all((folder / name).is_dir() for name in names):
+            return folder
+    raise URDFError(
+        f"'{urdf.name}' names meshes in packages {sorted(names)} that no folder above it holds",
+        "put the URDF inside its package tree, or edit its package:// URIs to relative paths",
     )
 
 

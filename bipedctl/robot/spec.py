@@ -152,6 +152,9 @@ class RobotSpec:
         snap_angles_rad: Read the URDF's rotations within this of a multiple of π/2
             (and axis components within it of 0, ±1) as exact, undoing rounding such
             as 1.5708 for π/2 (:mod:`bipedctl.robot.rounding`); 0: read as written.
+        packages: Folders in which the URDF's ``package://NAME/...`` mesh URIs are
+            looked up (``NAME/...`` below one of them), relative to the spec's folder
+            unless absolute; with ``urdf_package`` that package's folder is used.
         urdf_package: If set, ``urdf`` is relative to that package's robots folder
             (:mod:`bipedctl.robot.packages`), e.g. "example-robot-data".
     """
@@ -172,6 +175,7 @@ class RobotSpec:
     locked_positions_rad: dict[str, float] = field(default_factory=dict)
     base_yaw_rad: float = 0.0
     snap_angles_rad: float = 0.0
+    packages: tuple[str, ...] = ()
     urdf_package: str = ""
     source: Path | None = None
 
@@ -187,10 +191,11 @@ class RobotSpec:
 
     @property
     def package_dirs(self) -> tuple[str, ...]:
-        """Folders against which the URDF's ``package://`` URIs resolve."""
+        """Folders against which the URDF's ``package://`` URIs resolve (absolute)."""
         if self.urdf_package:
             return (str(package_robots_dir(self.urdf_package)[1]),)
-        return ()
+        folder = self.source.parent if self.source is not None else Path.cwd()
+        return tuple(str((folder / path).resolve()) for path in self.packages)
 
     @property
     def urdf_ankles(self) -> bool:
