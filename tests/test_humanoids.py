@@ -26,6 +26,7 @@ from bipedctl.robot.robot import _world_axis as world_axis
 from bipedctl.robot.robot import build_robot, urdf_xml
 from bipedctl.robot.rounding import snapped_urdf
 from bipedctl.robot.spec import load_spec
+from bipedctl.scenario import ControllerConfig
 
 #: The humanoids shipped as planarized robots, each with its `<name>-walk` scenario.
 HUMANOIDS = ("talos", "g1", "icub", "simple_humanoid")
@@ -307,10 +308,12 @@ def test_import_refuses_what_it_cannot_planarize(tmp_path):
     assert set(EXAMPLE_ROBOTS) >= set(HUMANOIDS)
 
 
+@pytest.mark.parametrize("law", ["ctc", "anftsm"])
 @pytest.mark.parametrize("name", HUMANOIDS)
-def test_the_humanoid_walks_ten_physically_valid_steps(name):
+def test_the_humanoid_walks_ten_physically_valid_steps(name, law):
     """`<name>-walk`: 10 steps on the frictional plant, valid, torques within the URDF's."""
     scenario = bc.load_scenario(f"{name}-walk")
+    scenario = scenario.with_changes(controller=ControllerConfig(name=law))
     traj = bc.simulate(scenario)
     summary = bc.summarize(traj)
     assert summary["outcome"] == "walked" and summary["steps_completed"] == 10
