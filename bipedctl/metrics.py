@@ -131,7 +131,7 @@ def zmp_margins_m(traj: Trajectory, sole: SoleSpec) -> np.ndarray:
 
 
 def joint_limit_violation_rad(traj: Trajectory) -> dict[str, float]:
-    """Largest excursion of each hip and knee beyond its URDF limits [rad] (0: within).
+    """Largest excursion of each hip, knee and ankle beyond its limits [rad] (0: within).
 
     The plant does not stop a joint at its limit; this says whether it had to.
     """

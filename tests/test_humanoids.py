@@ -8,6 +8,7 @@ specs; the shipped walks against the physical-validity rules.
 
 from __future__ import annotations
 
+import dataclasses
 import tomllib
 from dataclasses import replace
 from pathlib import Path
@@ -20,6 +21,8 @@ import pytest
 import bipedctl as bc
 from bipedctl.cli import main
 from bipedctl.config import mapping_toml
+from bipedctl.gait.paper_gait import PaperGait
+from bipedctl.gait.scaling import gait_parameters_for
 from bipedctl.robot.collada import up_axis_rotation
 from bipedctl.robot.importer import EXAMPLE_ROBOTS, import_robot
 from bipedctl.robot.robot import _world_axis as world_axis
@@ -143,23 +146,44 @@ def test_the_feet_and_limits_are_the_urdfs(name):
     assert robot.torque_limits_Nm().tolist() == expected
 
 
-def test_the_sole_frame_is_level_at_the_ankle_and_the_sole_under_the_foot():
-    """Talos: the sole frame is on the ankle axis, level at the zero posture.
+@pytest.mark.parametrize("name", HUMANOIDS)
+def test_the_sole_frame_is_level_at_the_ankle_and_the_foot_is_the_3d_models(name):
+    """The sole frame: on the ankle axis, level at the zero posture; the foot in it is 3-D.
 
-    And the imported sole plane is the lowest point of the foot's collision meshes.
+    The foot's mass, COM and y inertia in it are those of the 3-D model's foot links.
     """
-    robot = bc.load_robot("talos")
+    robot = bc.load_robot(name)
     data = robot.model.createData()
     pin.framesForwardKinematics(robot.model, data, robot.neutral_configuration())
+    full = _free_flyer_model(robot)
+    full_data = full.createData()
+    q_full, _ = _lift(robot, full, robot.neutral_configuration())
+    pin.forwardKinematics(full, full_data, q_full)
     for side in ("left", "right"):
         leg = robot.leg(side)
         sole, ankle = data.oMf[leg.sole_frame_id], data.oMi[leg.ankle_joint_id]
         assert np.abs(sole.rotation - np.eye(3)).max() < 1e-12
         assert np.abs(sole.translation - ankle.translation).max() < 1e-12
         assert np.abs(data.oMf[leg.foot_frame_id].translation - ankle.translation).max() < 1e-12
-    # Talos' sole link is 0.107 m below the ankle (the URDF's leg_*_sole_fix_joint);
-    # the collision mesh's lowest vertex is within 0.5 mm of it.
-    assert robot.spec.sole.height_m == pytest.approx(-0.107, abs=5e-4)
+        # The 3-D foot: every body below the URDF ankle joint, in the world, moved to the ankle.
+        ankle_3d = full.getJointId(robot.spec.legs[side].ankle_joint)
+        world = pin.Inertia.Zero()
+        for body in full.subtrees[ankle_3d]:
+            world = world + full_data.oMi[body].act(full.inertias[body])
+        in_sole = pin.SE3(np.eye(3), full_data.oMi[ankle_3d].translation).actInv(world)
+        foot = robot.foot(side)
+        assert foot is not None
+        assert foot.mass_kg == pytest.approx(in_sole.mass, rel=1e-12)
+        np.testing.assert_allclose(foot.com_m, in_sole.lever[[0, 2]], atol=1e-12)
+        assert foot.inertia_kgm2 == pytest.approx(in_sole.inertia[1, 1], rel=1e-10)
+
+
+def test_the_talos_sole_lies_on_its_sole_link():
+    """The measured sole plane is within 0.5 mm of Talos' left_sole_link.
+
+    The URDF puts that link 0.107 m below the ankle (leg_left_sole_fix_joint).
+    """
+    assert bc.load_robot("talos").spec.sole.height_m == pytest.approx(-0.107, abs=5e-4)
 
 
 def _overrides(text: str) -> set[str]:
@@ -190,7 +214,10 @@ def test_import_reproduces_the_shipped_spec(name):
     differ = {f for f in shipped.__dataclass_fields__ if f != "source"
               and getattr(shipped, f) != getattr(fresh, f)}  # fmt: skip
     assert differ == overrides
-    assert imported.guesses  # every rule applied is reported
+    # Every kept hinge is reported with its role for the user to confirm.
+    hinges = [n for leg in shipped.legs.values() for n in (leg.hip_joint, leg.knee_joint,
+              leg.ankle_joint)]  # fmt: skip
+    assert all(any(hinge in guess for guess in imported.guesses) for hinge in hinges)
 
 
 def test_icub_is_turned_to_face_x_and_its_collada_feet_stand_up():
@@ -272,6 +299,10 @@ def _ankle_limit(spec):
     spec["ankle_torque_limit_Nm"] = 100.0
 
 
+def _lock_a_knee(spec):
+    spec["locked_joints"].append("leg_left_4_joint")
+
+
 @pytest.mark.parametrize(
     ("edit", "error", "needles"),
     [
@@ -280,9 +311,10 @@ def _ankle_limit(spec):
         (_unlisted_position, bc.SpecError, ("leg_left_3_joint", "not in locked_joints")),
         (_foot_table, bc.SpecError, ("[foot]", "URDF ankles")),
         (_ankle_limit, bc.SpecError, ("ankle_torque_limit_Nm", "torque_limits_Nm.left_ankle")),
+        (_lock_a_knee, bc.SpecError, ("'leg_left_4_joint' is a leg's hinge", "locked_joints")),
     ],
     ids=["lock-tilts-the-leg", "two-kinds-of-foot", "position-of-a-kept-joint",
-         "foot-table-with-urdf-feet", "ankle-limit-with-urdf-feet"],
+         "foot-table-with-urdf-feet", "ankle-limit-with-urdf-feet", "locked-knee"],
 )  # fmt: skip
 def test_a_bad_planarization_spec_names_the_item(tmp_path, edit, error, needles):
     with pytest.raises(error) as info:
@@ -292,20 +324,68 @@ def test_a_bad_planarization_spec_names_the_item(tmp_path, edit, error, needles)
     assert "fix:" in str(info.value)
 
 
-def test_import_refuses_what_it_cannot_planarize(tmp_path):
-    with pytest.raises(bc.RobotNotFoundError, match="talos"):
-        import_robot("asimo")
-    with pytest.raises(bc.RobotNotFoundError, match="nowhere.urdf"):
-        import_robot(str(tmp_path / "nowhere.urdf"))
-    with pytest.raises(bc.RobotNotFoundError, match="half_sitting"):
-        import_robot("talos", posture="lotus")
-    # The seed robot is planar already, but its URDF works as a URDF path: point feet.
+def _seed_urdf_variant(tmp_path: Path, edit) -> str:
+    seed = Path(bc.load_robot("five_link").spec.source).parent / "five_link_biped.urdf"
+    path = tmp_path / "variant.urdf"
+    path.write_text(edit(seed.read_text()))
+    return str(path)
+
+
+def _knee_along_x(urdf: str) -> str:
+    start = urdf.index('<joint name="left_knee"')
+    return urdf[:start] + urdf[start:].replace('<axis xyz="0 1 0"/>', '<axis xyz="1 0 0"/>', 1)
+
+
+def _continuous_knee(urdf: str) -> str:
+    return urdf.replace('<joint name="left_knee" type="revolute">',
+                        '<joint name="left_knee" type="continuous">')  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("call", "error", "needle"),
+    [
+        (lambda p: import_robot("asimo"), bc.RobotNotFoundError, "talos"),
+        (lambda p: import_robot(str(p / "nowhere.urdf")), bc.RobotNotFoundError, "nowhere.urdf"),
+        (lambda p: import_robot("talos", posture="lotus"), bc.RobotNotFoundError, "half_sitting"),
+        (lambda p: import_robot(_seed_urdf_variant(p, str), posture="half_sitting"),
+         bc.RobotNotFoundError, "without an SRDF"),
+        (lambda p: import_robot(_seed_urdf_variant(p, _knee_along_x)), bc.URDFError,
+         "has 1 hinge(s) about ±y"),
+        (lambda p: import_robot(_seed_urdf_variant(p, _continuous_knee)), bc.URDFError,
+         "'left_knee' of the left leg is not a bounded hinge"),
+    ],
+    ids=["unknown-name", "missing-urdf", "unknown-posture", "posture-without-srdf",
+         "one-pitch-hinge", "continuous-knee"],
+)  # fmt: skip
+def test_import_refuses_what_it_cannot_planarize(tmp_path, call, error, needle):
+    with pytest.raises(error) as info:
+        call(tmp_path)
+    assert needle in str(info.value) and "fix:" in str(info.value)
+
+
+def test_import_of_a_planar_urdf_gives_point_feet():
+    """The seed robot's URDF by path: hips and knees found by axis, feet at the shank tips."""
     seed = Path(bc.load_robot("five_link").spec.source).parent / "five_link_biped.urdf"
     imported = import_robot(str(seed), spec_folder=seed.parent)
-    assert imported.table["legs"]["left"] == {"hip_joint": "left_hip",
-                                              "knee_joint": "left_knee",
-                                              "foot_frame": "left_foot"}  # fmt: skip
-    assert set(EXAMPLE_ROBOTS) >= set(HUMANOIDS)
+    for side in ("left", "right"):
+        assert imported.table["legs"][side] == {"hip_joint": f"{side}_hip",
+                                                "knee_joint": f"{side}_knee",
+                                                "foot_frame": f"{side}_foot"}  # fmt: skip
+    assert imported.table["locked_joints"] == []
+
+
+def test_the_gait_check_holds_urdf_ankles_to_their_range(tmp_path):
+    """A Talos whose ankles may turn only ±0.05 rad cannot keep its feet level on the gait."""
+
+    def narrow(spec):
+        spec["joint_limits_rad"] = {"leg_left_5_joint": [-0.05, 0.05]}
+
+    robot = bc.load_robot(_talos_spec(tmp_path, narrow))
+    assert "leg_left_5_joint" in robot.limited_joints()
+    parameters = gait_parameters_for(bc.load_robot("talos"))
+    given = {k: v for k, v in dataclasses.asdict(parameters).items() if v is not None}
+    with pytest.raises(bc.GaitInfeasible, match="leg_left_5_joint"):
+        PaperGait(robot, **given).check()
 
 
 @pytest.mark.parametrize("law", ["ctc", "anftsm"])

@@ -5,8 +5,9 @@ in its own stance frame) and five constraints are checked at every sample:
 
 * **reach**: both legs can span hip–foot, margin
   min(l_t + l_s − |d|, |d| − |l_t − l_s|) > 0 [m] (:mod:`bipedctl.gait.leg_ik`);
-* **joint limits**: the URDF position limits of the hip and knee joints (which
-  the spec's ``joint_limits_rad`` override), for both legs in both roles:
+* **joint limits**: the position limits of the hip, knee and (with foot bodies,
+  held level) ankle joints (the URDF's, or the spec's ``joint_limits_rad`` or
+  ``[foot]``), for both legs in both roles:
   θ_d is mapped to joint angles by ``StanceCoordinates(robot, stance).to_generalized``;
 * **paper limits**: ``robot.spec.paper_limits`` on θ, if the spec has them;
 * **knee bend**: θ1 − θ2 and θ4 − θ5 ≥ 0, no hyper-extension;
@@ -341,7 +342,7 @@ def _paper_limits(gait: PaperGait, k: StepKinematics) -> _Samples:
 
 def _joint_limits(gait: PaperGait, k: StepKinematics) -> _Samples:
     robot, model = gait.robot, gait.robot.model
-    joints = robot.spec.actuated_joints()
+    joints = robot.limited_joints()
     index = np.array([model.joints[model.getJointId(name)].idx_q for name in joints])
     lower, upper = model.lowerPositionLimit[index], model.upperPositionLimit[index]
     first = gait.parameters.first_stance

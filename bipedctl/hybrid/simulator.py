@@ -342,10 +342,10 @@ def _feet_mask(sides: tuple[str, ...]) -> np.ndarray:
 
 
 def _joint_limits(robot: Robot) -> dict[str, list[float]]:
-    """{joint: [q index, lower, upper]} of the hips and knees [rad]."""
+    """{joint: [q index, lower, upper]} of the hips, knees and ankles [rad]."""
     model = robot.model
     limits = {}
-    for name in robot.spec.actuated_joints():
+    for name in robot.limited_joints():
         index = model.joints[model.getJointId(name)].idx_q
         lower, upper = model.lowerPositionLimit[index], model.upperPositionLimit[index]
         limits[name] = [float(index), float(lower), float(upper)]

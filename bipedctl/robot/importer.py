@@ -169,33 +169,48 @@ def import_robot(
     guesses: list[str] = []
     if "packages" in source.spec_keys:
         guesses.append(f"package:// meshes: looked up below {source.package_dirs[0]}")
-    yaw, snap = 0.0, 0.0
-    while True:
-        planarizer = _Planarizer(source, robot_name, base_yaw_rad=yaw, snap_angles_rad=snap)
+    yaw = 0.0
+    try:
+        planarizer = _Planarizer(source, robot_name)
+        imported = planarizer.run()
+    except _FacesBackwards as backwards:
+        yaw = math.pi
+        guesses.append(f"{backwards.problem}: base_yaw_rad = π turns it to face +x")
+        planarizer = _Planarizer(source, robot_name, base_yaw_rad=yaw)
         try:
             imported = planarizer.run()
-        except _FacesBackwards as backwards:
-            if yaw:
-                raise
-            yaw = math.pi
-            guesses.append(f"{backwards.problem}: base_yaw_rad = π turns it to face +x")
-            continue
-        if snap or planarizer.max_tilt_rad <= _PLANAR_RAD:
-            break
+        except _FacesBackwards as again:
+            raise URDFError(
+                f"the knees bend opposite ways along x ({backwards.problem}; turned by π,"
+                f" {again.problem})",
+                "check the knee joints' axes and limits: both knees must bend the same way",
+            ) from again
+    if planarizer.max_tilt_rad > _PLANAR_RAD:
         trial = _Planarizer(source, robot_name, base_yaw_rad=yaw, snap_angles_rad=_SNAP_RAD)
-        if not trial.snapped or (trial.run(), trial.max_tilt_rad)[1] > _PLANAR_RAD:
+        snapped = trial.run() if trial.snapped else None
+        if snapped is not None and trial.max_tilt_rad <= _PLANAR_RAD:
+            imported = snapped
+            guesses.append(
+                f"the URDF's rotations are rounded ({trial.snapped} values within"
+                f" {_SNAP_RAD:g} rad of a multiple of π/2): its hinges tilt up to"
+                f" {planarizer.max_tilt_rad:.2g} rad out of ±y as written;"
+                f" snap_angles_rad = {_SNAP_RAD:g} reads them exactly"
+            )
+        else:
             guesses.append(
                 f"the hinges tilt up to {planarizer.max_tilt_rad:.2g} rad out of ±y (not a"
                 " rounding of π/2): the legs are planar to that angle only"
             )
-            break
-        snap = _SNAP_RAD
-        guesses.append(
-            f"the URDF's rotations are rounded ({trial.snapped} values within {snap:g} rad of"
-            f" a multiple of π/2): its hinges tilt up to {planarizer.max_tilt_rad:.2g} rad out"
-            f" of ±y as written; snap_angles_rad = {snap:g} reads them exactly"
-        )
     return replace(imported, guesses=(*guesses, *imported.guesses))
+
+
+def _sole_bounds(points: np.ndarray) -> tuple[float, float, float]:
+    """(heel x, toe x, sole z) of foot points relative to the ankle, rounded to 0.1 mm."""
+    z = points[:, 2].min()
+    bottom = points[points[:, 2] <= z + _SOLE_BAND_M]
+    heel, toe = bottom[:, 0].min(), bottom[:, 0].max()
+    return (round(float(heel), _SOLE_DECIMALS), round(float(toe), _SOLE_DECIMALS),
+            round(float(z), _SOLE_DECIMALS))  # fmt: skip
 
 
 class _FacesBackwards(URDFError):
@@ -231,6 +246,11 @@ def _source(
         raise RobotNotFoundError(
             f"URDF file '{path}' does not exist", "check the path (relative to the cwd)"
         )
+    if posture and srdf is None:
+        raise RobotNotFoundError(
+            f"--posture '{posture}' without an SRDF: a URDF path has no named postures",
+            "pass the SRDF that defines it with --srdf, or omit --posture (zero posture)",
+        )
     folder = (spec_folder or Path.cwd()).resolve()
     urdf = path.resolve()
     packages = _package_folders(urdf)
@@ -244,12 +264,6 @@ def _source(
         srdf=Path(srdf) if srdf is not None else None,
         posture=posture or "",
     )
-
-
-def _spec_path(path: Path, folder: Path) -> str:
-    """``path`` for the spec in ``folder``: relative unless that climbs three folders or more."""
-    relative = os.path.relpath(path, folder)
-    return relative if not relative.startswith(os.path.join("..", "..", "..")) else str(path)
 
 
 def _package_folders(urdf: Path) -> Path | None:
@@ -405,7 +419,7 @@ class _Planarizer:
             moving = self._moving(self._chain(link))
             if not moving:
                 continue
-            z = float(data.oMf[model.getFrameId(link)].translation[2])
+            z = float(data.oMf[model.getFrameId(link, pin.FrameType.BODY)].translation[2])
             if moving[0] not in lowest or z < lowest[moving[0]][0]:
                 lowest[moving[0]] = (z, link)
         branches = sorted(lowest.items(), key=lambda item: item[1][0])
@@ -429,6 +443,14 @@ class _Planarizer:
         legs = {}
         for side in SIDES:
             moving, leaf, z = found[side]
+            unbounded = [j for j in moving if model.joints[model.getJointId(j)].nq != 1]
+            if unbounded:
+                raise URDFError(
+                    f"joint '{unbounded[0]}' of the {side} leg is not a bounded hinge (a URDF"
+                    f" 'continuous' joint, stored as cos/sin)",
+                    f"make '{unbounded[0]}' type=\"revolute\" with <limit lower=.. upper=..>"
+                    " in the URDF",
+                )
             pitch = [j for j in moving if self._axis_is_y(model.getJointId(j))]
             if len(pitch) < 2:
                 raise URDFError(
@@ -493,6 +515,10 @@ class _Planarizer:
         """The SRDF posture (full model's q), or the neutral one."""
         model = self.model
         if self.source.srdf is None or not self.source.posture:
+            if self.source.srdf is not None:
+                self.guesses.append(
+                    f"SRDF {self.source.srdf.name} given without --posture: locks at zero"
+                )
             return np.asarray(pin.neutral(model)).copy()
         if not self.source.srdf.is_file():
             raise RobotNotFoundError(
@@ -590,69 +616,79 @@ class _Planarizer:
     # -- soles ---------------------------------------------------------------------------
 
     def _sole(self, legs: dict, locked: list[str], posture: np.ndarray) -> dict | None:
-        """Heel and toe of the left foot in its sole frame (the rule of the module doc)."""
-        leg = legs["left"][2]
-        if "ankle_joint" not in leg:
+        """Heel and toe of the feet in their sole frames (the rule of the module doc).
+
+        Both feet are measured; the spec takes the left one's (one ``[sole]`` for both),
+        and a right sole that differs by more than 1 mm is reported.
+        """
+        if "ankle_joint" not in legs["left"][2]:
             self.guesses.append("point feet: [sole] left at its default (ZMP checks only)")
             return None
         model = self.model
-        ankle = model.getJointId(leg["ankle_joint"])
-        q = self._locked_q(locked, legs, posture)
         data = model.createData()
-        pin.forwardKinematics(model, data, q)
-        origin = data.oMi[ankle].translation
-        points, kind = None, ""
-        for geometry_type in (pin.GeometryType.COLLISION, pin.GeometryType.VISUAL):
-            points = self._foot_points(geometry_type, set(model.subtrees[ankle]), data)
-            if points is not None:
-                kind = "collision" if geometry_type == pin.GeometryType.COLLISION else "visual"
+        pin.forwardKinematics(model, data, self._locked_q(locked, legs, posture))
+        measured = ""
+        for geometry_type, kind in ((pin.GeometryType.COLLISION, "collision"),
+                                    (pin.GeometryType.VISUAL, "visual")):  # fmt: skip
+            geometry, soles = self._geometry(geometry_type), {}
+            for side in SIDES:
+                ankle = model.getJointId(legs[side][2]["ankle_joint"])
+                points = _foot_points(geometry, set(model.subtrees[ankle]), data)
+                if points is not None:
+                    soles[side] = _sole_bounds(points - data.oMi[ankle].translation)
+            if len(soles) == 2:
+                measured = kind
                 break
-        if points is None:
+        name = legs["left"][2]["ankle_joint"]
+        if len(soles) < 2:
             self.guesses.append(
-                f"the foot below '{leg['ankle_joint']}' has no geometry: [sole] left at its"
-                " default; measure the sole and set [sole] heel_m, toe_m"
+                "the feet have no collision or visual geometry: [sole] left at its default;"
+                " measure the sole and set [sole] heel_m, toe_m"
             )
             return None
-        local = points - origin
-        z = local[:, 2].min()
-        bottom = local[local[:, 2] <= z + _SOLE_BAND_M]
-        heel, toe = bottom[:, 0].min(), bottom[:, 0].max()
-        heel, toe, z = (round(float(x), _SOLE_DECIMALS) for x in (heel, toe, z))
+        heel, toe, z = soles["left"]
         self.guesses.append(
-            f"sole: {kind} geometry bounds of the foot below '{leg['ankle_joint']}': heel"
+            f"sole: {measured} geometry bounds of the foot below '{name}': heel"
             f" {heel:+.4f} m, toe {toe:+.4f} m, sole plane {z:+.4f} m from the ankle"
         )
+        if max(abs(a - b) for a, b in zip(soles["left"], soles["right"], strict=True)) > 1e-3:
+            self.guesses.append(
+                f"the right sole differs: heel {soles['right'][0]:+.4f} m, toe"
+                f" {soles['right'][1]:+.4f} m, plane {soles['right'][2]:+.4f} m; the left one is"
+                " used for both"
+            )
         return {"heel_m": [heel, z], "toe_m": [toe, z]}
 
-    def _foot_points(
-        self, geometry_type: pin.GeometryType, joints: set[int], data: pin.Data
-    ) -> np.ndarray | None:
-        """World points bounding the geometry on ``joints``, or None if it has none."""
+    def _geometry(self, geometry_type: pin.GeometryType) -> pin.GeometryModel:
+        """The URDF's collision or visual geometry on the full model."""
         try:
-            geometry = pin.buildGeomFromUrdfString(
-                self.model,
-                self.xml,
-                geometry_type,
-                package_dirs=list(self.source.package_dirs),
+            return pin.buildGeomFromUrdfString(
+                self.model, self.xml, geometry_type, package_dirs=list(self.source.package_dirs)
             )
         except ValueError as exc:
             raise URDFError(
                 f"cannot load the geometry of '{self.source.path}': {exc}",
                 "install the package holding its meshes, or fix the mesh paths",
             ) from exc
-        found = []
-        for item in geometry.geometryObjects:
-            if item.parentJoint not in joints:
-                continue
-            shape = item.geometry
-            if hasattr(shape, "vertices") and shape.num_vertices > 0:
-                local = np.asarray(shape.vertices()) @ up_axis_rotation(item.meshPath).T
-            else:
-                shape.computeLocalAABB()
-                low, high = shape.aabb_local.min_, shape.aabb_local.max_
-                corners = [(x, y, z) for x in (low[0], high[0]) for y in (low[1], high[1])
-                           for z in (low[2], high[2])]  # fmt: skip
-                local = np.array(corners)
-            placement = data.oMi[item.parentJoint] * item.placement
-            found.append(local @ placement.rotation.T + placement.translation)
-        return np.vstack(found) if found else None
+
+
+def _foot_points(
+    geometry: pin.GeometryModel, joints: set[int], data: pin.Data
+) -> np.ndarray | None:
+    """World points bounding the geometry on ``joints``, or None if it has none."""
+    found = []
+    for item in geometry.geometryObjects:
+        if item.parentJoint not in joints:
+            continue
+        shape = item.geometry
+        if hasattr(shape, "vertices") and shape.num_vertices > 0:
+            local = np.asarray(shape.vertices()) @ up_axis_rotation(item.meshPath).T
+        else:
+            shape.computeLocalAABB()
+            low, high = shape.aabb_local.min_, shape.aabb_local.max_
+            corners = [(x, y, z) for x in (low[0], high[0]) for y in (low[1], high[1])
+                       for z in (low[2], high[2])]  # fmt: skip
+            local = np.array(corners)
+        placement = data.oMi[item.parentJoint] * item.placement
+        found.append(local @ placement.rotation.T + placement.translation)
+    return np.vstack(found) if found else None

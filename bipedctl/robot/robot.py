@@ -25,7 +25,7 @@ from bipedctl.errors import ConfigurationError, RobotNotFoundError, SpecError, U
 from bipedctl.robot.collada import up_axis_rotation
 from bipedctl.robot.rounding import snapped_urdf
 from bipedctl.robot.spec import SIDES, FootSpec, RobotSpec, load_spec
-from bipedctl.robot.validation import validate_urdf
+from bipedctl.robot.validation import UrdfTree, validate_urdf
 
 #: Velocity indices of the planar root: world x, world z, pitch about +y.
 ROOT_X, ROOT_Z, ROOT_PITCH = 0, 1, 2
@@ -208,6 +208,16 @@ class Robot:
         return np.array(
             [spec.torque_limits_Nm.get(name, limit) for name, limit in defaults.items()]
         )
+
+    def limited_joints(self) -> tuple[str, ...]:
+        """Hips, knees and, with foot bodies, ankles: the joints whose ranges are checked.
+
+        The gait check and the metrics hold these joints' positions to the model's
+        limits (the URDF's ``<limit>``, the spec's ``joint_limits_rad`` or ``[foot]``).
+        """
+        ankles = tuple(self._model.names[leg.ankle_joint_id] for leg in self._legs.values()
+                       if leg.ankle_joint_id is not None)  # fmt: skip
+        return (*self._spec.actuated_joints(), *ankles)
 
     def neutral_configuration(self) -> np.ndarray:
         """Configuration with the base at the origin and every joint at zero."""
@@ -602,8 +612,9 @@ def load_robot(name_or_path: str | Path, spec: str | Path | None = None) -> Robo
 def build_robot(spec: RobotSpec) -> Robot:
     """Validate the spec's URDF and build its planar Pinocchio model.
 
-    Joints named in ``locked_joints`` are locked at 0 with Pinocchio's reduced
-    model (e.g. a 3-D biped's hip abduction), which leaves a planar biped.
+    Joints named in ``locked_joints`` are locked with Pinocchio's reduced model at
+    ``locked_positions_rad`` (0 if not named; e.g. a 3-D biped's hip abduction, a
+    humanoid's arms), which leaves a planar biped.
     """
     urdf_path = spec.urdf_path
     if not urdf_path.is_file():
@@ -611,9 +622,9 @@ def build_robot(spec: RobotSpec) -> Robot:
             f"URDF '{urdf_path}' named by spec '{spec.source}' does not exist",
             "fix the spec's 'urdf' key (relative paths are from the spec's folder)",
         )
-    validate_urdf(urdf_path, spec)
+    tree = validate_urdf(urdf_path, spec)
     model = _planar_model(urdf_path, spec)
-    _check_model(model, spec)
+    _check_model(model, spec, tree)
     return Robot(model, spec, spec.package_dirs)
 
 
@@ -730,6 +741,13 @@ def _add_ankle_frames(model: pin.Model, spec: RobotSpec) -> None:
     """
     data = model.createData()
     pin.forwardKinematics(model, data, pin.neutral(model))
+    for name in (f"{side}_{kind}" for side in SIDES for kind in ("ankle_point", "sole")):
+        if model.existFrame(name):
+            raise URDFError(
+                f"URDF '{spec.urdf_path.name}' has a link or joint named '{name}', a frame"
+                " bipedctl adds for URDF ankles",
+                f"rename '{name}' in the URDF",
+            )
     for side in SIDES:
         ankle_id = model.getJointId(spec.legs[side].ankle_joint)
         parent = model.parents[ankle_id]
@@ -813,11 +831,12 @@ def _axis_sign(model: pin.Model, data: pin.Data, joint_id: int) -> float:
     return float(np.sign(_world_axis(model, data, joint_id)[1]))
 
 
-def _check_model(model: pin.Model, spec: RobotSpec) -> None:
+def _check_model(model: pin.Model, spec: RobotSpec, tree: UrdfTree) -> None:
     """Checks that need the kinematic model: 1-DOF hinges, axes along ±y, one hip.
 
     The model is the planar one, its locked joints at their positions: a hinge
-    whose axis leaves ±y there is reported with the locked joints that tilt it.
+    whose axis leaves ±y there is reported with the locked joints above it (in the
+    URDF's ``tree``) that are held off zero, which may tilt it.
     """
     hinges = (*spec.actuated_joints(), *(spec.legs[s].ankle_joint for s in SIDES))
     hinges = tuple(name for name in hinges if name)
@@ -834,21 +853,24 @@ def _check_model(model: pin.Model, spec: RobotSpec) -> None:
     data = model.createData()
     pin.framesForwardKinematics(model, data, pin.neutral(model))
     tilted = {name: x for name, x in spec.locked_positions_rad.items() if x != 0.0}
+    parent_joint = {joint.child: joint for joint in tree.joints}
+    by_name = {joint.name: joint for joint in tree.joints}
     for name in hinges:
         joint_id = model.getJointId(name)
         axis = _world_axis(model, data, joint_id)
         if abs(abs(axis[1]) - 1.0) > _AXIS_TOLERANCE:
+            above, link = [], by_name[name].parent
+            while link in parent_joint:
+                above.append(parent_joint[link].name)
+                link = parent_joint[link].parent
+            held = ", ".join(f"{j} = {tilted[j]:g}" for j in above if j in tilted)
             fix = (
-                "planar bipeds turn about the y axis: set <axis xyz='0 1 0'/> and give the "
-                "joint origin no roll or yaw"
+                f"the locked joints above it held off zero ({held}) tilt it out of the sagittal"
+                " plane: hold them at 0 in locked_positions_rad"
+                if held
+                else "planar bipeds turn about the y axis: set <axis xyz='0 1 0'/> and give"
+                " the joint origin no roll or yaw"
             )
-            if tilted:
-                held = ", ".join(f"{joint} = {x:g}" for joint, x in tilted.items())
-                fix = (
-                    f"the locked joints held off zero ({held}) may tilt it out of the"
-                    " sagittal plane: hold the roll and yaw joints at 0 in"
-                    " locked_positions_rad, or " + fix
-                )
             raise URDFError(
                 f"joint '{name}' turns about {np.round(axis, 6).tolist()} in the world, not ±y"
                 " (the legs do not move in parallel sagittal planes)",

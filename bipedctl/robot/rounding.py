@@ -15,8 +15,8 @@ from __future__ import annotations
 import math
 import re
 
-_RPY = re.compile(r'(\brpy\s*=\s*")([^"]*)(")')
-_AXIS = re.compile(r'(<axis\b[^>]*?\bxyz\s*=\s*")([^"]*)(")')
+_RPY = re.compile(r"""(\brpy\s*=\s*(["']))(.*?)(\2)""")
+_AXIS = re.compile(r"""(<axis\b[^>]*?\bxyz\s*=\s*(["']))(.*?)(\2)""")
 
 
 def snapped_urdf(text: str, tolerance_rad: float) -> tuple[str, int]:
@@ -34,12 +34,12 @@ def snapped_urdf(text: str, tolerance_rad: float) -> tuple[str, int]:
         return value
 
     def rpy(match: re.Match[str]) -> str:
-        numbers = [snap(v, math.pi / 2, range(-4, 5)) for v in match.group(2).split()]
-        return match.group(1) + " ".join(numbers) + match.group(3)
+        numbers = [snap(v, math.pi / 2, range(-4, 5)) for v in match.group(3).split()]
+        return match.group(1) + " ".join(numbers) + match.group(4)
 
     def axis(match: re.Match[str]) -> str:
-        numbers = [snap(v, 1.0, range(-1, 2)) for v in match.group(2).split()]
-        return match.group(1) + " ".join(numbers) + match.group(3)
+        numbers = [snap(v, 1.0, range(-1, 2)) for v in match.group(3).split()]
+        return match.group(1) + " ".join(numbers) + match.group(4)
 
     text = _RPY.sub(rpy, text)
     text = _AXIS.sub(axis, text)

@@ -295,6 +295,14 @@ def _legs_problem(spec: RobotSpec) -> tuple[str, str] | None:
             "one leg has an ankle_joint and the other a foot_frame",
             "give both legs the same kind of foot",
         )
+    kept = {name for side in SIDES for name in (spec.legs[side].hip_joint,
+            spec.legs[side].knee_joint, spec.legs[side].ankle_joint)} - {""}  # fmt: skip
+    both = sorted(kept & set(spec.locked_joints))
+    if both:
+        return (
+            f"'{both[0]}' is a leg's hinge and in locked_joints",
+            "a hip, knee or ankle moves: remove it from locked_joints",
+        )
     if spec.urdf_ankles and spec.foot is not None:
         return (
             "a [foot] table with URDF ankles (legs.*.ankle_joint): the feet are the URDF's",

@@ -157,8 +157,8 @@ def validate_urdf(urdf_path: Path, spec: RobotSpec) -> UrdfTree:
             raise URDFError(
                 f"{where} has a moving joint '{joint.name}' ({joint.type}) that the spec does not"
                 " name as a hip, knee or ankle",
-                "bipedctl models two-segment legs (hip, knee, point foot): lock it with "
-                f"locked_joints = ['{joint.name}'] in the spec, or make it fixed",
+                "bipedctl models two-segment legs (hip, knee, and a point foot or an ankle):"
+                f" lock it with locked_joints = ['{joint.name}'] in the spec, or make it fixed",
             )
     kept = {joint.child for joint in tree.joints
             if joint.type in _MOVING and joint.name not in spec.locked_joints}  # fmt: skip
