@@ -67,7 +67,7 @@ def _timed(command: list[str]) -> tuple[float, float]:
 
 def _bipedctl_command() -> list[str]:
     script = shutil.which("bipedctl", path=str(Path(sys.executable).parent))
-    return [script] if script else [sys.executable, "-m", "bipedctl.cli"]
+    return [script] if script else [sys.executable, "-m", "bipedctl"]
 
 
 def _stats(values: list[float]) -> str:
@@ -95,9 +95,9 @@ def split(scenario_name: str, out: Path) -> dict[str, tuple[float, float]]:
     import bipedctl as bc
 
     lap("import")
-    from bipedctl import metrics, report
-    from bipedctl.artifacts import strict_json
     from bipedctl.hybrid.trajectory import run_robot
+    from bipedctl.outputs import metrics, report
+    from bipedctl.outputs.artifacts import strict_json
 
     scenario = bc.load_scenario(scenario_name)
     simulator = bc.Simulator(scenario)
@@ -117,7 +117,7 @@ def split(scenario_name: str, out: Path) -> dict[str, tuple[float, float]]:
     text = report.render(summary, traj, [], physical=(physical_summary, physical))
     (out / "report.md").write_text(text)
     lap("files")
-    from bipedctl import plots
+    from bipedctl.outputs import plots
 
     plots.write_all(traj, robot, out / "figures")
     lap("figures")

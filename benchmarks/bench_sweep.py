@@ -24,8 +24,8 @@ from pathlib import Path
 import numpy as np
 
 from bipedctl.sweeps import load_sweep
-from bipedctl.sweeps.report import success_rates
 from bipedctl.sweeps.runner import execute, execute_serial
+from bipedctl.sweeps.sweep_report import success_rates
 
 TIMINGS = ("run_s", "simulate_s")
 

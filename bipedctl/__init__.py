@@ -16,6 +16,9 @@ The curated public API::
 A run a controller or Ctrl-C stops raises :class:`ControllerFailure` or
 :class:`RunInterrupted` (both :class:`RunAborted`), whose ``trajectory`` holds
 the samples so far.
+
+The sweeps (Dask, pyarrow) are imported on first use of :func:`sweep`: a
+simulation does not load them.
 """
 
 from typing import Any
@@ -29,7 +32,6 @@ from bipedctl.controllers import (
     make_controller,
     register_controller,
 )
-from bipedctl.coordinates import StanceCoordinates
 from bipedctl.errors import (
     BipedctlError,
     ConfigurationError,
@@ -44,9 +46,10 @@ from bipedctl.errors import (
 )
 from bipedctl.gait import PaperGait, Reference
 from bipedctl.hybrid import ClosedLoop, Simulator, Trajectory, closed_loop, simulate
-from bipedctl.metrics import summarize
-from bipedctl.robot import Robot, load_robot, shipped_robot_specs
-from bipedctl.scenario import Scenario, ScenarioError, load_scenario, shipped_scenarios
+from bipedctl.model import Robot, load_robot, shipped_robot_specs
+from bipedctl.model.coordinates import StanceCoordinates
+from bipedctl.outputs.metrics import summarize
+from bipedctl.scenarios.scenario import Scenario, ScenarioError, load_scenario, shipped_scenarios
 
 __version__ = "0.1.0"
 

@@ -17,10 +17,10 @@ from dataclasses import dataclass
 import numpy as np
 
 import bipedctl as bc
+from bipedctl.actuation.foot_servo import FootServo
 from bipedctl.controllers import Controller
 from bipedctl.hybrid.closed_loop import ClosedLoop
 from bipedctl.plant import FrictionalPlant, IdealPlant, Plant
-from bipedctl.plant.actuation import FootServo
 
 Reference = Callable[[float], tuple[np.ndarray, np.ndarray, np.ndarray]]
 

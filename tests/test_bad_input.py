@@ -21,11 +21,11 @@ import numpy as np
 import pytest
 
 import bipedctl as bc
-from bipedctl.cli import main
+from bipedctl.cli.main import main
 from bipedctl.config import mapping_toml
 from bipedctl.errors import ControllerError, URDFError
 from bipedctl.hybrid.trajectory import TrajectoryFileError
-from bipedctl.scenario import ScenarioError, shipped_scenarios
+from bipedctl.scenarios.scenario import ScenarioError, shipped_scenarios
 from bipedctl.visualization.scene import frame_indices
 
 PAPER = tomllib.loads(shipped_scenarios()["paper"].read_text())
@@ -276,7 +276,7 @@ def test_a_trajectory_file_that_is_not_one_is_named():
 def test_a_closed_pipe_ends_the_command_quietly():
     """`bipedctl gait | head` : the reader leaves early; no BrokenPipeError traceback."""
     process = subprocess.Popen(
-        [sys.executable, "-m", "bipedctl.cli", "gait"],
+        [sys.executable, "-m", "bipedctl", "gait"],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
     )

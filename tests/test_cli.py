@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 import bipedctl as bc
-from bipedctl.cli import main
+from bipedctl.cli.main import main
 
 README = Path(__file__).resolve().parents[1] / "README.md"
 
@@ -104,7 +104,7 @@ def test_a_plugin_controller_by_module_path_walks_and_returns_0(tmp_path):
 
 def test_metrics_files_are_standard_json_without_infinity():
     """A virtual ankle's unbounded limit is null: strict parsers refuse Infinity and NaN."""
-    from bipedctl.artifacts import strict_json
+    from bipedctl.outputs.artifacts import strict_json
 
     def refuse(constant):
         raise ValueError(f"non-standard JSON constant {constant}")
@@ -143,7 +143,7 @@ def test_compare_on_a_physical_floor_says_why_a_controller_failed(tmp_path, caps
 
 
 def test_urdf_from_table_writes_a_loadable_robot_and_refuses_a_bad_table(tmp_path, capsys):
-    from bipedctl.robot.robot import shipped_robots_dir
+    from bipedctl.model.robot import shipped_robots_dir
 
     table = shipped_robots_dir() / "tables" / "rabbit.table.toml"
     out = tmp_path / "r.urdf"
@@ -202,7 +202,7 @@ def test_command_line_overrides_are_checked_before_anything_runs(tmp_path, capsy
 
 
 def test_default_output_folders_never_overwrite_a_previous_run(tmp_path, monkeypatch):
-    from bipedctl import run_folder
+    from bipedctl.outputs import run_folder
 
     monkeypatch.setattr(run_folder.time, "strftime", lambda fmt: "20261213-040000")  # same second
     first = run_folder.claim_run_folder(None, "paper", root=tmp_path)

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import bipedctl as bc
-from bipedctl.cli import main
+from bipedctl.cli.main import main
 from bipedctl.controllers import Controller, Observation
 from bipedctl.hybrid.events import event_from_dict
 
@@ -36,7 +36,7 @@ def test_new_controller_installs_passes_its_own_test_and_is_listed(tmp_path, cap
     )  # fmt: skip
     assert test.returncode == 0 and "2 passed" in test.stdout, test.stdout + test.stderr
     listed = subprocess.run(
-        [sys.executable, "-m", "bipedctl.cli", "controllers", "--entry-points"],
+        [sys.executable, "-m", "bipedctl", "controllers", "--entry-points"],
         capture_output=True, text=True, timeout=120, env=env,
     )  # fmt: skip
     assert "my_law " in listed.stdout

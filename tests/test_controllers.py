@@ -16,13 +16,13 @@ from fixed_phase import constant_reference, run_fixed_phase, sinusoidal_referenc
 
 import bipedctl as bc
 import bipedctl.controllers as bcc
+from bipedctl.actuation import allocate_double_support, single_support_torques
 from bipedctl.controllers import (
     ANFTSM,
     Controller,
     NominalModel,
     Observation,
     SurfaceParameterWarning,
-    allocate_double_support,
     available_controllers,
     check_controller,
     make_controller,
@@ -30,8 +30,8 @@ from bipedctl.controllers import (
 )
 from bipedctl.controllers import registry as registry_module
 from bipedctl.controllers.contract import contract_observations
-from bipedctl.coordinates import T_SWITCH
 from bipedctl.errors import ControllerContractError, ControllerError
+from bipedctl.model.coordinates import T_SWITCH
 from bipedctl.plant import IdealPlant
 
 SHIPPED = ("anftsm", "ctc", "nftsm", "pd", "smc")
@@ -552,7 +552,7 @@ def test_dsp_allocation_leaves_the_plant_motion_unchanged(robot, rng):
     T = rng.normal(0.0, 20.0, 5)
     ddq_allocated = plant.forward(q, v, selection @ allocate_double_support(coords, theta, T))
     forces_allocated = plant.foot_forces_N()
-    ddq_exact = plant.forward(q, v, selection @ coords.joint_torques(T))
+    ddq_exact = plant.forward(q, v, selection @ single_support_torques(coords, T))
     np.testing.assert_allclose(ddq_allocated, ddq_exact, atol=1e-8)
     assert np.abs(forces_allocated - plant.foot_forces_N()).max() > 1.0
 

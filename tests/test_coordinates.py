@@ -8,7 +8,8 @@ from closed_form import SEED, paper_dynamics, paper_swing_foot, paper_swing_foot
 from conftest import random_state
 
 import bipedctl as bc
-from bipedctl.coordinates import SIGMA, T_SWITCH
+from bipedctl.actuation import single_support_torques
+from bipedctl.model.coordinates import SIGMA, T_SWITCH
 from bipedctl.plant import IdealPlant
 
 
@@ -151,7 +152,7 @@ def test_virtual_power_of_joint_torques_equals_paper_torques(name, rng, stance):
         theta, dtheta = random_state(rng)
         _, v = coords.to_generalized(theta, dtheta)
         T_theta = rng.normal(0.0, 20.0, 5)
-        u = coords.joint_torques(T_theta)
+        u = single_support_torques(coords, T_theta)
         # Actuator rates written out independently: joint rates, and each shank's
         # absolute pitch rate = base pitch + hip + knee rates (all axes +y here); with
         # feet the ankle rate relative to a level foot is that rate too.

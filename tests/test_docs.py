@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 import bipedctl as bc
-from bipedctl.scenario import Scenario
+from bipedctl.scenarios.scenario import Scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
@@ -30,7 +30,7 @@ def test_readme_python_blocks_run_as_written(index, tmp_path, monkeypatch):
 
 def test_readme_command_lines_parse():
     """Every `bipedctl ...` line of the README's shell blocks is a valid command line."""
-    from bipedctl.cli import _parser
+    from bipedctl.cli.main import _parser
 
     lines = []
     for block in re.findall(r"^```bash\n(.*?)^```", README.read_text(), re.M | re.S):

@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 
 import bipedctl as bc
+from bipedctl.actuation.feasibility_layer import FeasibilityLayer, FeasibilityStatus
 from bipedctl.controllers import NominalModel
 from bipedctl.plant import IdealPlant
-from bipedctl.plant.feasibility import FeasibilityLayer, FeasibilityStatus
 
 MU = 0.7
 

@@ -14,6 +14,8 @@ import pytest
 from fixed_phase import run_fixed_phase, sinusoidal_reference
 
 import bipedctl as bc
+from bipedctl.model import SIDES
+from bipedctl.model.robot import planar_root_joint
 from bipedctl.plant import (
     ContactPoint,
     ContactStatus,
@@ -21,8 +23,6 @@ from bipedctl.plant import (
     FrictionalPlant,
     FrictionalSettings,
 )
-from bipedctl.robot import SIDES
-from bipedctl.robot.robot import planar_root_joint
 
 G = 9.81
 MU = 0.5

@@ -20,14 +20,14 @@ import pytest
 from conftest import random_state
 
 import bipedctl
-from bipedctl.coordinates import T_SWITCH, StanceCoordinates
 from bipedctl.errors import ConfigurationError, GaitInfeasible
 from bipedctl.gait import PaperGait
-from bipedctl.gait.feasibility import evaluate_gait
+from bipedctl.gait.gait_check import evaluate_gait
 from bipedctl.gait.leg_ik import PointMotion, solve_leg
 from bipedctl.gait.polynomials import Condition, Polynomial
-from bipedctl.robot import Robot, load_robot
-from bipedctl.robot.robot import shipped_robots_dir
+from bipedctl.model import Robot, load_robot
+from bipedctl.model.coordinates import T_SWITCH, StanceCoordinates
+from bipedctl.model.robot import shipped_robots_dir
 
 SEED_URDF = shipped_robots_dir() / "five_link_biped.urdf"  # installed or source checkout
 SEED_TOML = SEED_URDF.with_suffix(".toml")
@@ -545,7 +545,7 @@ def test_joint_configurations_are_the_joint_rows_of_to_generalized(robot, rng):
 
 
 def test_the_cached_feasibility_report_is_the_computed_one(robot, monkeypatch):
-    from bipedctl.gait import feasibility
+    from bipedctl.gait import gait_check as feasibility
 
     gait = PaperGait(robot)
     computed = feasibility._evaluate(gait, feasibility.SAMPLE_PERIOD_S)
@@ -562,7 +562,7 @@ def test_the_cached_feasibility_report_is_the_computed_one(robot, monkeypatch):
 
 
 def test_the_cache_key_follows_the_kinematics(robot):
-    from bipedctl.gait.feasibility import kinematic_key
+    from bipedctl.gait.gait_check import kinematic_key
 
     assert kinematic_key(load_robot("five_link")) == kinematic_key(robot)
     # the name (which the report names) is all a change of inertias changes
@@ -572,7 +572,7 @@ def test_the_cache_key_follows_the_kinematics(robot):
 
 
 def test_a_repeated_setup_does_not_check_the_gait_again(monkeypatch):
-    from bipedctl.gait import feasibility
+    from bipedctl.gait import gait_check as feasibility
 
     scenario = bipedctl.load_scenario("paper")
     bipedctl.Simulator(scenario)

@@ -19,17 +19,17 @@ import pinocchio as pin
 import pytest
 
 import bipedctl as bc
-from bipedctl.cli import main
+from bipedctl.cli.main import main
 from bipedctl.config import mapping_toml
 from bipedctl.gait.paper_gait import PaperGait
 from bipedctl.gait.scaling import gait_parameters_for
+from bipedctl.model.robot import _world_axis as world_axis
+from bipedctl.model.robot import build_robot, urdf_xml
 from bipedctl.robot.collada import up_axis_rotation
 from bipedctl.robot.importer import EXAMPLE_ROBOTS, import_robot
-from bipedctl.robot.robot import _world_axis as world_axis
-from bipedctl.robot.robot import build_robot, urdf_xml
 from bipedctl.robot.rounding import snapped_urdf
 from bipedctl.robot.spec import load_spec
-from bipedctl.scenario import ControllerConfig
+from bipedctl.scenarios.scenario import ControllerConfig
 
 #: The humanoids shipped as planarized robots, each with its `<name>-walk` scenario.
 HUMANOIDS = ("talos", "g1", "icub", "simple_humanoid")

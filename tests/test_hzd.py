@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 
 import bipedctl as bc
-from bipedctl.cli import main
+from bipedctl.actuation import single_support_torques
+from bipedctl.cli.main import main
 from bipedctl.controllers import check_controller, make_controller
 from bipedctl.controllers.hzd import hzd_torque
 from bipedctl.errors import ControllerError
@@ -25,7 +26,7 @@ from bipedctl.hzd.design import (
     decoupling_conditions,
     design_gait,
 )
-from bipedctl.hzd.gait import GaitFileError, HZDGait, load_gait
+from bipedctl.hzd.hzd_gait import GaitFileError, HZDGait, load_gait
 from bipedctl.hzd.impact import ImpactMap, invariant_constraints
 from bipedctl.hzd.poincare import FullOrderMap, stability
 from bipedctl.hzd.virtual_constraints import VirtualConstraints
@@ -173,7 +174,7 @@ def test_the_law_uses_no_ankle_and_passes_the_contract(rabbit, gait, orbit):
     state = coords.evaluate(orbit.theta[10], orbit.dtheta[10])
     T_theta, *_ = hzd_torque(gait.constraints, actuated_columns(coords), orbit.theta[10],
                              orbit.dtheta[10], state.D, state.h, 400.0, 40.0)  # fmt: skip
-    u = coords.joint_torques(T_theta)
+    u = single_support_torques(coords, T_theta)
     assert u[4] == 0.0 and u[5] == 0.0
     assert np.allclose(coords.generalized_torques(u), T_theta, atol=1e-12)
     # on the orbit the law gives the orbit's torques

@@ -14,8 +14,9 @@ import pytest
 NOT_ON_THE_SIMULATE_PATH = (
     "scipy.linalg", "numpy.testing", "matplotlib", "meshcat", "yourdfpy", "trimesh",
     "scipy.spatial", "lxml",
-    "email", "bipedctl.plots", "bipedctl.visualization", "bipedctl.gait.reference_analysis",
-    "bipedctl.hzd", "bipedctl.sweeps", "dask", "distributed", "pyarrow", "scipy.optimize",
+    "email", "bipedctl.outputs.plots", "bipedctl.visualization", "bipedctl.gait.reference_analysis",
+    "bipedctl.hzd.hzd_gait", "bipedctl.hzd.zero_dynamics", "bipedctl.hzd.design",
+    "bipedctl.sweeps", "dask", "distributed", "pyarrow", "scipy.optimize",
 )  # fmt: skip
 
 
@@ -45,7 +46,7 @@ def test_lazy_names_still_resolve():
 def test_the_lapack_solve_is_scipys_bit_for_bit():
     from scipy.linalg.lapack import dgesv
 
-    from bipedctl.linalg import solve
+    from bipedctl.model.linalg import solve
 
     rng = np.random.default_rng(3)
     for n in range(1, 9):
@@ -75,7 +76,7 @@ def test_the_animation_does_not_import_trimesh_for_a_viewer_it_cannot_use():
 
 
 def test_the_solve_falls_back_to_scipy_linalg_when_the_wrappers_do_not_load(monkeypatch):
-    from bipedctl import linalg
+    from bipedctl.model import linalg
 
     def refuse(spec):
         raise ImportError("DLL load failed")

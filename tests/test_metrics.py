@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 import bipedctl as bc
-from bipedctl import metrics
 from bipedctl.hybrid.trajectory import Trajectory
+from bipedctl.outputs import metrics
 from bipedctl.robot.spec import SoleSpec
 
 
@@ -179,7 +179,7 @@ def test_an_unsensed_handover_is_not_tension_but_a_pulling_floor_is():
     A negative force (a bilateral foot pulling) and a lift-off with nothing loaded stay
     tension.
     """
-    from bipedctl.metrics import unsensed_handover
+    from bipedctl.outputs.metrics import unsensed_handover
 
     traj = bc.simulate(bc.load_scenario("paper"))
     n = len(traj)

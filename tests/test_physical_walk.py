@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 import bipedctl as bc
+from bipedctl.actuation.feasibility_layer import FeasibilityStatus
 from bipedctl.hybrid import simulator as simulator_module
 from bipedctl.hybrid.events import ActuationInfeasible, Touchdown
 from bipedctl.plant import FrictionalPlant
-from bipedctl.plant.feasibility import FeasibilityStatus
 
 
 @pytest.fixture(scope="module")

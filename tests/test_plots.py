@@ -9,8 +9,8 @@ import pytest
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 
 import bipedctl as bc
-from bipedctl import metrics, plots
 from bipedctl.hybrid.trajectory import run_robot
+from bipedctl.outputs import metrics, plots
 
 
 @pytest.fixture(scope="module")

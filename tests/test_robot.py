@@ -10,7 +10,7 @@ import pinocchio as pin
 import pytest
 
 import bipedctl as bc
-from bipedctl.robot.robot import shipped_robots_dir
+from bipedctl.model.robot import shipped_robots_dir
 
 SEED_URDF = shipped_robots_dir() / "five_link_biped.urdf"
 SEED_SPEC = shipped_robots_dir() / "five_link_biped.toml"

@@ -21,11 +21,11 @@ import numpy as np
 import pytest
 
 import bipedctl as bc
-from bipedctl import artifacts, run_folder
 from bipedctl.cli import main
+from bipedctl.outputs import artifacts, run_folder
 
 FAST = ["--no-figures", "--no-animation"]
-SCHEMA = json.loads(resources.files("bipedctl").joinpath("metrics.schema.json").read_text())
+SCHEMA = json.loads(resources.files("bipedctl.outputs").joinpath("metrics.schema.json").read_text())
 
 
 def _strict(text: str) -> object:
@@ -80,7 +80,7 @@ def test_killing_the_writer_leaves_the_old_folder_or_the_complete_new_one(tmp_pa
     out = _old_run(tmp_path)
     before = _snapshot(out)
     process = subprocess.Popen(
-        [sys.executable, "-m", "bipedctl.cli", "run", "paper", "--out", str(out),
+        [sys.executable, "-m", "bipedctl", "run", "paper", "--out", str(out),
          "--overwrite", "--no-animation"],
         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
     )  # fmt: skip
@@ -115,7 +115,7 @@ def test_concurrent_default_runs_get_their_own_folders(tmp_path, monkeypatch):
 
 
 def test_two_processes_started_together_write_two_complete_folders(tmp_path):
-    command = [sys.executable, "-m", "bipedctl.cli", "run", "paper", "--controller", "ctc", *FAST]
+    command = [sys.executable, "-m", "bipedctl", "run", "paper", "--controller", "ctc", *FAST]
     processes = [subprocess.Popen(command, cwd=tmp_path, stdout=subprocess.DEVNULL)
                  for _ in range(2)]  # fmt: skip
     assert [p.wait(timeout=300) for p in processes] == [0, 0]

@@ -7,7 +7,7 @@ import dataclasses
 import pytest
 
 import bipedctl as bc
-from bipedctl.scenario import shipped_scenarios
+from bipedctl.scenarios.scenario import shipped_scenarios
 
 
 def _write(tmp_path, text: str):
@@ -116,7 +116,7 @@ def _seed_spec_without_foot(tmp_path) -> str:
 def test_a_plant_the_robot_cannot_have_is_refused_naming_the_key(tmp_path, plant, robot, named):
     from dataclasses import replace
 
-    from bipedctl.scenario import PlantConfig
+    from bipedctl.scenarios.scenario import PlantConfig
 
     robot = _seed_spec_without_foot(tmp_path) if robot == "pointy" else robot
     scenario = replace(bc.load_scenario("paper"), robot=robot, plant=PlantConfig(**plant))

@@ -10,12 +10,12 @@ import pytest
 
 import bipedctl as bc
 from bipedctl.controllers import Controller
-from bipedctl.coordinates import T_SWITCH
 from bipedctl.hybrid import locate_crossing
 from bipedctl.hybrid.events import Fallen, Swap, Touchdown, Truncated
 from bipedctl.hybrid.trajectory import PHASE_CODES
+from bipedctl.model.coordinates import T_SWITCH
 from bipedctl.plant import IdealPlant
-from bipedctl.scenario import ControllerConfig, EventsConfig, PlantConfig, SensorNoise
+from bipedctl.scenarios.scenario import ControllerConfig, EventsConfig, PlantConfig, SensorNoise
 
 
 @pytest.fixture(scope="module")
@@ -208,7 +208,7 @@ def test_a_run_that_reaches_its_time_limit_is_truncated_not_fallen(paper):
 
 def test_the_simulator_runs_the_phase_table(paper, monkeypatch):
     """Without its DSP→SSP edge in TRANSITIONS the legs never swap: the table is what runs."""
-    from bipedctl.hybrid import phase
+    from bipedctl.hybrid import phase_table as phase
 
     kept = tuple(t for t in phase.TRANSITIONS if t.guard != "dsp_time_remaining_s")
     monkeypatch.setattr(phase, "TRANSITIONS", kept)

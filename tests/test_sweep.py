@@ -20,15 +20,15 @@ import pyarrow as pa
 import pytest
 
 import bipedctl as bc
-from bipedctl.cli import main
+from bipedctl.cli.main import main
 from bipedctl.config import mapping_toml
-from bipedctl.metrics import headline_figures, summarize
-from bipedctl.scenario import ControllerConfig
+from bipedctl.outputs.metrics import headline_figures, summarize
+from bipedctl.scenarios.scenario import ControllerConfig
 from bipedctl.sweeps import SweepError, load_sweep, report_sweep
 from bipedctl.sweeps import runner as sweep_runner
-from bipedctl.sweeps.report import wilson_interval
-from bipedctl.sweeps.spec import apply_values, load_base, runs
 from bipedctl.sweeps.store import ResultStore
+from bipedctl.sweeps.sweep_report import wilson_interval
+from bipedctl.sweeps.sweep_spec import apply_values, load_base, runs
 
 SMALL = {
     "name": "small",

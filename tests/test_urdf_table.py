@@ -15,8 +15,8 @@ from closed_form import paper_dynamics
 from conftest import random_state
 
 import bipedctl as bc
-from bipedctl.robot.robot import shipped_robots_dir
-from bipedctl.robot.table_cli import add_urdf_parser
+from bipedctl.cli.urdf import add_urdf_parser
+from bipedctl.model.robot import shipped_robots_dir
 from bipedctl.robot.urdf_table import TableError, load_table, table_to_urdf
 
 URDF_DIR = shipped_robots_dir()

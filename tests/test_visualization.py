@@ -16,8 +16,8 @@ import pytest
 import bipedctl as bc
 from bipedctl.gait.zmp import support_interval_m
 from bipedctl.hybrid.trajectory import PHASE_CODES, TrajectoryFileError
-from bipedctl.metrics import zmp
-from bipedctl.robot import SIDES
+from bipedctl.model import SIDES
+from bipedctl.outputs.metrics import zmp
 from bipedctl.visualization import (
     COM_NODE,
     CONTACT_NODES,

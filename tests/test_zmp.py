@@ -17,15 +17,16 @@ import pinocchio as pin
 import pytest
 from conftest import THETA_PAPER_0
 
-from bipedctl.coordinates import T_SWITCH, StanceCoordinates
+from bipedctl.actuation import single_support_torques
+from bipedctl.actuation.torque_maps import allocate_double_support
+from bipedctl.cli.gait import add_gait_parser
 from bipedctl.errors import GaitInfeasible
 from bipedctl.gait import PaperGait
-from bipedctl.gait.gait_cli import add_gait_parser
 from bipedctl.gait.reference_analysis import ReferenceAnalysis, analyze_reference
 from bipedctl.gait.zmp import ground_reaction, whole_body_zmp_x, zmp_x
+from bipedctl.model import SIDES, Robot, other_side
+from bipedctl.model.coordinates import T_SWITCH, StanceCoordinates
 from bipedctl.plant import IdealPlant
-from bipedctl.plant.actuation import allocate_double_support
-from bipedctl.robot import SIDES, Robot, other_side
 
 #: Double-support posture (pre-swap labels): the end of DSP is T_SWITCH θ(0).
 THETA_DSP = T_SWITCH @ THETA_PAPER_0
@@ -43,7 +44,7 @@ def _random_torques(
     if double:
         u = allocate_double_support(coords, theta, h)
     else:
-        u = coords.joint_torques(h)
+        u = single_support_torques(coords, h)
     u += rng.uniform(-8.0, 8.0, 6)
     if not double:
         u[SIDES.index(coords.swing) + 4] = 0.0  # no ankle torque on a foot in the air

@@ -23,7 +23,6 @@ from bipedctl.controllers.registry import (
 )
 from bipedctl.controllers.sliding import SurfaceParameterWarning, TerminalSurface
 from bipedctl.controllers.smc import SMC
-from bipedctl.plant.actuation import allocate_double_support
 
 __all__ = [
     "ANFTSM",
@@ -38,7 +37,6 @@ __all__ = [
     "Phase",
     "SurfaceParameterWarning",
     "TerminalSurface",
-    "allocate_double_support",
     "available_controllers",
     "check_controller",
     "computed_torque",

@@ -2,7 +2,7 @@
 
 A controller passes when, on a seeded sequence of single- and double-support
 observations of a robot (the seed robot by default) built from the nominal
-:class:`~bipedctl.coordinates.StanceCoordinates`:
+:class:`~bipedctl.model.coordinates.StanceCoordinates`:
 
 * ``compute`` returns a fresh float array of shape (5,), finite, and leaves the
   observation (and the nominal model's arrays) untouched;
@@ -26,9 +26,9 @@ import numpy as np
 from bipedctl.controllers.base import Controller
 from bipedctl.controllers.observation import NominalModel, Observation, Phase
 from bipedctl.controllers.registry import controller_class, make_controller
-from bipedctl.coordinates import T_SWITCH, StanceCoordinates
 from bipedctl.errors import ControllerContractError, ControllerError
-from bipedctl.robot import SIDES, Robot, load_robot
+from bipedctl.model import SIDES, Robot, load_robot
+from bipedctl.model.coordinates import T_SWITCH, StanceCoordinates
 
 #: The paper's initial posture θ(0) with θ4 corrected (errata §3) [rad].
 THETA_0_RAD = np.array([0.055, -0.4755, 0.0, -0.1291, -0.4390])

@@ -20,6 +20,9 @@ columns only, and the actuation layer sets a motorless ankle's torque to 0.
 
 The same law runs in both phases (an HZD walk has no double support: the legs swap
 at the impact, ``simulation.double_support = "none"``).
+
+The HZD machinery (gait files, zero dynamics) is imported on first use, with the
+first hzd controller: ``import bipedctl`` does not load it.
 """
 
 from __future__ import annotations
@@ -31,56 +34,12 @@ import numpy as np
 from bipedctl.controllers.base import Controller
 from bipedctl.controllers.observation import Observation
 from bipedctl.controllers.registry import register_controller
-from bipedctl.coordinates import StanceCoordinates
 from bipedctl.errors import ControllerError
-from bipedctl.linalg import solve
+from bipedctl.hzd.output_linearization import hzd_torque
+from bipedctl.model.coordinates import StanceCoordinates
 
 if TYPE_CHECKING:  # the HZD machinery loads with the first hzd controller, not at import
-    from bipedctl.hzd.gait import HZDGait
-    from bipedctl.hzd.virtual_constraints import VirtualConstraints
-
-
-def hzd_torque(
-    constraints: VirtualConstraints,
-    actuated: np.ndarray,
-    theta: np.ndarray,
-    dtheta: np.ndarray,
-    D: np.ndarray,
-    h: np.ndarray,
-    kp_per_s2: float,
-    kd_per_s: float,
-    max_condition: float = np.inf,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
-    """Tθ = B_a u of the law (module docstring), with y, ẏ and cond(A).
-
-    Args:
-        constraints: The virtual constraints.
-        actuated: B_a (5×4).
-        theta: θ [rad].
-        dtheta: θ̇ [rad/s].
-        D: The model's D(θ) [kg·m²].
-        h: The model's h(θ, θ̇) [N·m].
-        kp_per_s2: Output stiffness K_p [1/s²].
-        kd_per_s: Output damping K_d [1/s].
-        max_condition: Largest cond(A) accepted.
-
-    Raises:
-        ControllerError: cond(A) > ``max_condition`` (a singular decoupling matrix).
-    """
-    out = constraints.outputs(theta, dtheta)
-    decoupling = out.jacobian.dot(solve(D, actuated))
-    condition = float(np.linalg.cond(decoupling))
-    if not condition <= max_condition:
-        raise ControllerError(
-            f"hzd: the decoupling matrix is singular at s = {out.s:.3f} (condition number"
-            f" {condition:.3g} > max_condition = {max_condition:g})",
-            "the outputs cannot be driven by the hips and knees here: redesign the gait"
-            " (`bipedctl hzd design`, which keeps the condition bounded along the orbit)"
-            " or start the robot closer to it",
-        )
-    v = -kp_per_s2 * out.y - kd_per_s * out.dy
-    u = np.linalg.solve(decoupling, v + out.jacobian.dot(solve(D, h)) - out.drift)
-    return actuated.dot(u), out.y, out.dy, condition
+    from bipedctl.hzd.hzd_gait import HZDGait
 
 
 @register_controller("hzd")
@@ -116,7 +75,7 @@ class HZD(Controller):
         self.kp_per_s2 = float(kp_per_s2)
         self.kd_per_s = float(kd_per_s)
         self.max_condition = float(max_condition)
-        from bipedctl.hzd.gait import load_gait
+        from bipedctl.hzd.hzd_gait import load_gait
 
         self.gait: HZDGait | None = None if gait == "auto" else load_gait(gait)
         self._actuated: dict[int, np.ndarray] = {}
@@ -151,7 +110,7 @@ class HZD(Controller):
                 "decoupling_condition": self._condition.copy()}  # fmt: skip
 
     def _gait_for(self, coords: StanceCoordinates) -> HZDGait:
-        from bipedctl.hzd.gait import load_gait, shipped_gaits
+        from bipedctl.hzd.hzd_gait import load_gait, shipped_gaits
 
         if self.gait is None:
             name = coords.robot.name

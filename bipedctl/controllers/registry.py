@@ -8,6 +8,9 @@ module of the current folder is found too) and ``"path/to/file.py:Class"``, and
 declares in the ``bipedctl.controllers`` entry-point group. Entry points are read
 only by that explicit call, never at import, so an installed but broken plug-in
 cannot break ``import bipedctl``.
+
+``importlib.metadata`` is imported on first use of the entry points: it brings
+email, zipfile and csv, a third of what ``import bipedctl`` would otherwise add.
 """
 
 from __future__ import annotations

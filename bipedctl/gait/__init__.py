@@ -6,12 +6,15 @@ Usage::
     ref = gait.reference(t)      # .phase, .theta, .dtheta, .ddtheta and Cartesian targets
     report = gait.check()        # raises GaitInfeasible if the robot cannot follow it
     analysis = analyze_reference(gait)   # inverse dynamics: torques, forces, ZMP vs the sole
+
+``analyze_reference`` and ``ReferenceAnalysis`` are imported on first use: a
+simulation does not need them.
 """
 
 from typing import Any
 
 from bipedctl.errors import GaitInfeasible
-from bipedctl.gait.feasibility import FeasibilityReport
+from bipedctl.gait.gait_check import FeasibilityReport
 from bipedctl.gait.paper_gait import GaitParameters, PaperGait, Reference
 from bipedctl.gait.zmp import whole_body_zmp_x
 

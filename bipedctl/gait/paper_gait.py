@@ -36,18 +36,16 @@ import dataclasses
 import math
 import warnings
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, Literal
+from typing import Any, Literal
 
 import numpy as np
 
 from bipedctl.errors import ConfigurationError
+from bipedctl.gait.gait_check import FeasibilityReport, check_gait
 from bipedctl.gait.leg_ik import LegSolution, PointMotion, solve_leg
 from bipedctl.gait.polynomials import Condition, Polynomial
-from bipedctl.phase import Phase
-from bipedctl.robot import Robot, check_side, load_robot, other_side
-
-if TYPE_CHECKING:
-    from bipedctl.gait.feasibility import FeasibilityReport
+from bipedctl.model import Robot, check_side, load_robot, other_side
+from bipedctl.model.phase import Phase
 
 #: Two legs whose segment lengths differ by more than this are not symmetric [m].
 _LEG_TOLERANCE_M = 1e-9
@@ -456,7 +454,7 @@ class PaperGait:
         )
 
     def check(self, robot: Robot | None = None) -> FeasibilityReport:
-        """Check the gait over a whole step; see :func:`bipedctl.gait.feasibility.check_gait`.
+        """Check the gait over a whole step; see :func:`bipedctl.gait.gait_check.check_gait`.
 
         Args:
             robot: Robot to check on (the gait is re-planned with its leg lengths);
@@ -465,8 +463,6 @@ class PaperGait:
         Raises:
             GaitInfeasible: A target is out of reach or a limit is exceeded.
         """
-        from bipedctl.gait.feasibility import check_gait
-
         gait = self if robot is None or robot is self.robot else PaperGait(robot, **self._given())
         return check_gait(gait)
 

@@ -3,14 +3,14 @@ r"""Inverse dynamics of the nominal robot along one step of a gait: torques, for
 The reference θ_d(τ) of :class:`~bipedctl.gait.paper_gait.PaperGait` is followed
 exactly by the nominal robot if it gets the joint torques of the inverse
 dynamics. In stance coordinates rooted at the stance (DSP: rear) foot, with the
-reduced model D θ̈ + h = Tθ (:class:`~bipedctl.coordinates.StanceCoordinates`):
+reduced model D θ̈ + h = Tθ (:class:`~bipedctl.model.coordinates.StanceCoordinates`):
 
-* **SSP**: :math:`T_θ = D\,\ddot θ_d + h` and u = ``coords.joint_torques(Tθ)``
+* **SSP**: :math:`T_θ = D\,\ddot θ_d + h` and u = ``single_support_torques(coords, Tθ)``
   (swing ankle zero, the stance ankle carries u1 = Σ σ_i Tθ_i);
 * **DSP**: with the front-foot Jacobian J, L₁ = Jᵀ(J D⁻¹ Jᵀ)⁻¹ and
   :math:`\bar h = P h + L_1 \dot J \dot θ` (P = I − L₁ J D⁻¹),
   :math:`T_θ = D\,\ddot θ_d + \bar h` and u =
-  :func:`~bipedctl.plant.actuation.allocate_double_support` (θ_d, Tθ): the
+  :func:`~bipedctl.actuation.torque_maps.allocate_double_support` (θ_d, Tθ): the
   minimum-norm joint torques with the rear ankle free (docs/errata.md §4).
   This is right because the DSP reference keeps the front foot still,
   J θ̈_d + J̇ θ̇_d = 0. (Using h instead of h̄ gives the same u: they differ by
@@ -46,16 +46,16 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from bipedctl.controllers.observation import NominalModel
-from bipedctl.coordinates import StanceCoordinates
-from bipedctl.gait.feasibility import FeasibilityReport, check_gait, evaluate_gait
+from bipedctl.actuation import single_support_torques
+from bipedctl.actuation.torque_maps import allocate_double_support
+from bipedctl.gait.gait_check import FeasibilityReport, check_gait, evaluate_gait
 from bipedctl.gait.paper_gait import PaperGait
 from bipedctl.gait.zmp import support_interval_m, whole_body_zmp_x, zmp_margin_m, zmp_x
-from bipedctl.phase import Phase
+from bipedctl.model import SIDES, NominalModel, Robot
+from bipedctl.model.coordinates import StanceCoordinates
+from bipedctl.model.phase import Phase
+from bipedctl.model.robot import ROOT_X, ROOT_Z
 from bipedctl.plant import IdealPlant
-from bipedctl.plant.actuation import allocate_double_support
-from bipedctl.robot import SIDES, Robot
-from bipedctl.robot.robot import ROOT_X, ROOT_Z
 from bipedctl.robot.spec import SoleSpec
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -280,7 +280,7 @@ def analyze_reference(
         q, v = coords.to_generalized(theta, dtheta)
         if k.in_ssp[i]:
             T_theta = nominal.D @ ddtheta + nominal.h
-            u = coords.joint_torques(T_theta)
+            u = single_support_torques(coords, T_theta)
         else:
             T_theta = nominal.D @ ddtheta + nominal.constrained_h
             u = allocate_double_support(

@@ -24,7 +24,7 @@ from dataclasses import asdict, replace
 
 from bipedctl.errors import GaitInfeasible
 from bipedctl.gait.paper_gait import GaitParameters, PaperGait
-from bipedctl.robot import Robot
+from bipedctl.model import Robot
 
 #: Leg length of the seed robot, for which reading R1 was written [m].
 R1_LEG_LENGTH_M = 0.634

@@ -36,7 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from bipedctl.robot import Robot
+from bipedctl.model import Robot
 from bipedctl.robot.spec import SoleSpec
 
 _XZ = slice(0, 3, 2)

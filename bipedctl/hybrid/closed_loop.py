@@ -30,22 +30,17 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from bipedctl.controllers import Controller, NominalModel, Observation, make_controller
-from bipedctl.coordinates import StanceCoordinates
+from bipedctl.actuation.foot_servo import FootServo
+from bipedctl.actuation.torque_maps import allocate_double_support, saturate, single_support_torques
+from bipedctl.controllers import Controller, Observation
 from bipedctl.errors import BipedctlError, ConfigurationError, ControllerError
-from bipedctl.phase import Phase
-from bipedctl.plant import IdealPlant, Plant
-from bipedctl.plant.actuation import (
-    FootServo,
-    allocate_double_support,
-    saturate,
-    single_support_torques,
-)
-from bipedctl.robot import SIDES, Robot, check_side, other_side
+from bipedctl.model import SIDES, NominalModel, Robot, check_side, other_side
+from bipedctl.model.coordinates import StanceCoordinates
+from bipedctl.model.phase import Phase
+from bipedctl.plant import Plant
 
 if TYPE_CHECKING:
-    from bipedctl.plant.feasibility import FeasibilityLayer, FeasibleTorques
-    from bipedctl.scenario import Scenario
+    from bipedctl.actuation.feasibility_layer import FeasibilityLayer, FeasibleTorques
 
 #: θ_d, θ̇_d, θ̈_d at a time [s] (a fixed-phase loop's reference).
 ReferenceFunction = Callable[[float], tuple[np.ndarray, np.ndarray, np.ndarray]]
@@ -301,45 +296,3 @@ class ClosedLoop:
         if self._state is None:
             raise ConfigurationError("the loop has not started", "call start(phase, theta=...)")
         return self._state
-
-
-def closed_loop(
-    scenario_or_robot: Scenario | Robot | str,
-    controller: Controller | str | None = None,
-    *,
-    plant_robot: Robot | None = None,
-    contact: str | None = None,
-) -> ClosedLoop:
-    """A :class:`ClosedLoop` for a scenario (its robots, plant, actuation) or a robot.
-
-    Args:
-        scenario_or_robot: A scenario (name, path or :class:`~bipedctl.scenario.Scenario`):
-            its nominal robot, perturbed plant, contact model, rates, feasibility
-            layer and limits. Or a :class:`~bipedctl.robot.Robot`: the ideal plant
-            of ``plant_robot`` (default: the robot itself) at 1 kHz with RK4 at
-            0.5 ms, the paper's maps, no limits.
-        controller: A controller or its name (default: the scenario's, or "anftsm").
-        plant_robot: With a robot: the plant's (a perturbed copy, say).
-        contact: With a robot: "ideal" or "frictional".
-    """
-    from bipedctl.hybrid.simulator import Simulator
-    from bipedctl.scenario import load_scenario
-
-    if isinstance(scenario_or_robot, Robot):
-        law = controller if isinstance(controller, Controller) else make_controller(
-            controller or "anftsm")  # fmt: skip
-        robot = plant_robot or scenario_or_robot
-        if contact == "frictional":
-            from bipedctl.plant import FrictionalPlant
-
-            plant: Plant = FrictionalPlant(robot)
-        else:
-            plant = IdealPlant(robot)
-        servo = FootServo(scenario_or_robot) if scenario_or_robot.has_soles else None
-        return ClosedLoop(scenario_or_robot, plant, law, control_period_s=1e-3,
-                          plant_dt_s=5e-4, foot_servo=servo)  # fmt: skip
-    scenario = (scenario_or_robot if not isinstance(scenario_or_robot, str)
-                else load_scenario(scenario_or_robot))  # fmt: skip
-    given = make_controller(controller) if isinstance(controller, str) else controller
-    simulator = Simulator(scenario, controller=given)
-    return simulator.closed_loop(simulator.make_plant(simulator.plant_robot))

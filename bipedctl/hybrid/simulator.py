@@ -8,7 +8,7 @@ Per control sample (zero-order hold):
 2. the plant state (q, v) is mapped to paper coordinates of the current stance,
    the reference of the current phase is read, and the controller returns Tθ;
 3. a Tθ that is not finite stops the run (ControllerFailure); the feasibility
-   layer (:mod:`bipedctl.plant.feasibility`) turns it into the closest joint
+   layer (:mod:`bipedctl.actuation.feasibility_layer`) turns it into the closest joint
    torques the feet and motors can deliver, or, with the layer off, the paper's
    maps do (single support: the 5×5 actuator map; double support: the
    minimum-norm allocation with the rear ankle free); a swing foot body is held
@@ -19,7 +19,7 @@ Per control sample (zero-order hold):
    exact time; after an event the rest of the period runs in the new phase with
    the held torque.
 
-The phase machine is :data:`bipedctl.hybrid.phase.TRANSITIONS`: every guard and
+The phase machine is :data:`bipedctl.hybrid.phase_table.TRANSITIONS`: every guard and
 reset this module applies is looked up there by name.
 """
 
@@ -33,8 +33,13 @@ from typing import Any, NamedTuple, NoReturn
 
 import numpy as np
 
+from bipedctl.actuation.feasibility_layer import (
+    FeasibilityLayer,
+    FeasibilitySettings,
+    FeasibilityStatus,
+)
+from bipedctl.actuation.foot_servo import FootServo
 from bipedctl.controllers import Controller, Observation, make_controller
-from bipedctl.coordinates import StanceCoordinates
 from bipedctl.errors import (
     ConfigurationError,
     ControllerError,
@@ -47,15 +52,18 @@ from bipedctl.gait.polynomials import blend_offset
 from bipedctl.gait.scaling import gait_parameters_for
 from bipedctl.hybrid import events
 from bipedctl.hybrid.closed_loop import ClosedLoop, CommandError
-from bipedctl.hybrid.phase import GuardKind, Outcome, Phase, Transition, transitions_from
+from bipedctl.hybrid.phase_table import GuardKind, Outcome, Phase, Transition, transitions_from
 from bipedctl.hybrid.trajectory import PHASE_CODES, SIDE_CODES, Trajectory
+from bipedctl.model import SIDES, Robot, load_robot, other_side
+from bipedctl.model.coordinates import StanceCoordinates
 from bipedctl.plant import BaumgarteGains, FrictionalPlant, FrictionalSettings, IdealPlant, Plant
-from bipedctl.plant.actuation import (
-    FootServo,
+from bipedctl.scenarios.scenario import (
+    Scenario,
+    ScenarioError,
+    check_scenario,
+    load_scenario,
+    scenario_toml,
 )
-from bipedctl.plant.feasibility import FeasibilityLayer, FeasibilitySettings, FeasibilityStatus
-from bipedctl.robot import SIDES, Robot, load_robot, other_side
-from bipedctl.scenario import Scenario, ScenarioError, check_scenario, scenario_toml
 
 #: A function of (q, v) whose downward zero crossing is the event.
 Guard = Callable[[np.ndarray, np.ndarray], float]
@@ -134,7 +142,7 @@ class _ReferenceSample(NamedTuple):
 
 
 class Simulator:
-    """Runs one :class:`~bipedctl.scenario.Scenario`.
+    """Runs one :class:`~bipedctl.scenarios.Scenario`.
 
     Args:
         scenario: The experiment.
@@ -1119,3 +1127,40 @@ class _Log:
                 unpacked[target][name] = block.reshape(len(block), *shape).copy()
                 start += size
         return unpacked[0], unpacked[1]
+
+
+def closed_loop(
+    scenario_or_robot: Scenario | Robot | str,
+    controller: Controller | str | None = None,
+    *,
+    plant_robot: Robot | None = None,
+    contact: str | None = None,
+) -> ClosedLoop:
+    """A :class:`ClosedLoop` for a scenario (its robots, plant, actuation) or a robot.
+
+    Args:
+        scenario_or_robot: A scenario (name, path or :class:`~bipedctl.scenarios.Scenario`):
+            its nominal robot, perturbed plant, contact model, rates, feasibility
+            layer and limits. Or a :class:`~bipedctl.model.Robot`: the ideal plant
+            of ``plant_robot`` (default: the robot itself) at 1 kHz with RK4 at
+            0.5 ms, the paper's maps, no limits.
+        controller: A controller or its name (default: the scenario's, or "anftsm").
+        plant_robot: With a robot: the plant's (a perturbed copy, say).
+        contact: With a robot: "ideal" or "frictional".
+    """
+    if isinstance(scenario_or_robot, Robot):
+        law = controller if isinstance(controller, Controller) else make_controller(
+            controller or "anftsm")  # fmt: skip
+        robot = plant_robot or scenario_or_robot
+        if contact == "frictional":
+            plant: Plant = FrictionalPlant(robot)
+        else:
+            plant = IdealPlant(robot)
+        servo = FootServo(scenario_or_robot) if scenario_or_robot.has_soles else None
+        return ClosedLoop(scenario_or_robot, plant, law, control_period_s=1e-3,
+                          plant_dt_s=5e-4, foot_servo=servo)  # fmt: skip
+    scenario = (scenario_or_robot if not isinstance(scenario_or_robot, str)
+                else load_scenario(scenario_or_robot))  # fmt: skip
+    given = make_controller(controller) if isinstance(controller, str) else controller
+    simulator = Simulator(scenario, controller=given)
+    return simulator.closed_loop(simulator.make_plant(simulator.plant_robot))

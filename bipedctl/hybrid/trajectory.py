@@ -15,15 +15,13 @@ import os
 import zipfile
 from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, BinaryIO, TypeVar
+from typing import Any, BinaryIO, TypeVar
 
 import numpy as np
 
 from bipedctl.errors import BipedctlError
 from bipedctl.hybrid.events import Event, event_from_dict
-
-if TYPE_CHECKING:
-    from bipedctl.robot import Robot
+from bipedctl.model import Robot, load_robot
 
 E = TypeVar("E", bound=Event)
 
@@ -204,8 +202,6 @@ def run_robot(traj: Trajectory) -> Robot:
     ``bc.load_robot(traj.meta["robot_source"])`` ("five_link" when the trajectory
     does not say), with its foot bodies if the run used soles (``meta["soles"]``).
     """
-    from bipedctl.robot import load_robot
-
     robot = load_robot(traj.meta.get("robot_source", "five_link"))
     return robot.with_feet() if traj.meta.get("soles") else robot
 

@@ -43,13 +43,13 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from scipy.optimize import minimize
 
-from bipedctl.coordinates import T_SWITCH, StanceCoordinates
 from bipedctl.errors import BipedctlError
-from bipedctl.hzd.gait import HZDGait
+from bipedctl.hzd.hzd_gait import HZDGait
 from bipedctl.hzd.impact import ImpactMap, invariant_constraints
 from bipedctl.hzd.virtual_constraints import VirtualConstraints
 from bipedctl.hzd.zero_dynamics import Orbit, ZeroDynamics, actuated_columns
-from bipedctl.robot import Robot
+from bipedctl.model import Robot
+from bipedctl.model.coordinates import T_SWITCH, StanceCoordinates
 
 #: Outputs: θ2 … θ5 (stance thigh, torso, swing thigh, swing shank).
 OUTPUT_MATRIX = np.eye(5)[1:]

@@ -33,12 +33,12 @@ from typing import NamedTuple
 
 import numpy as np
 
-from bipedctl.coordinates import StanceCoordinates
 from bipedctl.errors import ConfigurationError
 from bipedctl.hzd.bezier import Bezier
 from bipedctl.hzd.virtual_constraints import VirtualConstraints
+from bipedctl.model import SIDES, Robot
+from bipedctl.model.coordinates import StanceCoordinates
 from bipedctl.plant.ideal import IdealPlant
-from bipedctl.robot import SIDES, Robot
 
 
 class ImpactResult(NamedTuple):

@@ -24,12 +24,12 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from bipedctl.controllers.hzd import hzd_torque
 from bipedctl.errors import BipedctlError
-from bipedctl.hzd.gait import HZDGait
+from bipedctl.hzd.hzd_gait import HZDGait
 from bipedctl.hzd.impact import ImpactMap
+from bipedctl.hzd.output_linearization import hzd_torque
 from bipedctl.hzd.zero_dynamics import actuated_columns
-from bipedctl.robot import Robot
+from bipedctl.model import Robot
 
 
 class StepFailed(BipedctlError):

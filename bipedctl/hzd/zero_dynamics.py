@@ -36,10 +36,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from bipedctl.coordinates import StanceCoordinates
 from bipedctl.errors import BipedctlError, ConfigurationError
 from bipedctl.hzd.impact import ImpactMap, ImpactResult
 from bipedctl.hzd.virtual_constraints import SurfacePoint, VirtualConstraints
+from bipedctl.model.coordinates import StanceCoordinates
 
 
 class NoPeriodicWalk(BipedctlError):

@@ -1,9 +1,7 @@
-"""The plant: the robot's true dynamics on the ground, and the actuators that drive it.
+"""The plant: the robot's true dynamics on the ground, one module per contact model.
 
-Data flow per control sample: the controller's Tθ goes through the actuation
-layer (:mod:`bipedctl.plant.actuation`: the single-support torque map, the
-double-support allocation, the foot servo, saturation at the torque limits) to
-joint torques u; τ = S u plus external loads drives one contact model:
+The joint torques u the actuation layer (:mod:`bipedctl.actuation`) delivers, as
+τ = S u plus external loads, drive one contact model:
 
 * :class:`IdealPlant` (``contact = "ideal"``): bilateral feet held by the phase
   machine, plastic impacts, RK4; the paper's assumption, exact;

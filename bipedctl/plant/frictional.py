@@ -41,8 +41,8 @@ import numpy as np
 import pinocchio as pin
 
 from bipedctl.errors import ConfigurationError
+from bipedctl.model import SIDES, Robot
 from bipedctl.plant.interface import ContactPoint, ContactStatus, Plant
-from bipedctl.robot import SIDES, Robot
 
 _XZ = slice(0, 3, 2)
 _STICK = int(ContactStatus.STICK)

@@ -35,8 +35,8 @@ import numpy as np
 import pinocchio as pin
 
 from bipedctl.errors import ConfigurationError
+from bipedctl.model import SIDES, Robot, check_side
 from bipedctl.plant.interface import ContactStatus, Plant
-from bipedctl.robot import SIDES, Robot, check_side
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 #: Proximal damping of the constraint solve. Planar models need μ > 0 (the y rows

@@ -30,7 +30,7 @@ from enum import IntEnum
 import numpy as np
 import pinocchio as pin
 
-from bipedctl.robot import SIDES, Robot
+from bipedctl.model import SIDES, Robot
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _XZ = slice(0, 3, 2)  # the x and z rows (a view: fancy indexing costs ~2 µs per call)

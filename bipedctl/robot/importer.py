@@ -51,8 +51,8 @@ import pinocchio as pin
 from bipedctl.config import mapping_toml
 from bipedctl.errors import RobotNotFoundError, URDFError
 from bipedctl.robot.collada import up_axis_rotation
+from bipedctl.robot.frames import turn_root_body
 from bipedctl.robot.packages import package_robots_dir
-from bipedctl.robot.robot import turn_root_body
 from bipedctl.robot.rounding import snapped_urdf
 from bipedctl.robot.spec import SIDES
 from bipedctl.robot.validation import read_urdf_tree

@@ -7,6 +7,8 @@ A spec may name its URDF inside a package instead of by path::
 
 The package is found through its installed metadata (no hard-coded site-packages
 path); the folder holding its ``package://`` mesh URIs is returned too.
+
+``importlib.metadata`` is imported on first use, for a spec that names a package.
 """
 
 from __future__ import annotations

@@ -91,7 +91,7 @@ class SoleSpec:
 class FootSpec:
     """A foot body on an actuated ankle pitch joint, added at each leg's foot frame.
 
-    With a ``[foot]`` table, :meth:`~bipedctl.robot.Robot.with_feet` gives the robot
+    With a ``[foot]`` table, :meth:`~bipedctl.model.Robot.with_feet` gives the robot
     a real foot: a rigid body on a revolute ankle (axis +y) at the spec's
     ``foot_frame``, whose sole (``[sole]``) touches the ground at heel and toe. The
     frictional plant uses it; the ideal plant keeps the URDF's point foot.

@@ -245,10 +245,6 @@ def table_to_urdf(
                 f"writing the {label} '{output}' would overwrite the table",
                 "name tables *.table.toml and give other output paths (-o, --spec)",
             )
-    from bipedctl.run_folder import check_output_file
-
-    check_output_file(urdf_path, "-o")
-    check_output_file(spec_path, "--spec")
     urdf_path.parent.mkdir(parents=True, exist_ok=True)
     spec_path.parent.mkdir(parents=True, exist_ok=True)
     note = (

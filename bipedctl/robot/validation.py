@@ -2,7 +2,7 @@
 
 Each check raises :class:`~bipedctl.errors.URDFError` naming the link, joint or
 frame at fault and how to fix it. Checks that need kinematics (axes in the world,
-one shared hip point) run on the Pinocchio model in :mod:`bipedctl.robot.robot`.
+one shared hip point) run on the Pinocchio model in :mod:`bipedctl.model.robot`.
 
 The checks read only the kinematic tree (joint name, type, parent, child, axis)
 and each link's mass, with the URDF defaults: no ``<axis>`` is x, no mass value is

@@ -6,9 +6,9 @@
     table = bc.sweep("paper-robustness", "runs/robustness", samples=50)  # a pyarrow.Table
     table.to_pandas()                                                      # if pandas is there
 
-Modules: :mod:`~bipedctl.sweeps.spec` (sweep files and their draws),
+Modules: :mod:`~bipedctl.sweeps.sweep_spec` (sweep files and their draws),
 :mod:`~bipedctl.sweeps.runner` (Dask execution, resume, failures),
-:mod:`~bipedctl.sweeps.store` (the Parquet results), :mod:`~bipedctl.sweeps.report`
+:mod:`~bipedctl.sweeps.store` (the Parquet results), :mod:`~bipedctl.sweeps.sweep_report`
 (success rates, quantiles, figures). ``docs/sweeps.md`` has the details.
 """
 
@@ -17,7 +17,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from bipedctl.sweeps.spec import SweepError, SweepSpec, load_sweep, shipped_sweeps
+from bipedctl.sweeps.sweep_spec import SweepError, SweepSpec, load_sweep, shipped_sweeps
 
 if TYPE_CHECKING:
     import pyarrow as pa
@@ -51,8 +51,8 @@ def sweep(
     Returns:
         One row per run (``pyarrow.Table``; ``.to_pandas()`` for a DataFrame).
     """
-    from bipedctl.sweeps.report import write_report
     from bipedctl.sweeps.runner import execute
+    from bipedctl.sweeps.sweep_report import write_report
 
     resolved = spec if isinstance(spec, SweepSpec) else load_sweep(spec)
     if samples is not None:
@@ -71,9 +71,9 @@ def report_sweep(out: str | Path, map_over: tuple[str, str] | None = None) -> Pa
     Raises:
         SweepError: ``out`` holds no sweep.toml.
     """
-    from bipedctl.sweeps.report import write_report
-    from bipedctl.sweeps.spec import read_spec_toml
     from bipedctl.sweeps.store import ResultStore
+    from bipedctl.sweeps.sweep_report import write_report
+    from bipedctl.sweeps.sweep_spec import read_spec_toml
 
     folder = Path(out)
     marker = folder / "sweep.toml"

@@ -24,7 +24,8 @@ from typing import Any
 import numpy as np
 
 from bipedctl.errors import BipedctlError
-from bipedctl.sweeps.spec import (
+from bipedctl.sweeps.store import ResultStore
+from bipedctl.sweeps.sweep_spec import (
     Run,
     SweepError,
     SweepSpec,
@@ -33,7 +34,6 @@ from bipedctl.sweeps.spec import (
     runs,
     spec_toml,
 )
-from bipedctl.sweeps.store import ResultStore
 
 #: Rows are written as a part file at least this often [s] (and every PART_ROWS rows).
 PART_INTERVAL_S = 10.0
@@ -56,8 +56,8 @@ def run_one(
     """
     from bipedctl.errors import RunAborted
     from bipedctl.hybrid import simulate
-    from bipedctl.metrics import headline_figures, summarize
-    from bipedctl.scenario import ControllerConfig
+    from bipedctl.outputs.metrics import headline_figures, summarize
+    from bipedctl.scenarios.scenario import ControllerConfig
 
     started = time.perf_counter()
     row: dict[str, Any] = {"run_id": run.run_id, "sample": run.sample,
@@ -219,7 +219,7 @@ def prepare_folder(spec: SweepSpec, out: Path, *, overwrite: bool = False) -> Re
     """
     import shutil
 
-    from bipedctl.sweeps.spec import read_spec_toml
+    from bipedctl.sweeps.sweep_spec import read_spec_toml
 
     if out.exists() and not out.is_dir():
         raise SweepError(f"results folder '{out}' is a file", "give a folder with --out")

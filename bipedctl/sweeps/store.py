@@ -18,7 +18,7 @@ from typing import Any
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from bipedctl.sweeps.spec import SweepSpec
+from bipedctl.sweeps.sweep_spec import SweepSpec
 
 #: Columns every row has besides the parameters and the kept metrics.
 BASE_COLUMNS: list[tuple[str, pa.DataType]] = [

@@ -8,7 +8,8 @@ The scene holds the robot with its URDF visuals (through Pinocchio's
   ``heel_to_ankle_m`` behind the point foot), shown only on samples where
   ``traj.in_contact`` holds that foot on the ground;
 * **support interval**: the hull of the soles on the ground, where the ZMP must lie;
-* **ZMP**: :func:`bipedctl.metrics.zmp`, hidden where no normal force acts;
+* **ZMP**: :func:`bipedctl.gait.zmp.zmp_x` of the logged foot forces, hidden where no
+  normal force acts;
 * **COM**: the ground projection of the nominal robot's centre of mass;
 * **ghost** (optional): a translucent robot in the reference posture, θ_d of the
   current stance rooted at the stance foot (hidden once the robot has fallen).

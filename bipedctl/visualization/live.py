@@ -6,6 +6,8 @@ own session so a terminal's Ctrl-C reaches only us, and (on Linux) asking the
 kernel to stop it if we die without cleaning up. :func:`stop_viewer` terminates
 and reaps it. :func:`view_command` wires this into ``bipedctl view`` so Ctrl-C
 (SIGINT) and SIGTERM end it cleanly with no server left behind.
+
+The simulator is imported on first use: replaying a run folder needs none.
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ from types import FrameType
 from typing import Any
 
 from bipedctl.hybrid.trajectory import Trajectory, TrajectoryFileError, run_robot
-from bipedctl.robot import Robot
+from bipedctl.model import Robot
 from bipedctl.visualization._deps import ViewerError, require
 from bipedctl.visualization.scene import (
     Scene,
@@ -230,7 +232,7 @@ def load_run(target: str | Path) -> tuple[Robot, Trajectory]:
         traj = Trajectory.load(path)
     else:
         from bipedctl.hybrid import simulate
-        from bipedctl.scenario import load_scenario
+        from bipedctl.scenarios.scenario import load_scenario
 
         traj = simulate(load_scenario(target))
     return run_robot(traj), traj

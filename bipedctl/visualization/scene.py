@@ -16,12 +16,11 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from bipedctl.coordinates import StanceCoordinates
 from bipedctl.errors import ConfigurationError
-from bipedctl.gait.zmp import support_interval_m
+from bipedctl.gait.zmp import support_interval_m, zmp_x
 from bipedctl.hybrid.trajectory import PHASE_CODES, SIDE_CODES, Trajectory
-from bipedctl.metrics import zmp
-from bipedctl.robot import SIDES, Robot
+from bipedctl.model import SIDES, Robot
+from bipedctl.model.coordinates import StanceCoordinates
 from bipedctl.visualization._deps import pinocchio_visualize, require
 from bipedctl.visualization.offline import offline_viewer
 
@@ -306,10 +305,12 @@ def compute_frames(
             transform=_translations(feet[:, i, 0], np.full(count, foot_y[side]), 0.0),
             visible=in_contact[:, i].copy(),
         )
-    zmp_x = zmp(traj)[indices]
-    has_zmp = np.isfinite(zmp_x)
+    zmp_m = zmp_x(
+        traj.feet_position_m, traj.contact_forces_N, traj.contact_moments_Nm, traj.in_contact
+    )[indices]
+    has_zmp = np.isfinite(zmp_m)
     frames.nodes[ZMP_NODE] = NodeTrack(
-        transform=_translations(_hold_finite(zmp_x), np.zeros(count), _MARKER_HEIGHT_M),
+        transform=_translations(_hold_finite(zmp_m), np.zeros(count), _MARKER_HEIGHT_M),
         visible=has_zmp,
     )
     lower, upper = support_interval_m(feet[..., 0], in_contact, robot.spec.sole)

@@ -5,7 +5,7 @@ named). Each ``[[parameters]]`` entry sets one or more scenario keys, named as
 dotted paths into the scenario (``plant.mass_scale``,
 ``events.payloads.0.mass_kg``, ``simulation.initial_offset_rad.1``), to values
 drawn from a distribution; the pseudo-key ``physical_floor`` (true/false) moves
-the run to :meth:`~bipedctl.scenario.Scenario.on_physical_floor`. Every draw
+the run to :meth:`~bipedctl.scenarios.Scenario.on_physical_floor`. Every draw
 runs under every controller (paired samples: the controllers meet the same
 perturbations), so a sweep is ``samples × len(controllers)`` runs, times the
 points of any ``grid`` parameters. Draws depend only on ``seed`` and the sample
@@ -30,7 +30,7 @@ import numpy as np
 
 from bipedctl.config import from_mapping, mapping_toml, named_file, read_toml, to_mapping
 from bipedctl.errors import BipedctlError
-from bipedctl.scenario import Scenario, check_scenario, load_scenario
+from bipedctl.scenarios.scenario import Scenario, check_scenario, load_scenario
 
 #: The pseudo-key moving a run onto a physical floor (Scenario.on_physical_floor).
 PHYSICAL_FLOOR = "physical_floor"
@@ -201,7 +201,7 @@ def load_base(spec: SweepSpec) -> Scenario:
     """The sweep's base scenario.
 
     Raises:
-        ScenarioError: From :func:`~bipedctl.scenario.load_scenario`.
+        ScenarioError: From :func:`~bipedctl.scenarios.scenario.load_scenario`.
     """
     return load_scenario(spec.base)
 
@@ -217,7 +217,7 @@ def apply_values(
     Raises:
         SweepError: A key naming nothing in the scenario, or a value it refuses.
     """
-    from bipedctl.scenario import ScenarioError
+    from bipedctl.scenarios.scenario import ScenarioError
 
     table = to_mapping(base)
     floor = False

@@ -46,8 +46,7 @@ import numpy as np
 import pinocchio as pin
 
 from bipedctl.errors import ConfigurationError
-from bipedctl.robot import Robot, check_side, other_side
-from bipedctl.robot.robot import ROOT_PITCH, ROOT_X, ROOT_Z
+from bipedctl.model.robot import ROOT_PITCH, ROOT_X, ROOT_Z, Robot, check_side, other_side
 
 #: Sign σ_i of the vertical component of e_i (link i's direction).
 SIGMA = np.array([1.0, 1.0, 1.0, -1.0, -1.0])
@@ -262,16 +261,6 @@ class StanceCoordinates:
     def generalized_torques(self, u: np.ndarray) -> np.ndarray:
         """Tθ = B u for joint torques u (6, actuator order) [N·m]."""
         return self._actuation @ np.asarray(u, dtype=float)
-
-    def joint_torques(self, T_theta: np.ndarray) -> np.ndarray:
-        """Joint torques u (6) producing Tθ in single support: swing ankle torque zero.
-
-        The single-support map of :func:`bipedctl.plant.actuation.single_support_torques`
-        (hips, knees and the stance ankle), which it calls.
-        """
-        from bipedctl.plant.actuation import single_support_torques
-
-        return single_support_torques(self, T_theta)
 
     @property
     def actuator_selection(self) -> np.ndarray:

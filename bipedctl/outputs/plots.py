@@ -23,14 +23,15 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
+from matplotlib import colormaps
 from matplotlib.axes import Axes
 from matplotlib.collections import PolyCollection
 from matplotlib.figure import Figure
 
-from bipedctl import metrics
 from bipedctl.gait.zmp import support_interval_m
 from bipedctl.hybrid.trajectory import PHASE_CODES, Trajectory
-from bipedctl.robot import SIDES, Robot
+from bipedctl.model import SIDES, Robot
+from bipedctl.outputs import metrics
 from bipedctl.robot.spec import SoleSpec
 
 THETA_LABELS = [f"θ{i}" for i in range(1, 6)]
@@ -453,8 +454,6 @@ def stick_figures(
 
 
 def _viridis(count: int) -> np.ndarray:
-    from matplotlib import colormaps
-
     return colormaps["viridis"](np.linspace(0, 1, max(count, 1)))
 
 

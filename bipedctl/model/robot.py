@@ -8,12 +8,15 @@ velocity of the torso origin.
 A Robot is immutable: :meth:`Robot.perturbed`, :meth:`Robot.with_payload` and
 :meth:`Robot.with_feet` return new Robots with their own model, so a plant and a
 controller never share one.
+
+coal (collision geometry, for the sole's measurement and the visuals) is imported
+on first use.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -23,6 +26,7 @@ import pinocchio as pin
 
 from bipedctl.errors import ConfigurationError, RobotNotFoundError, SpecError, URDFError
 from bipedctl.robot.collada import up_axis_rotation
+from bipedctl.robot.frames import turn_root_body
 from bipedctl.robot.rounding import snapped_urdf
 from bipedctl.robot.spec import SIDES, FootSpec, RobotSpec, load_spec
 from bipedctl.robot.validation import UrdfTree, validate_urdf
@@ -256,8 +260,6 @@ class Robot:
         any ankle moment from the ground. Needed to run fully actuated control laws
         (every shipped controller) on a point-footed robot such as RABBIT or Bolt.
         """
-        from dataclasses import replace
-
         if self._spec.ankle_actuated:
             return self
         spec = replace(self._spec, ankle_actuated=True)
@@ -603,8 +605,6 @@ def load_robot(name_or_path: str | Path, spec: str | Path | None = None) -> Robo
     spec_path, urdf_override = _locate(name_or_path, spec)
     robot_spec = load_spec(spec_path)
     if urdf_override is not None:
-        from dataclasses import replace
-
         robot_spec = replace(robot_spec, urdf=str(urdf_override.resolve()), urdf_package="")
     return build_robot(robot_spec)
 
@@ -664,24 +664,6 @@ def _full_model(spec: RobotSpec) -> pin.Model:
     if spec.base_yaw_rad:
         turn_root_body(model, 1, spec.base_yaw_rad)
     return model
-
-
-def turn_root_body(model: pin.Model, joint_id: int, yaw_rad: float) -> None:
-    """Turn everything ``joint_id`` carries by ``yaw_rad`` about its z axis, in place.
-
-    The body of the joint (the URDF's root link), its frames and the placements of
-    its child joints are re-expressed in a frame turned by the yaw: the joint's own
-    coordinates keep their meaning (x forward, z up) while the robot on it faces
-    another way. ``robots import`` uses π for a URDF whose robot faces −x (iCub).
-    """
-    turn = pin.SE3(pin.utils.rotate("z", yaw_rad), np.zeros(3))
-    model.inertias[joint_id] = turn.act(model.inertias[joint_id])
-    for child in range(joint_id + 1, model.njoints):
-        if model.parents[child] == joint_id:
-            model.jointPlacements[child] = turn * model.jointPlacements[child]
-    for frame in model.frames:
-        if frame.parentJoint == joint_id and frame.name not in ("universe", "root_joint"):
-            frame.placement = turn * frame.placement
 
 
 def _locked_ids(model: pin.Model, spec: RobotSpec) -> list[int]:

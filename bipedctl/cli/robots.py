@@ -49,9 +49,9 @@ def add_import_parser(
 def robots_import_command(args: argparse.Namespace) -> int:
     """Write the spec, load it, print the guesses."""
     from bipedctl.errors import BipedctlError
-    from bipedctl.robot import load_robot
+    from bipedctl.model import load_robot
+    from bipedctl.outputs.run_folder import RunFolderError, check_output_file
     from bipedctl.robot.importer import import_robot
-    from bipedctl.run_folder import RunFolderError, check_output_file
 
     out: Path = args.out
     if out.suffix != ".toml":

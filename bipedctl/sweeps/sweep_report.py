@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 import pyarrow as pa
 
-from bipedctl.sweeps.spec import SweepSpec
+from bipedctl.sweeps.sweep_spec import SweepSpec
 
 #: z of a two-sided 95 % interval.
 Z_95 = 1.959963984540054
@@ -158,7 +158,7 @@ def numeric_parameters(spec: SweepSpec) -> list[str]:
 
 def check_map(spec: SweepSpec, map_over: tuple[str, str] | None) -> None:
     """Raise SweepError unless both names of ``map_over`` are numeric swept parameters."""
-    from bipedctl.sweeps.spec import SweepError
+    from bipedctl.sweeps.sweep_spec import SweepError
 
     numeric = numeric_parameters(spec)
     for name in map_over or ():

@@ -19,8 +19,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:
-    from bipedctl.hzd.gait import HZDGait
-    from bipedctl.robot import Robot
+    from bipedctl.hzd.hzd_gait import HZDGait
+    from bipedctl.model import Robot
 
 
 def add_hzd_parser(
@@ -86,8 +86,8 @@ def design_command(args: argparse.Namespace) -> int:
     """``bipedctl hzd design``: solve the NLP, write the gait, print its summary."""
     from bipedctl.errors import ConfigurationError
     from bipedctl.hzd.design import DesignSettings, design_gait
-    from bipedctl.hzd.gait import load_gait
-    from bipedctl.robot import load_robot
+    from bipedctl.hzd.hzd_gait import load_gait
+    from bipedctl.model import load_robot
 
     if not (np.isfinite(args.speed) and args.speed > 0):
         raise ConfigurationError(f"--speed {args.speed} is not a positive speed",
@@ -119,9 +119,9 @@ def design_command(args: argparse.Namespace) -> int:
 
 def check_command(args: argparse.Namespace) -> int:
     """``bipedctl hzd check``: the orbit and both Poincaré maps; 1 if not stable."""
-    from bipedctl.hzd.gait import load_gait
+    from bipedctl.hzd.hzd_gait import load_gait
     from bipedctl.hzd.poincare import stability
-    from bipedctl.robot import load_robot
+    from bipedctl.model import load_robot
 
     gait = load_gait(args.gait)
     robot = load_robot(args.robot or gait.robot)

@@ -32,13 +32,16 @@ import warnings
 from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from bipedctl.coordinates import StanceCoordinates
 from bipedctl.errors import GaitInfeasible
-from bipedctl.gait.paper_gait import PaperGait, StepKinematics
-from bipedctl.robot import Robot, other_side
+from bipedctl.model import Robot, other_side
+from bipedctl.model.coordinates import StanceCoordinates
+
+if TYPE_CHECKING:  # the gait calls its check (PaperGait.check): the types only, not a circle
+    from bipedctl.gait.paper_gait import PaperGait, StepKinematics
 
 #: Default sampling period of the check [s].
 SAMPLE_PERIOD_S = 1e-3

@@ -28,9 +28,9 @@ def add_sweep_parser(sub: Any) -> None:
 def sweep_command(args: argparse.Namespace) -> int:
     """Run or resume the sweep, then write its summary; or only the summary (``--report``)."""
     from bipedctl.sweeps import SweepError, load_sweep, report_sweep, shipped_sweeps
-    from bipedctl.sweeps.report import check_map, success_rates, write_report
     from bipedctl.sweeps.runner import execute
-    from bipedctl.sweeps.spec import runs
+    from bipedctl.sweeps.sweep_report import check_map, success_rates, write_report
+    from bipedctl.sweeps.sweep_spec import runs
 
     map_over = _pair(args.map)
     if args.report is not None:

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 
 from bipedctl.hybrid.trajectory import PHASE_CODES, Trajectory
-from bipedctl.metrics import (
+from bipedctl.outputs.metrics import (
     SLIP_TOLERANCE_M,
     contact_timeline,
     headline_figures,

@@ -68,7 +68,7 @@ class ActuationConfig:
 
     Attributes:
         feasibility: Pass every command through the feasibility layer
-            (:mod:`bipedctl.plant.feasibility`): the torques closest to Tθ that the
+            (:mod:`bipedctl.actuation.feasibility_layer`): the torques closest to Tθ that the
             feet and motors can deliver. Off: the paper-literal maps (single
             support's 5×5 map, double support's minimum-norm split with the rear
             ankle free), which ask nothing of the floor.
@@ -78,7 +78,7 @@ class ActuationConfig:
             floor's μ.
         cop_margin_m: The layer keeps a sole's CoP this far inside heel and toe [m].
         foot_servo_hz: Bandwidth of the ankle servo holding a foot body level in the
-            air (:class:`~bipedctl.plant.actuation.FootServo`) [Hz].
+            air (:class:`~bipedctl.actuation.torque_maps.FootServo`) [Hz].
     """
 
     feasibility: bool = True

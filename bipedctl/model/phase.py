@@ -2,7 +2,7 @@
 
 A :class:`Phase` is a string enum, so ``phase == "ssp"`` and ``{"ssp": ...}[phase]``
 work as with plain strings. The transitions between phases are
-:mod:`bipedctl.hybrid.phase`.
+:mod:`bipedctl.hybrid.phase_table`.
 """
 
 from __future__ import annotations

@@ -54,11 +54,10 @@ from typing import NamedTuple
 import numpy as np
 import quadprog
 
-from bipedctl.controllers.observation import NominalModel
+from bipedctl.actuation.torque_maps import allocate_double_support, single_support_torques
 from bipedctl.errors import ConfigurationError
-from bipedctl.linalg import solve
-from bipedctl.plant.actuation import allocate_double_support, single_support_torques
-from bipedctl.robot import SIDES, Robot, other_side
+from bipedctl.model import SIDES, NominalModel, Robot, other_side
+from bipedctl.model.linalg import solve
 
 #: A command meeting every constraint to this slack [N, N·m] passes unchanged.
 _FEASIBLE_SLACK = 1e-9

@@ -1,12 +1,15 @@
 """Run directories: what ``bipedctl run`` and ``bipedctl compare`` write.
 
-A run directory holds ``metrics.json`` (:func:`bipedctl.metrics.summarize`),
+A run directory holds ``metrics.json`` (:func:`bipedctl.outputs.metrics.summarize`),
 ``trajectory.npz``, ``scenario.toml`` (the resolved scenario, headed by the
 software versions: ``bipedctl run DIR/scenario.toml`` repeats the run),
 ``report.md``, ``figures/*.png`` and ``animation.html``. A comparison directory
 holds ``comparison.md``, ``comparison.json``, one ``metrics-<controller>.json``
 and ``scenario-<controller>.toml`` per controller and overlay figures. Both are
-written atomically (:mod:`bipedctl.run_folder`).
+written atomically (:mod:`bipedctl.outputs.run_folder`).
+
+The figures (matplotlib) and the animation (meshcat) are imported on first use:
+a run folder written without them does not load them.
 """
 
 from __future__ import annotations
@@ -16,10 +19,10 @@ import math
 from pathlib import Path
 from typing import Any
 
-from bipedctl import metrics, report
 from bipedctl.hybrid.trajectory import Trajectory, run_robot
-from bipedctl.provenance import versions
-from bipedctl.run_folder import atomic_folder
+from bipedctl.outputs import metrics, report
+from bipedctl.outputs.provenance import versions
+from bipedctl.outputs.run_folder import atomic_folder
 
 
 def strict_json(value: Any) -> str:
@@ -102,7 +105,7 @@ def _write_run_files(
     figure_names: list[str] = []
     drawable = len(traj) >= 2
     if figures and drawable:
-        from bipedctl import plots
+        from bipedctl.outputs import plots
 
         paths = plots.write_all(traj, robot, out / "figures")
         written += paths
@@ -163,7 +166,7 @@ def write_comparison(
 
 
 def _write_comparison_files(trajectories: dict[str, Trajectory], out: Path) -> str:
-    from bipedctl import plots
+    from bipedctl.outputs import plots
 
     rows, whys = {}, []
     for name, traj in trajectories.items():

@@ -22,7 +22,7 @@ from bipedctl.errors import BipedctlError, ControllerFailure, RunAborted, RunInt
 
 if TYPE_CHECKING:
     from bipedctl.hybrid.trajectory import Trajectory
-    from bipedctl.scenario import Scenario
+    from bipedctl.scenarios.scenario import Scenario
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -118,7 +118,7 @@ def _parser() -> argparse.ArgumentParser:
                           help="where the package folder goes (default: here)")  # fmt: skip
     scaffold.set_defaults(func=new_controller_command)
 
-    from bipedctl.robot.import_cli import add_import_parser
+    from bipedctl.cli.robots import add_import_parser
 
     robots = sub.add_parser("robots", help="list shipped robots; import a humanoid URDF")
     robots.set_defaults(func=robots_command)
@@ -138,19 +138,19 @@ def _parser() -> argparse.ArgumentParser:
     view.add_argument("--no-ghost", action="store_true", help="hide the reference posture")
     view.set_defaults(func=view_command)
 
-    from bipedctl.gait.gait_cli import add_gait_parser
+    from bipedctl.cli.gait import add_gait_parser
 
     add_gait_parser(sub)
 
-    from bipedctl.robot.table_cli import add_urdf_parser
+    from bipedctl.cli.urdf import add_urdf_parser
 
     add_urdf_parser(sub)
 
-    from bipedctl.sweeps.sweep_cli import add_sweep_parser
+    from bipedctl.cli.sweep import add_sweep_parser
 
     add_sweep_parser(sub)
 
-    from bipedctl.hzd.hzd_cli import add_hzd_parser
+    from bipedctl.cli.hzd import add_hzd_parser
 
     add_hzd_parser(sub)
     return parser
@@ -163,7 +163,7 @@ def _load_with_overrides(args: argparse.Namespace) -> Scenario:
     from dataclasses import replace
 
     from bipedctl.controllers import controller_class
-    from bipedctl.scenario import ControllerConfig, check_scenario, load_scenario
+    from bipedctl.scenarios.scenario import ControllerConfig, check_scenario, load_scenario
 
     scenario = load_scenario(args.scenario)
     if getattr(args, "controller", None) is not None:
@@ -184,7 +184,7 @@ def _on_robot(scenario: Scenario, robot_name: str) -> Scenario:
     from dataclasses import replace
 
     from bipedctl.gait import GaitParameters
-    from bipedctl.robot import load_robot
+    from bipedctl.model import load_robot
 
     robot = load_robot(robot_name)
     plant = scenario.plant
@@ -217,7 +217,7 @@ def run_command(args: argparse.Namespace) -> int:
     atomically after it. A run stopped by its controller or by Ctrl-C is still
     written, marked incomplete, and the command exits 2 or 130.
     """
-    from bipedctl.run_folder import claimed_run_folder
+    from bipedctl.outputs.run_folder import claimed_run_folder
 
     scenario = _load_with_overrides(args)
     with claimed_run_folder(args.out, scenario.name, overwrite=args.overwrite) as out:
@@ -225,8 +225,8 @@ def run_command(args: argparse.Namespace) -> int:
 
 
 def _run_into(scenario: Scenario, out: Path, args: argparse.Namespace) -> int:
-    from bipedctl.artifacts import write_run
     from bipedctl.hybrid import simulate
+    from bipedctl.outputs.artifacts import write_run
 
     print(f"bipedctl run: scenario '{scenario.name}' → {out}")
     interactive = sys.stderr.isatty()
@@ -318,7 +318,7 @@ def summary_table(summary: dict[str, Any]) -> str:
 
 def physics_verdict(summary: dict[str, Any]) -> str:
     """One line: physically valid or not on this contact model, and why not."""
-    from bipedctl.metrics import validity_verdict
+    from bipedctl.outputs.metrics import validity_verdict
 
     verdict = validity_verdict(summary).replace("no: ", "NO: ", 1)
     answer, _, reasons = verdict.partition(": ")
@@ -342,11 +342,11 @@ def compare_command(args: argparse.Namespace) -> int:
     """
     from dataclasses import replace
 
-    from bipedctl.artifacts import write_comparison
     from bipedctl.controllers import controller_class
     from bipedctl.hybrid import simulate
-    from bipedctl.run_folder import claimed_run_folder
-    from bipedctl.scenario import ControllerConfig, load_scenario
+    from bipedctl.outputs.artifacts import write_comparison
+    from bipedctl.outputs.run_folder import claimed_run_folder
+    from bipedctl.scenarios.scenario import ControllerConfig, load_scenario
 
     scenario = load_scenario(args.scenario)
     if args.plant:
@@ -427,7 +427,7 @@ def new_controller_command(args: argparse.Namespace) -> int:
 
 def robots_command(args: argparse.Namespace) -> int:
     """``bipedctl robots``: shipped robots with mass, leg segment lengths and DOF."""
-    from bipedctl.robot import load_robot, shipped_robot_specs
+    from bipedctl.model import load_robot, shipped_robot_specs
 
     print(f"{'name':12s} {'mass [kg]':>9s} {'thigh [m]':>9s} {'shank [m]':>9s} {'DOF':>4s}"
           "  description")  # fmt: skip
@@ -443,7 +443,7 @@ def robots_command(args: argparse.Namespace) -> int:
 
 def scenarios_command(args: argparse.Namespace) -> int:
     """``bipedctl scenarios``: shipped scenarios with their descriptions."""
-    from bipedctl.scenario import load_scenario, shipped_scenarios
+    from bipedctl.scenarios.scenario import load_scenario, shipped_scenarios
 
     for name in shipped_scenarios():
         print(f"{name:12s} {load_scenario(name).description}")

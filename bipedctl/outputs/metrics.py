@@ -28,10 +28,10 @@ from typing import Any
 
 import numpy as np
 
+from bipedctl.actuation.feasibility_layer import FeasibilityStatus
 from bipedctl.gait.zmp import support_interval_m, zmp_margin_m, zmp_x
 from bipedctl.hybrid import events
 from bipedctl.hybrid.trajectory import PHASE_CODES, Trajectory
-from bipedctl.plant.feasibility import FeasibilityStatus
 from bipedctl.plant.interface import ContactStatus
 from bipedctl.robot.spec import SoleSpec
 

@@ -59,9 +59,12 @@ def _print_help(parser: argparse.ArgumentParser) -> int:
 
 def urdf_from_table_command(args: argparse.Namespace) -> int:
     """``bipedctl urdf from-table``: write the URDF and spec, load them, print what was written."""
-    from bipedctl.robot import load_robot
+    from bipedctl.model import load_robot
+    from bipedctl.outputs.run_folder import check_output_file
     from bipedctl.robot.urdf_table import table_to_urdf
 
+    check_output_file(args.output, "-o")
+    check_output_file(args.spec or args.output.with_suffix(".toml"), "--spec")
     urdf_path, spec_path = table_to_urdf(args.table, args.output, args.spec)
     robot = load_robot(spec_path)
     print(f"bipedctl urdf from-table: {args.table}")

@@ -32,13 +32,13 @@ from typing import Any
 import numpy as np
 
 from bipedctl.config import mapping_toml
-from bipedctl.coordinates import StanceCoordinates
 from bipedctl.errors import BipedctlError
 from bipedctl.hzd.bezier import Bezier
 from bipedctl.hzd.impact import ImpactMap
 from bipedctl.hzd.virtual_constraints import VirtualConstraints
 from bipedctl.hzd.zero_dynamics import Orbit, ZeroDynamics
-from bipedctl.robot import Robot
+from bipedctl.model import Robot
+from bipedctl.model.coordinates import StanceCoordinates
 
 _KEYS = {"robot", "degree", "output_matrix", "phase_weights", "theta_plus_rad",
          "theta_minus_rad", "alpha", "design"}  # fmt: skip

@@ -45,7 +45,7 @@ from dataclasses import dataclass
 from enum import StrEnum
 from typing import Literal
 
-from bipedctl.phase import Phase
+from bipedctl.model.phase import Phase
 
 GuardKind = Literal["state", "timed", "sampled", "step"]
 CONTACT_MODELS = ("ideal", "frictional")

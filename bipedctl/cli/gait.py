@@ -21,11 +21,11 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from bipedctl.phase import Phase
+from bipedctl.model.phase import Phase
 
 if TYPE_CHECKING:
     from bipedctl.gait.reference_analysis import ReferenceAnalysis
-    from bipedctl.robot import Robot
+    from bipedctl.model import Robot
 
 #: (option, GaitParameters field, metavar, help) of the gait parameters the CLI exposes.
 _PARAMETERS = (
@@ -78,7 +78,7 @@ def gait_command(args: argparse.Namespace) -> int:
     from bipedctl.errors import GaitInfeasible
     from bipedctl.gait.paper_gait import PaperGait
     from bipedctl.gait.reference_analysis import analyze_reference
-    from bipedctl.robot import load_robot
+    from bipedctl.model import load_robot
 
     robot = load_robot(args.robot)
     given: dict[str, object] = {}
@@ -103,7 +103,7 @@ def gait_command(args: argparse.Namespace) -> int:
         robot = robot.with_virtual_ankles()
     gait = PaperGait(robot, **given)
     if args.plot is not None:
-        from bipedctl.run_folder import check_output_file
+        from bipedctl.outputs.run_folder import check_output_file
 
         check_output_file(args.plot, "--plot")
     print(f"bipedctl gait: {gait!r}")
@@ -136,7 +136,7 @@ def plot_reference(analysis: ReferenceAnalysis, robot: Robot, path: Path) -> Pat
     import matplotlib.pyplot as plt
     import pinocchio as pin
 
-    from bipedctl.robot import SIDES, other_side
+    from bipedctl.model import SIDES, other_side
 
     model, data = robot.model, robot.model.createData()
     stance = robot.leg(analysis.stance)

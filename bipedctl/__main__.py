@@ -1,0 +1,7 @@
+"""``python -m bipedctl``: the ``bipedctl`` command."""
+
+import sys
+
+from bipedctl.cli import main
+
+sys.exit(main())

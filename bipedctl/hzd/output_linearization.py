@@ -1,0 +1,68 @@
+r"""Input–output linearisation of virtual constraints: the torque that drives y to zero.
+
+With the outputs y = H₀θ − h_d(s), ÿ = J_y θ̈ − h_d''(s) ṡ² and the model
+D θ̈ + h = B_a u (B_a: the hip and knee columns of Tθ = B u),
+
+.. math:: \ddot y = \underbrace{J_y D^{-1} B_a}_{A(θ)} u - J_y D^{-1} h - h_d''\dot s^2,
+          \qquad u = A^{-1}\left(v + J_y D^{-1} h + h_d''\dot s^2\right),
+          \qquad v = -K_p y - K_d \dot y,
+
+so ÿ + K_d ẏ + K_p y = 0 on the model. A is the decoupling matrix. The ``hzd``
+law (:mod:`bipedctl.controllers.hzd`) and the full-order Poincaré map
+(:mod:`bipedctl.hzd.poincare`) share this function.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from bipedctl.errors import ControllerError
+from bipedctl.model.linalg import solve
+
+if TYPE_CHECKING:
+    from bipedctl.hzd.virtual_constraints import VirtualConstraints
+
+
+def hzd_torque(
+    constraints: VirtualConstraints,
+    actuated: np.ndarray,
+    theta: np.ndarray,
+    dtheta: np.ndarray,
+    D: np.ndarray,
+    h: np.ndarray,
+    kp_per_s2: float,
+    kd_per_s: float,
+    max_condition: float = np.inf,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    """Tθ = B_a u of the law (module docstring), with y, ẏ and cond(A).
+
+    Args:
+        constraints: The virtual constraints.
+        actuated: B_a (5×4).
+        theta: θ [rad].
+        dtheta: θ̇ [rad/s].
+        D: The model's D(θ) [kg·m²].
+        h: The model's h(θ, θ̇) [N·m].
+        kp_per_s2: Output stiffness K_p [1/s²].
+        kd_per_s: Output damping K_d [1/s].
+        max_condition: Largest cond(A) accepted.
+
+    Raises:
+        ControllerError: cond(A) > ``max_condition`` (a singular decoupling matrix).
+    """
+    out = constraints.outputs(theta, dtheta)
+    decoupling = out.jacobian.dot(solve(D, actuated))
+    condition = float(np.linalg.cond(decoupling))
+    if not condition <= max_condition:
+        raise ControllerError(
+            f"hzd: the decoupling matrix is singular at s = {out.s:.3f} (condition number"
+            f" {condition:.3g} > max_condition = {max_condition:g})",
+            "the outputs cannot be driven by the hips and knees here: redesign the gait"
+            " (`bipedctl hzd design`, which keeps the condition bounded along the orbit)"
+            " or start the robot closer to it",
+        )
+    v = -kp_per_s2 * out.y - kd_per_s * out.dy
+    u = np.linalg.solve(decoupling, v + out.jacobian.dot(solve(D, h)) - out.drift)
+    return actuated.dot(u), out.y, out.dy, condition
