@@ -9,11 +9,11 @@ A case is a shipped scenario, optionally moved to a plant (``:ideal`` or
 ``:frictional``, ``Scenario.on_plant``). Real-time factor = simulated time / wall
 time of ``Simulator.run()`` (setup, i.e. loading the robot, planning and checking
 the gait, is reported separately); the ratios at the end compare RTFs measured
-side by side in this run. The split per control step times the plant integration
-(RK4 substeps or contact steps, guards and event localisation), the controller's
-``compute``, the feasibility layer, and the logging, with ``time.perf_counter``
-wrappers in a separate instrumented run; "other" is the rest of the loop (state
-maps, reference, the paper's torque maps, events).
+side by side in this run. The split per control step times the stages of the
+closed loop (the plant step, the law, the actuation, the log) with
+``time.perf_counter`` wrappers around the loop's public stage methods in a
+separate instrumented run; "other" is the rest of the loop (sensing, observation,
+guards at samples, events).
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ from collections.abc import Callable
 from typing import Any
 
 import bipedctl as bc
-from bipedctl.hybrid import simulator as simulator_module
+from bipedctl.hybrid.stages import Log
 
 
 def _timed(function: Callable[..., Any], totals: dict[str, float], key: str) -> Callable[..., Any]:
@@ -40,30 +40,32 @@ def _timed(function: Callable[..., Any], totals: dict[str, float], key: str) -> 
 
 
 def instrumented_split(scenario: bc.Scenario) -> tuple[dict[str, float], int]:
-    """Seconds spent in integration, controller, feasibility layer and logging in one run."""
-    totals = {"integration": 0.0, "controller": 0.0, "feasibility": 0.0, "logging": 0.0,
-              "loop": 0.0}  # fmt: skip
-    run_class = simulator_module._Run
-    originals = {name: getattr(run_class, name) for name in ("_integrate", "_log_sample")}
+    """Seconds per stage of one run, timed by wrapping the stages' public methods.
+
+    The plant step (the contact model, guard localisation included), the law, the
+    actuation (torque maps, feasibility layer, saturation) and the log; the rest of
+    the loop (sensing, observation, guards at samples, events) is "other". The
+    plant and the log are built anew at every run (and a payload replaces the
+    plant), so their classes' methods are wrapped for the run's duration.
+    """
+    totals = {"plant": 0.0, "law": 0.0, "actuation": 0.0, "log": 0.0, "loop": 0.0}
     simulator = bc.Simulator(scenario)
-    simulator.controller.compute = _timed(  # type: ignore[method-assign]
-        simulator.controller.compute, totals, "controller"
+    loop = simulator.loop
+    loop.law.command = _timed(loop.law.command, totals, "law")  # type: ignore[method-assign]
+    loop.actuation.actuate = _timed(  # type: ignore[method-assign]
+        loop.actuation.actuate, totals, "actuation"
     )
-    if simulator.feasibility is not None:
-        simulator.feasibility.joint_torques = _timed(  # type: ignore[method-assign]
-            simulator.feasibility.joint_torques, totals, "feasibility"
-        )
+    wrapped = [(type(loop.plant), "step", "plant"), (Log, "record", "log")]
+    originals = [getattr(cls, name) for cls, name, _ in wrapped]
     try:
-        run_class._log_sample = _timed(originals["_log_sample"], totals, "logging")  # type: ignore[method-assign]
-        run_class._integrate = _timed(originals["_integrate"], totals, "integration")  # type: ignore[method-assign]
+        for (cls, name, key), original in zip(wrapped, originals, strict=True):
+            setattr(cls, name, _timed(original, totals, key))
         start = time.perf_counter()
         traj = simulator.run()
         totals["loop"] = time.perf_counter() - start
     finally:
-        for name, function in originals.items():
-            setattr(run_class, name, function)
-    # _integrate calls _log_sample once per step: report integration without it.
-    totals["integration"] -= totals["logging"]
+        for (cls, name, _), original in zip(wrapped, originals, strict=True):
+            setattr(cls, name, original)
     return totals, len(traj)
 
 
@@ -91,19 +93,19 @@ def main() -> None:
             start = time.perf_counter()
             traj = simulator.run()
             runs.append(time.perf_counter() - start)
-            sim_time = float(traj.meta["sim_time_s"])
+            sim_time = traj.result.sim_time_s
         setup, run = min(setups), min(runs)
         factors[name] = sim_time / run
         print(f"{name:24s} {sim_time:8.3f} {setup * 1e3:10.1f} {run * 1e3:9.1f} "
               f"{sim_time / run:6.1f} {sim_time / (run + setup):9.1f} "
               f"{sim_time / statistics.median(runs):10.1f} {run / len(traj) * 1e6:9.1f}"
-              f"  ({traj.meta['outcome']})")  # fmt: skip
+              f"  ({traj.outcome})")  # fmt: skip
         splits[name] = instrumented_split(scenario)
     print()
-    print(f"{'per control step [µs]':24s} {'integration':>11s} {'controller':>10s} "
-          f"{'feasibility':>11s} {'logging':>8s} {'other':>6s} {'total':>6s}")  # fmt: skip
+    print(f"{'per control step [µs]':24s} {'plant':>11s} {'law':>10s} "
+          f"{'actuation':>11s} {'log':>8s} {'other':>6s} {'total':>6s}")  # fmt: skip
     for name, (totals, samples) in splits.items():
-        parts = ("integration", "controller", "feasibility", "logging")
+        parts = ("plant", "law", "actuation", "log")
         other = totals["loop"] - sum(totals[part] for part in parts)
         cells = [*(totals[part] for part in parts), other, totals["loop"]]
         print(

@@ -119,6 +119,8 @@ def _convert(tp: Any, value: Any, key: str, error: type[BipedctlError], prefix: 
     origin = get_origin(tp)
     args = get_args(tp)
     if origin in (typing.Union, types.UnionType):
+        if value is None and type(None) in args:  # JSON's null (TOML has none)
+            return None
         inner = [a for a in args if a is not type(None)]
         if len(inner) == 1:
             return _convert(inner[0], value, key, error, prefix)

@@ -1,6 +1,6 @@
 """A fixed-phase closed loop for controller tests (no phase transitions), on the public API.
 
-:class:`bipedctl.hybrid.closed_loop.ClosedLoop` in one phase: SSP pins the
+``bc.closed_loop(robot, ...)`` held in one phase: SSP pins the
 stance foot where it starts (the actuator map, plus the foot servo on a swing foot
 body); DSP pins both feet (the minimum-norm split). On the frictional plant
 nothing is pinned: the feet stay or not as the contact model says.
@@ -17,10 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 import bipedctl as bc
-from bipedctl.actuation.foot_servo import FootServo
 from bipedctl.controllers import Controller
-from bipedctl.hybrid.closed_loop import ClosedLoop
-from bipedctl.plant import FrictionalPlant, IdealPlant, Plant
 
 Reference = Callable[[float], tuple[np.ndarray, np.ndarray, np.ndarray]]
 
@@ -86,14 +83,12 @@ def run_fixed_phase(
     contact: str = "ideal",
 ) -> FixedPhaseRun:
     """Run ``controller`` on ``plant_robot`` in a fixed contact set for ``duration_s``."""
-    plant: Plant = IdealPlant(plant_robot) if contact == "ideal" else FrictionalPlant(plant_robot)
-    servo = FootServo(nominal) if nominal.has_soles else None
-    loop = ClosedLoop(nominal, plant, controller, control_period_s=control_dt_s,
-                      plant_dt_s=plant_dt_s, foot_servo=servo)  # fmt: skip
+    loop = bc.closed_loop(nominal, controller, plant_robot=plant_robot, contact=contact,
+                          control_rate_hz=1.0 / control_dt_s, plant_dt_s=plant_dt_s)  # fmt: skip
     loop.start(phase, theta=theta_0, dtheta=dtheta_0, stance=stance, reference=reference)
     samples = []
     internals: dict[str, list[np.ndarray]] = {}
-    for _ in range(round(duration_s / control_dt_s)):
+    for _ in range(round(duration_s / loop.control_period_s)):
         samples.append(loop.step())
         for key, value in controller.internals().items():  # after each sample, as logged
             internals.setdefault(key, []).append(value)

@@ -18,7 +18,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "bipedctl"
 #: Layers from the top: a module may import modules of its own layer or of layers
 #: above it (earlier in this list), never below. Mirrors docs/architecture.md.
 LAYERS: tuple[tuple[str, ...], ...] = (
-    ("bipedctl.errors", "bipedctl.config"),
+    ("bipedctl.errors", "bipedctl.config", "bipedctl.provenance"),
     ("bipedctl.robot",),
     ("bipedctl.model",),
     ("bipedctl.actuation",),

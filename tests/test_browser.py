@@ -244,7 +244,7 @@ def launch_chromium(profile: Path) -> tuple[subprocess.Popen[bytes], str]:
 @pytest.fixture(scope="module")
 def page_url(tmp_path_factory: pytest.TempPathFactory) -> str:
     traj = bc.simulate(bc.load_scenario("paper"))
-    robot = bc.load_robot(traj.meta["robot_source"])
+    robot = bc.load_robot(traj.record.robot.source)
     path = write_html(robot, traj, tmp_path_factory.mktemp("html") / "animation.html")
     return path.resolve().as_uri()
 

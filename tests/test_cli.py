@@ -61,7 +61,7 @@ def test_run_writes_metrics_report_and_figures(tmp_path, capsys):
     assert {"fig2_joint_angles.png", "fig5_stick_figure.png", "fig9_torques.png",
             "zmp.png", "contact_forces.png"} <= figures  # fmt: skip
     loaded = bc.Trajectory.load(out / "trajectory.npz")
-    assert loaded.meta["controller"] == "ctc"
+    assert loaded.record.controller.name == "ctc"
     # The same run on a physical floor, side by side in the report.
     physical = json.loads((out / "physical" / "metrics.json").read_text())
     assert physical["contact_model"] == "frictional" and physical["controller"] == "ctc"

@@ -52,7 +52,7 @@ def test_a_controller_from_a_file_or_the_current_folder(tmp_path, monkeypatch, c
     path = f"{tmp_path / 'hold_law.py'}:MyController"
     assert main(["run", "paper", "--controller", path, "--out", str(out), "--no-figures",
                  "--no-animation"]) == 0  # fmt: skip
-    assert bc.Trajectory.load(out / "trajectory.npz").meta["controller"] == "MyController"
+    assert bc.Trajectory.load(out / "trajectory.npz").record.controller.name == "MyController"
     monkeypatch.chdir(tmp_path)  # a console script does not search the current folder
     monkeypatch.setattr(sys, "path", [p for p in sys.path if p not in ("", str(tmp_path))])
     assert bc.controllers.controller_class("hold_law:MyController").__name__ == "MyController"

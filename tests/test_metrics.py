@@ -8,9 +8,51 @@ import numpy as np
 import pytest
 
 import bipedctl as bc
+from bipedctl.gait import GaitParameters
+from bipedctl.hybrid.record import (
+    ControllerRecord,
+    GaitRecord,
+    PlantRecord,
+    RobotRecord,
+    RunRecord,
+    RunResult,
+)
 from bipedctl.hybrid.trajectory import Trajectory
 from bipedctl.outputs import metrics
 from bipedctl.robot.spec import SoleSpec
+
+#: The record of a hand-built run: two point feet, six unlimited actuators, μ = 0.7.
+RECORD = RunRecord(
+    scenario="hand-built", seed=0, steps_requested=1,
+    robot=RobotRecord(
+        name="five_link", source="five_link", plant_robot="five_link", soles=False,
+        total_mass_kg=40.0, contact_points=("left_foot", "right_foot"),
+        actuator_names=tuple("abcdef"), torque_limits_Nm=(None,) * 6, joint_limits_rad={},
+        paper_theta_limits_rad=None, sole=SoleSpec(),
+    ),
+    plant=PlantRecord(
+        contact_model="ideal", holds_feet=True, friction_coefficient=0.7, settings={},
+        torque_limits_applied=False, touchdown_force_N=20.0, control_rate_hz=100.0,
+        plant_dt_s=0.01,
+    ),
+    gait=GaitRecord(rule="as_given", parameters=GaitParameters().resolved(),
+                    initial_velocity="zero", reference_blend_s=0.0, double_support="timed"),
+    controller=ControllerRecord(name="none", parameters={}, actuation="paper maps"),
+    scenario_toml="",
+)  # fmt: skip
+
+
+def _with(traj: Trajectory, **robot_and_plant) -> Trajectory:
+    """``traj`` with fields of its record's robot or plant replaced."""
+    record = traj.record
+    robot_fields = {k: v for k, v in robot_and_plant.items() if hasattr(record.robot, k)}
+    plant_fields = {k: v for k, v in robot_and_plant.items() if k not in robot_fields}
+    record = dataclasses.replace(
+        record,
+        robot=dataclasses.replace(record.robot, **robot_fields),
+        plant=dataclasses.replace(record.plant, **plant_fields),
+    )
+    return dataclasses.replace(traj, record=record)
 
 
 def _trajectory(n: int = 101, dt: float = 0.01, **overrides) -> Trajectory:
@@ -30,7 +72,10 @@ def _trajectory(n: int = 101, dt: float = 0.01, **overrides) -> Trajectory:
         stance=np.zeros(n, dtype=np.int8), step=np.zeros(n, dtype=np.int32),
         actuation_status=np.zeros(n, dtype=np.int8),
         actuation_binding=np.full(n, -1, dtype=np.int16),
-        meta={"sim_time_s": n * dt, "wall_time_s": 0.5},
+        record=RECORD,
+        result=RunResult(outcome="walked", fall_reason=None, steps_completed=1,
+                         sim_time_s=n * dt, wall_time_s=0.5, complete=True,
+                         actuation_bindings=()),
     )  # fmt: skip
     fields.update(overrides)
     return Trajectory(**fields)
@@ -100,17 +145,15 @@ def test_summary_has_the_contract_keys():
     assert len(summary["ise_error"]) == 5 and len(summary["chattering"]) == 6
 
 
-def _standing(n: int = 10, **meta) -> Trajectory:
+def _standing(n: int = 10, **record) -> Trajectory:
     """Both feet down, 100 N each, no friction demand: a physically valid run."""
     traj = _trajectory(n=n)
     traj.in_contact[:] = True
     traj.contact_forces_N[..., 1] = 100.0
     traj.feet_position_m[:, 1, 0] = 0.3
     traj.contact_point_status[:] = 1  # stick
-    traj.meta.update({"contact_points": ["left_foot", "right_foot"], "friction_coefficient": 0.5,
-                      "torque_limits_Nm": [10.0] * 6, "actuator_names": list("abcdef"),
-                      "sole": {"heel_m": [-0.05, 0.0], "toe_m": [0.15, 0.0]}, **meta})  # fmt: skip
-    return traj
+    return _with(traj, **{"friction_coefficient": 0.5, "torque_limits_Nm": (10.0,) * 6,
+                          "sole": SoleSpec((-0.05, 0.0), (0.15, 0.0)), **record})  # fmt: skip
 
 
 def test_a_run_within_every_bound_is_physically_valid():
@@ -165,8 +208,11 @@ def test_limit_violations_measure_the_excursion_beyond_the_bounds():
     traj = _trajectory(n=3)
     traj.q[:, 4] = [0.1, -0.05, 0.2]  # a knee with limits [0, 3]: 0.05 rad hyper-extension
     traj.theta[:, 2] = [0.0, 0.12, -0.3]  # θ3 within ±0.1 but for 0.02 and 0.2 beyond
-    traj.meta["joint_limits_rad"] = {"left_knee": [4, 0.0, 3.0], "left_hip": [3, -1.6, 1.1]}
-    traj.meta["paper_theta_limits_rad"] = [[-1, -1.4, -0.1, -1, -1.5], [1, 0.7, 0.1, 1.5, 1]]
+    traj = _with(
+        traj,
+        joint_limits_rad={"left_knee": (4, 0.0, 3.0), "left_hip": (3, -1.6, 1.1)},
+        paper_theta_limits_rad=((-1, -1.4, -0.1, -1, -1.5), (1, 0.7, 0.1, 1.5, 1)),
+    )
     joints = metrics.joint_limit_violation_rad(traj)
     assert joints["left_knee"] == pytest.approx(0.05) and joints["left_hip"] == 0.0
     paper = metrics.paper_limit_violation_rad(traj)

@@ -9,9 +9,9 @@ import pytest
 
 import bipedctl as bc
 from bipedctl.actuation.feasibility_layer import FeasibilityStatus
-from bipedctl.hybrid import simulator as simulator_module
 from bipedctl.hybrid.events import ActuationInfeasible, Touchdown
 from bipedctl.plant import FrictionalPlant
+from bipedctl.plant import registry as plant_registry
 
 
 @pytest.fixture(scope="module")
@@ -24,15 +24,15 @@ def test_anftsm_walks_the_papers_ten_steps_on_a_physical_floor(physical_walk):
     summary = bc.summarize(traj)
     assert traj.outcome == "walked" and summary["steps_completed"] == 10
     assert summary["physically_valid"], summary["validity_reasons"]
-    assert traj.meta["contact_model"] == "frictional" and traj.meta["soles"]
+    assert traj.record.plant.contact_model == "frictional" and traj.record.robot.soles
     # Every foot the phase has down carries load; no point pulls; friction within μ.
     down = traj.contact_forces_N[..., 1][traj.in_contact]
     assert down.min() > 0.0
     points = traj.contact_point_forces_N.reshape(-1, 2)
-    mu = traj.meta["friction_coefficient"]
+    mu = traj.record.plant.friction_coefficient
     assert points[:, 1].min() >= 0.0  # heel and toe both ≥ 0: the CoP is inside the sole
     assert np.all(np.abs(points[:, 0]) <= mu * points[:, 1] + 1e-6)
-    limits = np.array(traj.meta["torque_limits_Nm"])
+    limits = np.array(traj.record.robot.limits_Nm)
     assert np.all(np.abs(traj.u) <= limits + 1e-9)
     assert summary["max_hip_height_error_m"] < 0.05
     # The contact solver's record spans the whole run (the 0.5 s payload rebuilds the
@@ -55,7 +55,7 @@ def test_a_blended_start_begins_at_the_state_and_joins_the_plan():
     n = min(after.sum(), planned.sum(), 400)  # before either run's touchdown moves things
     np.testing.assert_allclose(blended.theta_d[after][:n], plain.theta_d[planned][:n], atol=1e-12)
     # The paper's start asks 796 N·m of the stance ankle; a 0.1 s blend half that.
-    ankle = blended.meta["actuator_names"].index("left_ankle")
+    ankle = blended.record.robot.actuator_names.index("left_ankle")
     assert np.abs(plain.u[:, ankle]).max() > 700.0
     assert np.abs(blended.u[:, ankle]).max() < 0.55 * np.abs(plain.u[:, ankle]).max()
 
@@ -85,7 +85,7 @@ class _ScriptedForces(FrictionalPlant):
 
 def test_a_brush_and_a_bounce_do_not_land_twice(monkeypatch):
     """The force must hold for the whole 3 ms debounce window: 0.453, 0.454, 0.455 s."""
-    monkeypatch.setattr(simulator_module, "FrictionalPlant", _ScriptedForces)
+    monkeypatch.setitem(plant_registry._PLANTS, "frictional", _ScriptedForces)
     traj = bc.simulate(bc.load_scenario("paper-physical"))
     touchdowns = traj.events_of(Touchdown)
     assert len(touchdowns) == 1  # not the brush (2 samples < 3)
@@ -106,7 +106,7 @@ def test_without_debounce_the_brush_lands_and_the_layer_survives_the_impossible(
     (Its first version weighed the slacks at 1e6 in one QP; quadprog called that
     problem inconsistent and the run crashed at the brush.)
     """
-    monkeypatch.setattr(simulator_module, "FrictionalPlant", _ScriptedForces)
+    monkeypatch.setitem(plant_registry._PLANTS, "frictional", _ScriptedForces)
     scenario = bc.load_scenario("paper-physical")
     scenario = replace(scenario, simulation=replace(scenario.simulation, touchdown_debounce_s=0.0))
     traj = bc.simulate(scenario)
@@ -114,7 +114,7 @@ def test_without_debounce_the_brush_lands_and_the_layer_survives_the_impossible(
     infeasible = traj.actuation_status == FeasibilityStatus.INFEASIBLE
     assert infeasible.any()  # the front foot cannot press: it is in the air
     assert len(traj.events_of(ActuationInfeasible)) >= 1
-    limits = np.array(traj.meta["torque_limits_Nm"])
+    limits = np.array(traj.record.robot.limits_Nm)
     assert np.all(np.abs(traj.u_command[infeasible]) <= limits + 1e-9)
     summary = bc.summarize(traj)
     assert summary["actuation"]["infeasible_fraction"] == pytest.approx(infeasible.mean())

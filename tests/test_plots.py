@@ -76,7 +76,7 @@ def test_every_figure_plots_the_trajectory(paper_run):
     torque_axes = np.array(figures["fig9_torques.png"].axes).reshape(3, 2).T.reshape(-1)
     for k, ax in enumerate(torque_axes):
         np.testing.assert_array_equal(_data_lines(ax)[0][1], traj.u[:, k])
-        assert ax.get_ylabel() == f"{traj.meta['actuator_names'][k]} [N·m]"
+        assert ax.get_ylabel() == f"{traj.record.robot.actuator_names[k]} [N·m]"
 
     ax_n, ax_r = figures["contact_forces.png"].axes
     forces = traj.contact_forces_N

@@ -97,8 +97,8 @@ def test_each_shipped_robot_walks_a_step(name):
     scenario = bc.load_scenario(name)
     one_step = replace(scenario, simulation=replace(scenario.simulation, steps=1))
     traj = bc.simulate(one_step)
-    assert not traj.fell, traj.meta["fall_reason"]
-    assert traj.meta["steps_completed"] == 1
+    assert not traj.fell, traj.result.fall_reason
+    assert traj.result.steps_completed == 1
     assert len(traj.events_of(Touchdown)) == 1
     # The logged hip is the hip joint's point, which is not the torso origin on Bolt.
     robot = bc.load_robot(scenario.robot)

@@ -6,6 +6,7 @@ marked incomplete, and ``compare`` goes on past it.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import signal
@@ -140,8 +141,10 @@ def test_a_run_is_reproduced_bit_for_bit_from_its_scenario_toml(tmp_path, capsys
     for name in ("t_s", "q", "v", "T_theta", "u", "contact_point_forces_N", "phase", "step"):
         assert np.array_equal(getattr(a, name), getattr(b, name)), name
     assert a.events == b.events
-    same_meta = {key for key in a.meta if key != "wall_time_s"}
-    assert {key: a.meta[key] for key in same_meta} == {key: b.meta[key] for key in same_meta}
+    assert a.record == b.record
+    assert dataclasses.replace(a.result, wall_time_s=0.0) == dataclasses.replace(
+        b.result, wall_time_s=0.0
+    )
     assert (second / "scenario.toml").read_text() == text  # the same scenario, the same software
 
 
@@ -159,7 +162,7 @@ def test_metrics_json_is_strict_and_follows_the_shipped_schema(tmp_path, capsys,
 
 
 def test_the_schema_rejects_what_strict_json_forbids():
-    summary = bc.summarize(bc.simulate(bc.load_scenario("paper")))
+    summary = dict(bc.summarize(bc.simulate(bc.load_scenario("paper"))))
     summary["wall_time"] = "fast"
     with pytest.raises(jsonschema.ValidationError):
         jsonschema.validate(_strict(artifacts.strict_json(summary)), SCHEMA)
@@ -187,7 +190,7 @@ def test_a_bad_command_names_the_controller_not_a_fall(mode, what):
         controller = bc.make_controller("failing_controller:Failing", mode=mode)
         bc.simulate(bc.load_scenario("paper"), controller=controller)
     assert what in str(info.value) and "'Failing'" in str(info.value)
-    assert info.value.trajectory.meta["outcome"] == "controller failed"  # type: ignore[attr-defined]
+    assert info.value.trajectory.result.outcome == "controller failed"  # type: ignore[attr-defined]
 
 
 def test_a_controller_that_refuses_on_purpose_keeps_its_own_fix():
@@ -204,20 +207,20 @@ def test_ctrl_c_mid_run_saves_the_samples_marked_incomplete():
     with pytest.raises(bc.RunInterrupted) as info:
         bc.simulate(bc.load_scenario("paper"), controller=controller)
     traj = info.value.trajectory
-    assert len(traj) == 300 and traj.meta["complete"] is False  # type: ignore[attr-defined]
+    assert len(traj) == 300 and traj.result.complete is False  # type: ignore[attr-defined]
     assert bc.summarize(traj)["outcome"] == "interrupted"  # type: ignore[arg-type]
 
 
 def test_ctrl_c_at_the_command_line_exits_130_with_the_partial_run(tmp_path, capsys, monkeypatch):
-    from bipedctl.hybrid import simulator
+    from bipedctl.hybrid import ClosedLoop
 
-    original = simulator._Run._loop
+    original = ClosedLoop.step
 
-    def interrupted_loop(self):  # Ctrl-C arrives 0.25 s into the run
-        self.sim.progress = lambda t, t_end: _interrupt_after(t, 0.25)
+    def interrupted_step(self):  # Ctrl-C arrives 0.25 s into the run
+        _interrupt_after(self.t_s, 0.25)
         return original(self)
 
-    monkeypatch.setattr(simulator._Run, "_loop", interrupted_loop)
+    monkeypatch.setattr(ClosedLoop, "step", interrupted_step)
     out = tmp_path / "run"
     assert main(["run", "paper", "--out", str(out), *FAST]) == 130
     captured = capsys.readouterr()

@@ -64,7 +64,7 @@ def test_event_order_is_ssp_impact_dsp_swap_each_step(two_steps):
         first_dsp = int(np.argmax(phases == dsp))
         assert first_dsp > 0 and np.all(phases[:first_dsp] == ssp)
         assert np.all(phases[first_dsp:] == dsp)
-    assert two_steps.meta["steps_completed"] == 2 and not two_steps.fell
+    assert two_steps.result.steps_completed == 2 and not two_steps.fell
     # The stance foot changes at the swap, the stance code follows.
     stance_per_step = [set(two_steps.stance[two_steps.step == k].tolist()) for k in (0, 1)]
     assert stance_per_step == [{0}, {1}]
@@ -117,12 +117,12 @@ def test_legs_swap_with_t_switch_and_theta_is_continuous(two_steps):
 def test_zero_torque_falls_with_a_reason(paper):
     traj = bc.simulate(paper, controller=ZeroTorque())
     assert traj.fell
-    assert traj.meta["fall_reason"]
+    assert traj.result.fall_reason
     assert isinstance(traj.events[-1], Fallen)
-    assert traj.meta["steps_completed"] == 0
+    assert traj.result.steps_completed == 0
     # The run's duration is the fall's time, inside the last logged control period.
-    assert traj.meta["sim_time_s"] == traj.events[-1].t_s
-    assert 0 <= traj.meta["sim_time_s"] - traj.t_s[-1] <= 1e-3 + 1e-12
+    assert traj.result.sim_time_s == traj.events[-1].t_s
+    assert 0 <= traj.result.sim_time_s - traj.t_s[-1] <= 1e-3 + 1e-12
 
 
 def test_infeasible_gait_is_refused_before_simulating(paper):
@@ -137,7 +137,7 @@ def test_payload_and_torque_events_happen_at_their_times(paper):
     assert by_kind["payload"].t_s == pytest.approx(0.5)
     assert by_kind["torque_start"].t_s == pytest.approx(0.4)
     assert by_kind["torque_end"].t_s == pytest.approx(0.5)
-    assert "[+5 kg on torso]" in traj.meta["plant_robot"]
+    assert "[+5 kg on torso]" in traj.record.robot.plant_robot
 
 
 def test_trajectory_round_trips_through_npz(two_steps, tmp_path):
@@ -146,7 +146,7 @@ def test_trajectory_round_trips_through_npz(two_steps, tmp_path):
     np.testing.assert_array_equal(loaded.q, two_steps.q)
     np.testing.assert_array_equal(loaded.internals["S"], two_steps.internals["S"])
     assert loaded.events == two_steps.events
-    assert loaded.meta["scenario"] == "paper"
+    assert loaded.record.scenario == "paper"
     with pytest.raises(bc.BipedctlError, match="does not exist"):
         bc.Trajectory.load(tmp_path / "missing.npz")
 
@@ -194,14 +194,14 @@ def test_late_touchdown_falls_back_to_the_timed_guard_within_tolerance(paper):
 def test_no_touchdown_within_the_late_limit_is_a_fall_with_its_reason(paper):
     scenario = _nominal_one_step(paper, touchdown_tolerance_m=0.0, late_touchdown_limit_s=0.05)
     traj = bc.simulate(scenario, controller=FootUp())
-    assert traj.fell and "no touchdown" in traj.meta["fall_reason"]
+    assert traj.fell and "no touchdown" in traj.result.fall_reason
 
 
 def test_a_run_that_reaches_its_time_limit_is_truncated_not_fallen(paper):
     scenario = replace(paper, simulation=replace(paper.simulation, steps=3, max_time_s=0.9))
     traj = bc.simulate(scenario)
-    assert traj.outcome == "truncated" and not traj.fell and traj.meta["fall_reason"] is None
-    assert traj.meta["steps_completed"] == 1  # one step takes 0.7 s
+    assert traj.outcome == "truncated" and not traj.fell and traj.result.fall_reason is None
+    assert traj.result.steps_completed == 1  # one step takes 0.7 s
     assert isinstance(traj.events[-1], Truncated) and "0.900 s" in traj.events[-1].reason
     assert bc.summarize(traj)["outcome"] == "truncated"
 
@@ -223,9 +223,9 @@ def test_every_frictional_contact_force_is_in_its_cone(paper):
     """The paper's step on a real floor: whatever happens, λ_n ≥ 0 and |λ_t| ≤ μ λ_n."""
     traj = bc.simulate(paper.on_plant("frictional"))
     forces = traj.contact_point_forces_N.reshape(-1, 2)
-    mu = traj.meta["friction_coefficient"]
+    mu = traj.record.plant.friction_coefficient
     assert forces[:, 1].min() >= -1e-6
     assert np.all(np.abs(forces[:, 0]) <= mu * forces[:, 1] + 1e-6)
-    assert traj.meta["contact_model"] == "frictional" and traj.meta["soles"]
+    assert traj.record.plant.contact_model == "frictional" and traj.record.robot.soles
     loaded = traj.contact_point_status > 0
     np.testing.assert_array_equal(loaded, forces[:, 1].reshape(loaded.shape) > 1e-8)

@@ -352,7 +352,7 @@ def test_wrong_robot_is_refused(robot: bc.Robot, traj: bc.Trajectory) -> None:
 def test_load_run_reads_a_run_folder(traj: bc.Trajectory, tmp_path: Path) -> None:
     traj.save(tmp_path / "trajectory.npz")
     robot, loaded = load_run(tmp_path)
-    assert robot.name == traj.meta["robot_source"] == "five_link"
+    assert robot.name == traj.record.robot.source == "five_link"
     np.testing.assert_array_equal(loaded.q, traj.q)
     robot, loaded = load_run(tmp_path / "trajectory.npz")
     np.testing.assert_array_equal(loaded.in_contact, traj.in_contact)

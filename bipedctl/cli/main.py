@@ -8,7 +8,6 @@ controller, infeasible gait ...) print their message and return 2.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import sys
@@ -16,9 +15,10 @@ import time
 import traceback
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Literal
+from typing import TYPE_CHECKING, Literal
 
 from bipedctl.errors import BipedctlError, ControllerFailure, RunAborted, RunInterrupted
+from bipedctl.outputs.summary import Summary, load_summary
 
 if TYPE_CHECKING:
     from bipedctl.hybrid.trajectory import Trajectory
@@ -254,12 +254,12 @@ def _run_into(scenario: Scenario, out: Path, args: argparse.Namespace) -> int:
         animation_rate_hz=outputs.animation_rate_hz,
         physical=physical,
     )
-    summary = json.loads((out / "metrics.json").read_text())
+    summary = load_summary(out / "metrics.json")
     print(summary_table(summary))
     print("wrote: " + ", ".join(str(p.relative_to(out)) for p in written))
     if stopped is not None:
         raise stopped
-    return 0 if summary["outcome"] == "walked" else 1
+    return 0 if summary.outcome == "walked" else 1
 
 
 def _physical_companion(scenario: Scenario) -> Trajectory | str | None:
@@ -277,52 +277,50 @@ def _physical_companion(scenario: Scenario) -> Trajectory | str | None:
         return str(exc).replace("\n", " ")
 
 
-def summary_table(summary: dict[str, Any]) -> str:
+def summary_table(summary: Summary) -> str:
     """The run's verdict and headline numbers; per-joint and per-actuator rows under headers."""
-    coordinates = [f"θ{i}" for i in range(1, len(summary["ise_error"]) + 1)]
-    actuators = summary.get("actuator_names") or [
-        f"u{i}" for i in range(1, len(summary["peak_joint_torque"]) + 1)
-    ]
+    coordinates = [f"θ{i}" for i in range(1, len(summary.ise_error) + 1)]
+    actuators = summary.actuator_names
 
     # Columns fit the longest actuator name (a humanoid's joints: "leg_left_3_joint").
     width = max(12, 2 + max(len(name) for name in (*coordinates, *actuators)))
 
-    def row(label: str, values: list[float], scale: float = 1.0) -> str:
+    def row(label: str, values: Sequence[float], scale: float = 1.0) -> str:
         return f"  {label:20s}" + "".join(f"{v * scale:>{width}.4g}" for v in values)
 
-    def header(names: list[str]) -> str:
+    def header(names: Sequence[str]) -> str:
         return f"  {'':20s}" + "".join(f"{name:>{width}s}" for name in names)
 
-    outcome = summary["outcome"] + (f" ({summary['fall_reason']})" if summary["fell"] else "")
-    if summary.get("stop_reason"):
-        outcome += f" ({summary['stop_reason']}; incomplete)"
+    outcome = summary.outcome + (f" ({summary.fall_reason})" if summary.fell else "")
+    if summary.stop_reason:
+        outcome += f" ({summary.stop_reason}; incomplete)"
     lines = [
         physics_verdict(summary),
         f"  outcome             {outcome}",
-        f"  steps completed     {summary['steps_completed']}",
-        f"  sim / wall time     {summary['sim_time']:.3f} s / {summary['wall_time']:.3f} s",
-        f"  mean speed          {summary['mean_speed']:.3f} m/s",
-        f"  max hip z error     {summary['max_hip_height_error_m'] * 100:.2f} cm",
-        f"  min normal force    {_number(summary['min_normal_force'], '.1f')} N,"
-        f" max friction ratio {_number(summary['max_friction_ratio'], '.3g')}",
+        f"  steps completed     {summary.steps_completed}",
+        f"  sim / wall time     {summary.sim_time:.3f} s / {summary.wall_time:.3f} s",
+        f"  mean speed          {summary.mean_speed:.3f} m/s",
+        f"  max hip z error     {summary.max_hip_height_error_m * 100:.2f} cm",
+        f"  min normal force    {_number(summary.min_normal_force, '.1f')} N,"
+        f" max friction ratio {_number(summary.max_friction_ratio, '.3g')}",
         header(coordinates),
-        row("ISE e [rad²·s]", summary["ise_error"]),
-        row("max |e| [rad]", summary["max_abs_error"]),
+        row("ISE e [rad²·s]", summary.ise_error),
+        row("max |e| [rad]", summary.max_abs_error),
         header(actuators),
-        row("peak |u| [N·m]", summary["peak_joint_torque"]),
-        row("chattering [N·m/s]", summary["chattering"]),
-        row("at limit [%]", summary["saturation_fraction"], 100.0),
+        row("peak |u| [N·m]", summary.peak_joint_torque),
+        row("chattering [N·m/s]", summary.chattering),
+        row("at limit [%]", summary.saturation_fraction, 100.0),
     ]
     return "\n".join(lines)
 
 
-def physics_verdict(summary: dict[str, Any]) -> str:
+def physics_verdict(summary: Summary) -> str:
     """One line: physically valid or not on this contact model, and why not."""
     from bipedctl.outputs.metrics import validity_verdict
 
     verdict = validity_verdict(summary).replace("no: ", "NO: ", 1)
     answer, _, reasons = verdict.partition(": ")
-    return f"physically valid: {answer} ({summary['contact_model']} plant)" + (
+    return f"physically valid: {answer} ({summary.contact_model} plant)" + (
         f": {reasons}" if reasons else ""
     )
 

@@ -1,20 +1,23 @@
-"""The hybrid system: the closed-loop sample, phases and transitions, the simulator, the log."""
+"""The hybrid system: phase table and machine, the stages of a sample, the simulator, the log."""
 
-from bipedctl.hybrid.closed_loop import ClosedLoop, Sample
-from bipedctl.hybrid.phase_table import TRANSITIONS, Phase, Transition
-from bipedctl.hybrid.simulator import Simulator, closed_loop, locate_crossing, simulate
+from bipedctl.hybrid.closed_loop import ClosedLoop, Sample, locate_crossing
+from bipedctl.hybrid.phase_table import TRANSITIONS, Outcome, Phase, Transition
+from bipedctl.hybrid.setup import RunSetup
+from bipedctl.hybrid.simulator import Simulator, closed_loop, simulate
 from bipedctl.hybrid.trajectory import Trajectory, TrajectoryFileError
 
 __all__ = [
     "TRANSITIONS",
     "ClosedLoop",
-    "Sample",
-    "closed_loop",
+    "Outcome",
     "Phase",
+    "RunSetup",
+    "Sample",
     "Simulator",
     "Trajectory",
     "TrajectoryFileError",
     "Transition",
+    "closed_loop",
     "locate_crossing",
     "simulate",
 ]

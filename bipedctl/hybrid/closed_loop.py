@@ -1,21 +1,21 @@
-"""The closed-loop sample, defined once: observe → compute → actuate → integrate.
+r"""The closed loop, defined once: one control sample through every stage, and the plant step.
 
-At every control sample the plant state (q, v) becomes the controller's
-:class:`~bipedctl.controllers.Observation` (paper coordinates of the current
-stance, the reference, the NOMINAL model), the controller returns Tθ, the
-actuation turns it into motor torques, and the plant integrates the held torque
-over one control period (zero-order hold):
+At every control sample (zero-order hold):
 
-    θ, θ̇ = φ⁻¹(q, v);   Tθ = controller(θ, θ̇, θ_d, θ̇_d, θ̈_d, model);
-    u = sat(A(Tθ)),     τ = S u;     (q, v) ← plant over T_c with τ held.
+    θ, θ̇ = φ⁻¹(q, v) (+ noise);   Tθ = controller(θ, θ̇, θ_d, θ̇_d, θ̈_d, model);
+    u = sat(A(Tθ)),   τ = S u + τ_ext;   (q, v) ← plant over T_c with τ held,
 
-A is the feasibility layer (the closest torques the feet and motors can deliver)
-or, without it, the paper's maps (single support: the 5×5 actuator map plus the
-foot servo on a swing foot body; double support: the minimum-norm split), and sat
-the motors' limits. :class:`~bipedctl.hybrid.simulator.Simulator` runs these
-parts with the phase machine's guards and resets between them;
-:func:`closed_loop` runs them in one fixed phase, the contacts held, so a law can
-be evaluated at a chosen state in three lines::
+with the phase machine's guards watched at the sample (sampled guards), inside
+every plant step (state guards, localised by bisection), at known instants
+(timed guards, hit exactly by splitting the step) and after every step (falls);
+a transition's reset applies at its instant and the rest of the period runs in
+the new phase with the held torque. A is the feasibility layer or the paper's
+maps, sat the motors' limits (:mod:`bipedctl.hybrid.stages`).
+
+:meth:`ClosedLoop.step` is that sample, the one step function every runner
+shares: :class:`~bipedctl.hybrid.simulator.Simulator` repeats it until the run
+ends; :func:`~bipedctl.hybrid.simulator.closed_loop` holds the loop in one phase
+(contacts held, no transitions) so a law can be evaluated at a chosen state::
 
     loop = bc.closed_loop("paper", "anftsm")              # the scenario's robots and plant
     loop.start("ssp", theta=theta_0)                       # stance foot held where it is
@@ -25,51 +25,33 @@ be evaluated at a chosen state in three lines::
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import NamedTuple
 
 import numpy as np
 
-from bipedctl.actuation.foot_servo import FootServo
-from bipedctl.actuation.torque_maps import allocate_double_support, saturate, single_support_torques
+from bipedctl.actuation import FeasibleTorques
 from bipedctl.controllers import Controller, Observation
-from bipedctl.errors import BipedctlError, ConfigurationError, ControllerError
-from bipedctl.model import SIDES, NominalModel, Robot, check_side, other_side
-from bipedctl.model.coordinates import StanceCoordinates
-from bipedctl.model.phase import Phase
+from bipedctl.errors import ConfigurationError
+from bipedctl.hybrid.phase_machine import PhaseMachine
+from bipedctl.hybrid.phase_table import ContactKind
+from bipedctl.hybrid.references import HeldReference, ReferenceFunction, StepReferences
+from bipedctl.hybrid.setup import RunSetup
+from bipedctl.hybrid.stages import (
+    Actuation,
+    CommandError,
+    Disturbances,
+    Law,
+    Log,
+    Observer,
+    Sensors,
+    virtual_ankle_map,
+)
+from bipedctl.hybrid.trajectory import PHASE_CODES, SIDE_CODES
+from bipedctl.model import Phase, check_side
 from bipedctl.plant import Plant
 
-if TYPE_CHECKING:
-    from bipedctl.actuation.feasibility_layer import FeasibilityLayer, FeasibleTorques
 
-#: θ_d, θ̇_d, θ̈_d at a time [s] (a fixed-phase loop's reference).
-ReferenceFunction = Callable[[float], tuple[np.ndarray, np.ndarray, np.ndarray]]
-
-
-class CommandError(ControllerError):
-    """The controller's command cannot go to the plant (it raised, or is not 5 finite numbers).
-
-    Attributes:
-        what: What the controller did ("raised ...", "returned Tθ = ...").
-    """
-
-    def __init__(
-        self, what: str, cause: BaseException | None = None, fix: str | None = None
-    ) -> None:
-        """Keep ``what`` for the caller's message (which adds the time and the phase).
-
-        ``fix`` is the controller's own when it raised a bipedctl error on purpose
-        (e.g. the hzd law on a robot it has no gait for), else the generic one.
-        """
-        super().__init__(
-            what, fix or "fix the controller's compute() (check_controller exercises it)"
-        )
-        self.what = what
-        self.cause = cause
-
-
-@dataclass(frozen=True)
-class Sample:
+class Sample(NamedTuple):
     """One closed-loop sample: what the controller saw and what the motors applied.
 
     Attributes:
@@ -78,7 +60,8 @@ class Sample:
         u_command: Joint torques asked of the motors (6) [N·m].
         u: Joint torques applied (``u_command`` within the motors' limits) (6) [N·m].
         feasibility: The feasibility layer's result (None without the layer).
-        forces_N: Ground force on each foot at the sample, (left, right) × (x, z) [N].
+        forces_N: Ground force on each foot over the sample's first plant step,
+            (left, right) × (x, z) [N].
         moments_Nm: Ground moment on each foot about its foot frame [N·m].
         q, v: The plant state at the sample (before the step).
     """
@@ -94,139 +77,104 @@ class Sample:
     v: np.ndarray
 
 
+#: A function of (q, v) whose downward zero crossing is an event.
+Guard = Callable[[np.ndarray, np.ndarray], float]
+
+
+def locate_crossing(
+    advance: Callable[[float], tuple[np.ndarray, np.ndarray]],
+    guard: Guard,
+    h_max_s: float,
+    tolerance_s: float,
+) -> tuple[float, np.ndarray, np.ndarray]:
+    """Time h ∈ (0, h_max] at which ``guard(advance(h))`` crosses zero downward.
+
+    ``advance(h)`` integrates from the start of the step over h; the guard is
+    positive at h = 0 and non-positive at h_max. Bisection until the bracket is
+    shorter than ``tolerance_s`` (20 halvings for a 1 ms step and 1 ns).
+
+    Returns:
+        (h, q, v) at the upper end of the final bracket, where the guard is ≤ 0.
+    """
+    low, high = 0.0, h_max_s
+    q_high, v_high = advance(high)
+    while high - low > tolerance_s:
+        mid = 0.5 * (low + high)
+        q_mid, v_mid = advance(mid)
+        if guard(q_mid, v_mid) <= 0.0:
+            high, q_high, v_high = mid, q_mid, v_mid
+        else:
+            low = mid
+    return high, q_high, v_high
+
+
 class ClosedLoop:
-    """The closed loop of one controller, one nominal model and one plant.
+    """One controller, its nominal model and one plant: the stages of a sample and the plant step.
+
+    Build it with :func:`~bipedctl.hybrid.simulator.closed_loop` or let the
+    :class:`~bipedctl.hybrid.simulator.Simulator` build it. Put it in a state with
+    :meth:`begin` (a run from the scenario's start, the phase table running) or
+    :meth:`start` (held in one phase), then call :meth:`step` once per control period.
 
     Args:
-        nominal: The robot the controller knows (its model is in the observation).
-        plant: The plant it controls (its robot may differ: a perturbed copy).
-        controller: The law.
-        control_period_s: Control period T_c [s].
-        plant_dt_s: Plant step [s]; a divisor of T_c.
-        feasibility: The feasibility layer, or None for the paper's maps.
-        torque_limits_Nm: The motors' limits per actuator, or None for none.
-        foot_servo: The servo holding a swing foot body level (robots with soles).
-        coords: The nominal robot's stance coordinates per side (built if not given).
+        setup: The scenario's resolved parts.
+        controller: The law (not reset here: :meth:`begin` and :meth:`start` do).
+        log: Keep a log of every sample (for a Trajectory); a held loop needs none.
+
+    Attributes:
+        plant: The plant (a payload replaces it by one with the heavier robot).
+        machine: The phase machine.
+        sensors, observer, law, actuation, disturbances: The stages.
+        samples: Control samples stepped since the last begin/start.
     """
 
-    def __init__(
-        self,
-        nominal: Robot,
-        plant: Plant,
-        controller: Controller,
-        *,
-        control_period_s: float = 1e-3,
-        plant_dt_s: float = 1e-3,
-        feasibility: FeasibilityLayer | None = None,
-        torque_limits_Nm: np.ndarray | None = None,
-        foot_servo: FootServo | None = None,
-        coords: dict[str, StanceCoordinates] | None = None,
-    ) -> None:
-        """Check the rates; the loop is placed in a phase by :meth:`start`."""
-        substeps = round(control_period_s / plant_dt_s)
-        if substeps < 1 or abs(substeps * plant_dt_s - control_period_s) > 1e-12:
-            raise ConfigurationError(
-                f"plant_dt_s = {plant_dt_s} s does not divide control_period_s ="
-                f" {control_period_s} s",
-                "give plant_dt_s = control_period_s / n for a whole n >= 1",
-            )
-        self.nominal = nominal
-        self.plant = plant
+    def __init__(self, setup: RunSetup, controller: Controller, *, log: bool = True) -> None:
+        """Build the stages; the plant is built by :meth:`begin` or :meth:`start`."""
+        self.setup = setup
         self.controller = controller
-        self.control_period_s = control_period_s
-        self.substeps = substeps
-        self.plant_dt_s = control_period_s / substeps
-        self.feasibility = feasibility
-        self.torque_limits_Nm = torque_limits_Nm
-        self.foot_servo = foot_servo
-        self.coords = coords or {side: StanceCoordinates(nominal, side) for side in SIDES}
-        self.selection = self.coords["left"].actuator_selection
-        self._state: tuple[np.ndarray, np.ndarray] | None = None
-
-    # -- the parts of a sample (the simulator runs these between its guards) -------------
-
-    def observe(
-        self,
-        t_s: float,
-        phase: Phase,
-        stance: str,
-        theta: np.ndarray,
-        dtheta: np.ndarray,
-        reference: tuple[np.ndarray, np.ndarray, np.ndarray],
-        dt_s: float,
-    ) -> Observation:
-        """The controller's observation of the measured (θ, θ̇) and the reference."""
-        return Observation(
-            t_s=t_s,
-            phase=phase,
-            stance=stance,
-            theta=theta,
-            dtheta=dtheta,
-            theta_d=reference[0],
-            dtheta_d=reference[1],
-            ddtheta_d=reference[2],
-            model=NominalModel(self.coords[stance], theta, dtheta),
-            dt_s=dt_s,
+        scenario = setup.scenario
+        sim = scenario.simulation
+        self.control_period_s = setup.control_period_s
+        self.sensors = Sensors(
+            scenario.events.sensor_noise,
+            round(sim.touchdown_debounce_s / setup.control_period_s),
         )
+        self.observer = Observer(setup.coords)
+        self.law = Law(controller)
+        self.actuation = Actuation(
+            setup.coords, setup.feasibility, setup.foot_servo, setup.motor_limits_Nm
+        )
+        self.disturbances = Disturbances(scenario.events)
+        self.selection = setup.coords["left"].actuator_selection
+        self._ankle_map = virtual_ankle_map(setup.nominal)
+        self._moment_map: tuple[np.ndarray | None, np.ndarray] = (None, self._ankle_map)
+        self._keeps_log = log
+        self.plant: Plant = setup.make_plant()
+        self._plant_is_fresh = True  # the first begin/start uses it, later ones build anew
+        self.log = self._new_log()
+        self.machine = self._new_machine(held=True)
+        self.samples = 0
+        self._state: tuple[np.ndarray, np.ndarray] | None = None
+        self._t_previous_s = 0.0
 
-    def command(self, observation: Observation) -> np.ndarray:
-        """The controller's Tθ, checked to be five finite numbers.
+    # -- where the loop starts ------------------------------------------------------------
 
-        Raises:
-            CommandError: The controller raised, or returned something else.
+    def begin(self) -> None:
+        """A run from the scenario's start: the gait's first single support, the table running.
+
+        The plant is built anew, the controller and every stage reset, the noise
+        seeded with the scenario's seed: every run of one loop is the same.
         """
-        try:
-            T_theta = np.asarray(self.controller.compute(observation), dtype=float)
-        except BipedctlError as exc:  # raised on purpose, with its own fix
-            raise CommandError(f"refused: {exc.problem}", exc, exc.fix) from exc
-        except Exception as exc:  # a plug-in may raise anything
-            raise CommandError(f"raised {exc!r}", exc) from exc
-        if T_theta.shape != (5,) or not np.isfinite(T_theta).all():
-            what = (f"shape {T_theta.shape}, not five numbers" if T_theta.shape != (5,)
-                    else "not five finite numbers")  # fmt: skip
-            raise CommandError(f"returned Tθ = {np.array2string(T_theta, precision=4)}: {what};"
-                               " the plant was not given it")  # fmt: skip
-        return T_theta
-
-    def actuate(
-        self, observation: Observation, T_theta: np.ndarray, q: np.ndarray, v: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, FeasibleTorques | None]:
-        """(u_command, u, the layer's result): Tθ through the actuation and the motors' limits.
-
-        Raises:
-            CommandError: A finite Tθ whose joint torques are not finite (an overflow).
-        """
-        phase, coords = observation.phase, self.coords[observation.stance]
-        swing = other_side(observation.stance)
-        swing_ankle, fixed, result = 0.0, None, None
-        if self.foot_servo is not None and phase is Phase.SSP:
-            swing_ankle = self.foot_servo.torque_Nm(q, v, swing)
-            fixed = {self.foot_servo.ankle_index(swing): swing_ankle}
-        if self.feasibility is not None:
-            result = self.feasibility.joint_torques(phase.value, observation.model, T_theta, fixed)
-            u_command = result.u
-        elif phase is Phase.DSP:
-            # J is kinematic: the nominal model's, at the measured θ, is the plant's too.
-            jacobian = observation.model.swing_foot_jacobian
-            u_command = allocate_double_support(coords, observation.theta, T_theta,
-                                                jacobian=jacobian)  # fmt: skip
-        else:
-            u_command = single_support_torques(coords, T_theta, swing_ankle)
-        if not np.isfinite(u_command).all():
-            raise CommandError(
-                f"returned Tθ = {np.array2string(T_theta, precision=4)}: its joint torques"
-                f" {np.array2string(u_command, precision=4)} are not finite; the plant was not"
-                " given it"
-            )
-        limits = self.torque_limits_Nm
-        u = u_command if limits is None else saturate(u_command, limits)
-        return u_command, u, result
-
-    def generalized_force(self, u: np.ndarray) -> np.ndarray:
-        """τ = S u: the motors' torques on the plant's generalized coordinates."""
-        return self.selection.dot(u)
-
-    # -- a fixed phase ---------------------------------------------------------------------
+        setup = self.setup
+        self.controller.reset()
+        self._reset_stages()
+        self.machine = self._new_machine(held=False)
+        stance = setup.walking_gait.parameters.resolved().first_stance
+        q, v = self._initial_state(stance)
+        self.machine.start(self.plant, q, v, Phase.SSP, stance)
+        self._state = (q, v)
+        self.samples = 0
+        self._t_previous_s = 0.0
 
     def start(
         self,
@@ -239,9 +187,10 @@ class ClosedLoop:
     ) -> Observation:
         """Place the plant at (θ, θ̇) in ``phase`` and hold its contacts; returns the observation.
 
-        The stance foot (SSP) or both feet (DSP) are held where they are on the
-        ideal plant; the frictional plant holds what friction holds. ``reference``
-        gives θ_d, θ̇_d, θ̈_d at each time (default: hold θ). The controller is reset.
+        The stance foot (SSP) or both feet (DSP) are held where they are on a plant
+        that holds feet; a floor holds what friction holds. ``reference`` gives θ_d,
+        θ̇_d, θ̈_d at each time (default: hold θ). No transition fires: the loop stays
+        in ``phase``. The controller is reset.
 
         Raises:
             ConfigurationError: A phase other than "ssp"/"dsp", a bad side or state.
@@ -254,41 +203,23 @@ class ClosedLoop:
         if reference is None:
             held, zeros = theta.copy(), np.zeros(5)
             reference = lambda t_s: (held, zeros, zeros)  # noqa: E731
-        ankle_height = -self.nominal.spec.sole.height_m if self.nominal.has_soles else 0.0
-        q, v = self.coords[stance].to_generalized(theta, dtheta, (0.0, ankle_height))
-        self.plant.hold(q, [stance] if phase == Phase.SSP else list(SIDES))
-        self.phase, self.stance, self.reference = Phase(phase), stance, reference
-        self.t_s, self._state, self._t_previous_s = 0.0, (q, v), 0.0
+        q, v = self.setup.coords[stance].to_generalized(theta, dtheta, (0.0, self._ankle_height()))
         self.controller.reset()
+        self._reset_stages()
+        self.machine = self._new_machine(held=True)
+        self.machine.start(self.plant, q, v, Phase(phase), stance,
+                           HeldReference(reference, self.control_period_s))  # fmt: skip
+        self._state = (q, v)
+        self.samples = 0
+        self._t_previous_s = 0.0
         return self.observe_now()
 
-    def observe_now(self) -> Observation:
-        """The observation at the current state and time (nothing is stepped)."""
-        if self._state is None:
-            raise ConfigurationError("the loop has not started", "call start(phase, theta=...)")
-        q, v = self._state
-        theta, dtheta = self.coords[self.stance].from_generalized(q, v)
-        return self.observe(self.t_s, self.phase, self.stance, theta, dtheta,
-                            self.reference(self.t_s), self.t_s - self._t_previous_s)  # fmt: skip
+    # -- one control period ---------------------------------------------------------------
 
-    def step(self) -> Sample:
-        """One control period: observe, compute, actuate, integrate; returns the sample."""
-        observation = self.observe_now()
-        q, v = self._state  # type: ignore[misc]
-        T_theta = self.command(observation)
-        u_command, u, result = self.actuate(observation, T_theta, q, v)
-        tau = self.generalized_force(u)
-        forces = moments = None
-        q_next, v_next = q, v
-        for substep in range(self.substeps):
-            q_next, v_next = self.plant.step(q_next, v_next, tau, self.plant_dt_s)
-            if substep == 0:  # the forces of the first step: at the control instant
-                forces, moments = self.plant.foot_forces_N(), self.plant.foot_moments_Nm()
-        self._t_previous_s = self.t_s
-        self.t_s += self.control_period_s
-        self._state = (q_next, v_next)
-        return Sample(observation, T_theta, u_command, u, result, np.array(forces),
-                      np.array(moments), q, v)  # fmt: skip
+    @property
+    def done(self) -> bool:
+        """Whether the run has ended (walked, fell, or reached its time limit)."""
+        return self.machine.done
 
     @property
     def state(self) -> tuple[np.ndarray, np.ndarray]:
@@ -296,3 +227,218 @@ class ClosedLoop:
         if self._state is None:
             raise ConfigurationError("the loop has not started", "call start(phase, theta=...)")
         return self._state
+
+    @property
+    def t_s(self) -> float:
+        """The time of the next sample [s]."""
+        return self.samples * self.control_period_s
+
+    def observe_now(self) -> Observation:
+        """The observation at the current state and time (nothing is stepped or logged)."""
+        q, v = self.state
+        machine = self.machine
+        theta, dtheta = self.setup.coords[machine.stance].from_generalized(q, v)
+        reference = machine.reference.at(self.samples)
+        t = self.t_s
+        return self.observer.observe(t, machine.phase, machine.stance, theta, dtheta,
+                                     (reference.theta, reference.dtheta, reference.ddtheta),
+                                     t - self._t_previous_s)  # fmt: skip
+
+    def step(self) -> Sample | None:
+        """One control period through every stage; None once the run has ended.
+
+        Raises:
+            CommandError: The controller raised, returned a bad Tθ, or its internals()
+                raised; the samples before it are logged.
+        """
+        q, v = self.state
+        machine = self.machine
+        n = self.samples
+        t = n * self.control_period_s
+        if machine.done:
+            return None
+        if t > machine.t_end_s + 1e-12:
+            machine.truncate(t)
+            machine.done = True
+            return None
+        self.plant = self.disturbances.at_sample(t, self.plant, machine.events)
+        q, v = machine.at_sample(t, self.plant, q, v)
+        if machine.done:
+            self._state = (q, v)
+            return None
+        stance = machine.stance
+        theta, dtheta = self.setup.coords[stance].from_generalized(q, v)
+        measured = self.sensors.measure(theta, dtheta)
+        reference = machine.reference.at(n)
+        observation = self.observer.observe(
+            t, machine.phase, stance, measured[0], measured[1],
+            (reference.theta, reference.dtheta, reference.ddtheta), t - self._t_previous_s,
+        )  # fmt: skip
+        self._t_previous_s = t
+        T_theta = self.law.command(observation)
+        actuated = self.actuation.actuate(observation, T_theta, q, v)
+        self.actuation.track(actuated.feasibility, t, machine.events)
+        u = actuated.u
+        tau = self.selection.dot(u)
+        if self.disturbances.active:
+            tau += self.disturbances.torque
+        header = [t, PHASE_CODES[machine.phase.value], SIDE_CODES[stance], machine.step_index,
+                  self.actuation.status, self.actuation.binding_code]  # fmt: skip
+        row = [
+            np.array(header), q, v, theta, dtheta,
+            reference.theta, reference.dtheta, reference.ddtheta, T_theta, u, actuated.u_command,
+            machine.feet_down, machine.landmarks.ravel(),  # feet, then hip
+            reference.hip_m, reference.foot_m,
+        ]  # fmt: skip
+        q_next, v_next, forces, moments = self._integrate(n, q, v, tau, row, u)
+        self._state = (q_next, v_next)
+        self.samples = n + 1
+        return Sample(observation, T_theta, actuated.u_command, u, actuated.feasibility,
+                      forces, moments, q, v)  # fmt: skip
+
+    # -- the plant step with guards -------------------------------------------------------
+
+    def _integrate(
+        self,
+        n: int,
+        q: np.ndarray,
+        v: np.ndarray,
+        tau: np.ndarray,
+        row: list[np.ndarray],
+        u: np.ndarray,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Step sample n's control period; ``row`` is its log row without the contact data.
+
+        Returns:
+            (q, v) at the period's end, and the foot forces and moments of its first
+            plant step (logged with the sample).
+        """
+        machine = self.machine
+        dt = self.setup.plant_dt_s
+        t_sub = n * self.control_period_s
+        contact: tuple[np.ndarray, np.ndarray] | None = None
+        for _ in range(self.setup.substeps):
+            plant = self.plant
+            timed = machine.timed(t_sub, dt)
+            if timed is not None:  # hit the instant exactly: step to it, reset, step on
+                transition, h = timed
+                if h > 0.0:
+                    q, v = plant.step(q, v, tau, h)
+                if contact is None:
+                    contact = self._record(n, row, u)
+                machine.apply(transition, t_sub + h, plant, q, v)
+                if machine.done:
+                    return q, v, *contact
+                q_next, v_next = self._advance(q, v, tau, dt - h)
+                machine.track(plant, q_next)
+            else:
+                q_next, v_next = plant.step(q, v, tau, dt)
+                if contact is None:  # the forces at the sample: the first step's
+                    contact = self._record(n, row, u)
+                machine.track(plant, q_next)
+                for transition in machine.state_edges():
+                    guard = machine.guard(transition)
+                    if guard(q_next, v_next, machine.landmarks) <= 0.0:
+                        h, q_hit, v_hit = self._localise(q, v, tau, dt, guard)
+                        q, v = machine.apply(transition, t_sub + h, plant, q_hit, v_hit)
+                        q_next, v_next = self._advance(q, v, tau, dt - h)
+                        machine.track(plant, q_next)
+                        break
+            q, v = q_next, v_next
+            t_sub += dt
+            if machine.after_step(t_sub, self.plant, q, v) is not None:
+                return q, v, *contact
+        assert contact is not None
+        return q, v, *contact
+
+    def _advance(
+        self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, h: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        if h <= 0.0:
+            return q, v
+        return self.plant.step(q, v, tau, h)
+
+    def _localise(
+        self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, dt: float, guard: Callable[..., float]
+    ) -> tuple[float, np.ndarray, np.ndarray]:
+        """The state guard's crossing inside the step from (q, v), by bisection."""
+        plant = self.plant
+
+        def advance(h: float) -> tuple[np.ndarray, np.ndarray]:
+            return plant.step(q, v, tau, h)
+
+        def crossing(q_h: np.ndarray, v_h: np.ndarray) -> float:
+            return guard(q_h, v_h, plant.landmarks_m(q_h))
+
+        tolerance = self.setup.scenario.simulation.touchdown_time_tolerance_s
+        return locate_crossing(advance, crossing, dt, tolerance)
+
+    def _record(
+        self, n: int, row: list[np.ndarray], u: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Log sample n with the first plant step's contact data; returns (forces, moments)."""
+        plant = self.plant
+        feet_down = self.machine.feet_down
+        if self._moment_map[0] is not feet_down:  # the virtual ankles of the feet down
+            self._moment_map = (feet_down, self._ankle_map * feet_down[:, None])
+        forces = plant.foot_forces_N()
+        moments = plant.foot_moments_Nm() + self._moment_map[1].dot(u)
+        if self.log is not None:
+            row += [forces.ravel(), moments, plant.point_forces_N.ravel(), plant.point_status]
+            try:
+                internals = self.controller.internals()
+            except Exception as exc:  # a plug-in may raise anything
+                raise CommandError(f"internals() raised {exc!r}", exc) from exc
+            self.log.record(n, row, internals)
+        return forces, moments
+
+    # -- construction ---------------------------------------------------------------------
+
+    def _reset_stages(self) -> None:
+        """A new plant (the first one built is used once), log and stage states."""
+        if not self._plant_is_fresh:
+            self.plant = self.setup.make_plant()
+        self._plant_is_fresh = False
+        self.log = self._new_log()
+        self.sensors.reset(self.setup.scenario.seed)
+        self.actuation.reset()
+        self.disturbances.reset(self.plant)
+
+    def _new_log(self) -> Log | None:
+        if not self._keeps_log:
+            return None
+        model = self.plant.model
+        return Log(self.setup.max_log_samples, model.nq, model.nv, len(self.plant.points))
+
+    def _new_machine(self, held: bool) -> PhaseMachine:
+        setup = self.setup
+        sim = setup.scenario.simulation
+        contacts: ContactKind = "held" if setup.plant_type.holds_feet else "sensed"
+        references = None
+        if not held:
+            references = StepReferences(setup.walking_gait, sim, setup.control_period_s,
+                                        searches=contacts == "sensed")  # fmt: skip
+        return PhaseMachine(
+            () if held else None, contacts, references, sim, setup.coords,
+            setup.control_period_s, np.inf if held else setup.t_end_s, setup.touchdown_force_N,
+            setup.fall_hip_height_m, self.sensors,
+        )  # fmt: skip
+
+    def _ankle_height(self) -> float:
+        """The stance ankle's height with the sole on the ground z = 0 [m]."""
+        nominal = self.setup.nominal
+        return -nominal.spec.sole.height_m if nominal.has_soles else 0.0
+
+    def _initial_state(self, stance: str) -> tuple[np.ndarray, np.ndarray]:
+        setup = self.setup
+        cfg = setup.scenario.simulation
+        if setup.initial_state is not None:
+            theta, dtheta = setup.initial_state
+        else:
+            reference = setup.walking_gait.kinematics(np.array([0.0]))
+            theta = reference.theta[0]
+            zero_start = cfg.initial_velocity == "zero"
+            dtheta = np.zeros(5) if zero_start else reference.dtheta[0]
+        if any(cfg.initial_offset_rad):  # a perturbed start, whichever start it is
+            theta = theta + np.asarray(cfg.initial_offset_rad)
+        return setup.coords[stance].to_generalized(theta, dtheta, (0.0, self._ankle_height()))

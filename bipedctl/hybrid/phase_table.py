@@ -2,15 +2,16 @@
 
 ::
 
-     ideal:      swing-foot height ↓ 0, localised in the plant step, or the SSP
-                 reference ended with the swing foot within tolerance (fallback)
-     frictional: swing-foot normal force ↑ threshold, sensed at a control sample
-                 (past the SSP reference the foot keeps descending until then)
-     ┌─────┐   reset: touchdown (ideal: plastic double impact)   ┌─────┐
+     held feet (ideal):   swing-foot height ↓ 0, localised in the plant step, or
+                          the SSP reference ended with the swing foot within
+                          tolerance (fallback)
+     sensed (frictional,  swing-foot normal force ↑ threshold, sensed at a control
+     mujoco):             sample (past the SSP reference the foot keeps descending)
+     ┌─────┐   reset: touchdown (held: plastic double impact)    ┌─────┐
      │ SSP │ ──────────────────────────────────────────────────► │ DSP │
      └─────┘ ◄────────────────────────────────────────────────── └─────┘
         │        DSP time remaining ↓ 0 (timed, exact)              │
-        │        reset: swap legs (ideal: the rear foot is let go)  │
+        │        reset: swap legs (held: the rear foot is let go)   │
         └──────────────────────┬────────────────────────────────────┘
                                │ hip height or torso pitch out of bounds, non-finite
                                │ state, or no touchdown within the late limit
@@ -29,14 +30,17 @@ phase and applies its reset. How the simulator watches a guard is its ``kind``:
 * ``state``: evaluated after every plant step and localised inside the step by
   bisection (the ideal plant's touchdown, where the impact time matters);
 * ``timed``: a known instant, hit exactly by splitting the plant step;
-* ``sampled``: read at control samples, as a robot's sensors would be (the
-  frictional plant's touchdown from the foot's normal force: the impact itself
-  already happened inside the contact model);
+* ``sampled``: read at control samples, as a robot's sensors would be (a sensed
+  plant's touchdown from the foot's normal force: the impact itself already
+  happened inside the contact model);
 * ``step``: checked at the end of every plant step (falls).
 
-:data:`TRANSITIONS` is what :class:`~bipedctl.hybrid.simulator.Simulator` runs:
-it evaluates the guards of the transitions leaving the current phase for its
-contact model by name, and applies the named reset.
+Which edges a run uses depends on its plant only through
+:attr:`~bipedctl.plant.Plant.holds_feet`: ``"held"`` edges for a plant whose feet
+the phase machine holds (ideal), ``"sensed"`` edges for one whose contact model
+decides (frictional, mujoco). :data:`TRANSITIONS` is what
+:class:`~bipedctl.hybrid.phase_machine.PhaseMachine` runs: it evaluates the guards
+of the edges leaving the current phase by name, and applies the named reset.
 """
 
 from __future__ import annotations
@@ -48,7 +52,9 @@ from typing import Literal
 from bipedctl.model.phase import Phase
 
 GuardKind = Literal["state", "timed", "sampled", "step"]
-CONTACT_MODELS = ("ideal", "frictional")
+#: How a plant's contacts come about: held by the phase machine, or sensed.
+ContactKind = Literal["held", "sensed"]
+BOTH: tuple[ContactKind, ...] = ("held", "sensed")
 
 
 class Outcome(StrEnum):
@@ -71,7 +77,7 @@ class Transition:
         guard: Name of the signed scalar that triggers it.
         kind: How the guard is watched (module docstring).
         reset: Name of the reset map applied to the state.
-        contact_models: The plants ("ideal", "frictional") that use this edge.
+        contacts: The kinds of plant that use this edge ("held", "sensed").
         description: One line for docs and logs.
     """
 
@@ -80,20 +86,20 @@ class Transition:
     guard: str
     kind: GuardKind
     reset: str
-    contact_models: tuple[str, ...]
+    contacts: tuple[ContactKind, ...]
     description: str
 
 
 TRANSITIONS: tuple[Transition, ...] = (
     Transition(
-        Phase.SSP, Phase.DSP, "swing_foot_height_m", "state", "touchdown", ("ideal",),
+        Phase.SSP, Phase.DSP, "swing_foot_height_m", "state", "touchdown", ("held",),
         "touchdown: the armed swing foot reaches the ground, localised in the plant step; "
         "reset: plastic double impact, both feet held (with simulation.double_support = "
         "'none': the landing foot's impact alone and the legs swap at once, no DSP)",
     ),
     Transition(
         Phase.SSP, Phase.DSP, "swing_foot_force_margin_N", "sampled", "touchdown",
-        ("frictional",),
+        ("sensed",),
         "touchdown: the armed swing foot's normal force rises above the threshold "
         "(touchdown_force_fraction of the robot's weight), sensed at a control sample; "
         "reset: none on the state (the contact model made the impact), DSP reference from "
@@ -101,34 +107,41 @@ TRANSITIONS: tuple[Transition, ...] = (
     ),
     Transition(
         Phase.SSP, Phase.DSP, "late_foot_height_margin_m", "sampled", "touchdown",
-        ("ideal",),
+        ("held",),
         "touchdown fallback: the SSP reference has ended and the armed swing foot is within "
         "touchdown_tolerance_m of the ground (on the frictional plant the foot instead keeps "
         "descending until it feels the ground)",
     ),
     Transition(
-        Phase.DSP, Phase.SSP, "dsp_time_remaining_s", "timed", "swap", CONTACT_MODELS,
+        Phase.DSP, Phase.SSP, "dsp_time_remaining_s", "timed", "swap", BOTH,
         "end of the DSP reference: the legs swap roles (ideal: the rear foot is let go; "
         "frictional: it lifts when the contact model lets it)",
     ),
     Transition(
-        Phase.SSP, Phase.FALLEN, "touchdown_overrun_margin_s", "sampled", "fall",
-        CONTACT_MODELS,
+        Phase.SSP, Phase.FALLEN, "touchdown_overrun_margin_s", "sampled", "fall", BOTH,
         "no touchdown within late_touchdown_limit_s after the SSP reference ended",
     ),
     Transition(
-        None, Phase.FALLEN, "fall_margin", "step", "fall", CONTACT_MODELS,
+        None, Phase.FALLEN, "fall_margin", "step", "fall", BOTH,
         "hip below the fall height, torso pitch beyond its bound, or a non-finite state",
     ),
 )  # fmt: skip
 
 
-def transitions_from(phase: Phase, kind: GuardKind, contact_model: str) -> tuple[Transition, ...]:
-    """The transitions leaving ``phase`` (or any phase) watched as ``kind`` by ``contact_model``."""
+def transitions_from(
+    phase: Phase,
+    kind: GuardKind,
+    contacts: ContactKind,
+    table: tuple[Transition, ...] | None = None,
+) -> tuple[Transition, ...]:
+    """The edges of ``table`` (default :data:`TRANSITIONS`) leaving ``phase`` (or any phase).
+
+    Those watched as ``kind`` on a plant whose contacts are ``contacts``.
+    """
     return tuple(
         transition
-        for transition in TRANSITIONS
+        for transition in (TRANSITIONS if table is None else table)
         if transition.source in (phase, None)
         and transition.kind == kind
-        and contact_model in transition.contact_models
+        and contacts in transition.contacts
     )

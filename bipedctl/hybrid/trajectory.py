@@ -4,8 +4,9 @@ Arrays are sampled at the control rate (the value at the sample instant; torques
 are the values held over the following interval; contact forces are the ideal
 plant's at the instant, the frictional plant's mean over the following plant
 step). Feet and contact forces are in world axes; rows of per-foot arrays are
-(left, right); per-point arrays follow ``meta["contact_points"]``. Save/load as
-``.npz`` with the metadata and the event list stored as JSON.
+(left, right); per-point arrays follow ``record.robot.contact_points``. Save/load as
+``.npz``: the arrays, the record of what ran and how it ended and the event list
+(as JSON), and the file's format version (:data:`FORMAT_VERSION`).
 """
 
 from __future__ import annotations
@@ -21,6 +22,14 @@ import numpy as np
 
 from bipedctl.errors import BipedctlError
 from bipedctl.hybrid.events import Event, event_from_dict
+from bipedctl.hybrid.record import (
+    RecordError,
+    RunRecord,
+    RunResult,
+    record_from_json,
+    record_from_legacy_meta,
+    record_to_json,
+)
 from bipedctl.model import Robot, load_robot
 
 E = TypeVar("E", bound=Event)
@@ -29,6 +38,9 @@ E = TypeVar("E", bound=Event)
 PHASE_CODES = {"ssp": 0, "dsp": 1, "fallen": 2}
 #: Integer codes of the ``stance`` array (DSP: the rear foot, pre-swap label).
 SIDE_CODES = {"left": 0, "right": 1}
+#: The ``trajectory.npz`` format this version writes: 2 stores the typed record
+#: (``record_json``, ``result_json``); 1 (no ``format_version``) a flat ``meta_json``.
+FORMAT_VERSION = 2
 
 
 class TrajectoryFileError(BipedctlError):
@@ -68,11 +80,12 @@ class Trajectory:
             the command unchanged, 1 changed it to the closest deliverable one, 2 none
             was deliverable (least violation); all 0 without the layer.
         actuation_binding: The constraint that bound most at each sample (N,), an
-            index into ``meta["actuation_bindings"]`` (-1: none).
+            index into ``result.actuation_bindings`` (-1: none).
+        record: What ran: robot, plant, gait, controller, scenario, software.
+        result: How it ended: outcome, steps, times.
         internals: Controller internals, name → (N, ...).
         events: Touchdowns, swaps, payloads, torques, falls ... (typed,
             :mod:`bipedctl.hybrid.events`), in time order.
-        meta: Scenario, robot, controller, rates, wall time, outcome.
     """
 
     t_s: np.ndarray
@@ -101,9 +114,10 @@ class Trajectory:
     step: np.ndarray
     actuation_status: np.ndarray
     actuation_binding: np.ndarray
+    record: RunRecord
+    result: RunResult
     internals: dict[str, np.ndarray] = field(default_factory=dict)
     events: list[Event] = field(default_factory=list)
-    meta: dict[str, Any] = field(default_factory=dict)
 
     def __len__(self) -> int:
         """Number of samples."""
@@ -117,12 +131,12 @@ class Trajectory:
     @property
     def fell(self) -> bool:
         """Whether the run ended FALLEN."""
-        return bool(self.meta.get("fell", False))
+        return self.result.fell
 
     @property
     def outcome(self) -> str:
-        """How the run ended: "walked", "fell" or "truncated" (time limit)."""
-        return str(self.meta.get("outcome", "fell" if self.fell else "walked"))
+        """How the run ended: walked, fell, truncated, controller failed or interrupted."""
+        return self.result.outcome
 
     def events_of(self, kind: type[E]) -> list[E]:
         """Events of one type (e.g. ``events_of(Touchdown)``), in time order."""
@@ -150,16 +164,21 @@ class Trajectory:
         arrays.update({f"internals/{k}": value for k, value in self.internals.items()})
         events = [event.as_dict() for event in self.events]
         arrays["events_json"] = np.array(json.dumps(events, default=_json_default))
-        arrays["meta_json"] = np.array(json.dumps(self.meta, default=_json_default))
+        arrays["record_json"] = np.array(json.dumps(record_to_json(self.record)))
+        arrays["result_json"] = np.array(json.dumps(record_to_json(self.result)))
+        arrays["format_version"] = np.array(FORMAT_VERSION)
         np.savez_compressed(stream, **arrays)
 
     @classmethod
     def load(cls, path: str | Path) -> Trajectory:
         """Read a trajectory written by :meth:`save`.
 
+        Files of every format up to :data:`FORMAT_VERSION` load (format 1: the flat
+        ``meta`` of bipedctl before typed records).
+
         Raises:
-            TrajectoryFileError: The file is missing, damaged, not a ``.npz`` or
-                lacks an array.
+            TrajectoryFileError: The file is missing, damaged, not a ``.npz``, lacks an
+                array, or was written in a newer format.
         """
         path = Path(path)
         if not path.is_file():
@@ -169,7 +188,8 @@ class Trajectory:
             )
         try:
             return cls._read(path)
-        except (OSError, EOFError, ValueError, zipfile.BadZipFile, json.JSONDecodeError) as exc:
+        except (OSError, EOFError, ValueError, zipfile.BadZipFile, json.JSONDecodeError,
+                RecordError) as exc:  # fmt: skip
             raise TrajectoryFileError(
                 f"'{path}' is not a readable bipedctl trajectory ({type(exc).__name__}: {exc})",
                 "the file is damaged or not a trajectory: re-run the scenario to write it again",
@@ -178,8 +198,16 @@ class Trajectory:
     @classmethod
     def _read(cls, path: Path) -> Trajectory:
         with np.load(path, allow_pickle=False) as data:
+            version = int(data["format_version"]) if "format_version" in data else 1
+            if version > FORMAT_VERSION:
+                raise TrajectoryFileError(
+                    f"'{path}' is a trajectory of format {version}, written by a newer"
+                    f" bipedctl; this one reads formats 1 to {FORMAT_VERSION}",
+                    "upgrade bipedctl (pip install -U bipedctl), or re-run the scenario here",
+                )
             names = [f.name for f in fields(cls) if _is_array_field(f.name)]
-            missing = [n for n in (*names, "events_json", "meta_json") if n not in data]
+            stored = ("meta_json",) if version == 1 else ("record_json", "result_json")
+            missing = [n for n in (*names, "events_json", *stored) if n not in data]
             if missing:
                 raise TrajectoryFileError(
                     f"'{path}' is not a complete bipedctl trajectory (missing {missing[0]})",
@@ -192,22 +220,26 @@ class Trajectory:
                 if key.startswith("internals/")
             }
             events = [event_from_dict(e) for e in json.loads(str(data["events_json"]))]
-            meta = json.loads(str(data["meta_json"]))
-        return cls(**arrays, internals=internals, events=events, meta=meta)
+            if version == 1:
+                record, result = record_from_legacy_meta(json.loads(str(data["meta_json"])))
+            else:
+                record = record_from_json(RunRecord, json.loads(str(data["record_json"])))
+                result = record_from_json(RunResult, json.loads(str(data["result_json"])))
+        return cls(**arrays, record=record, result=result, internals=internals, events=events)
 
 
 def run_robot(traj: Trajectory) -> Robot:
     """The nominal robot of a logged run, with the feet it walked on (plots, animations).
 
-    ``bc.load_robot(traj.meta["robot_source"])`` ("five_link" when the trajectory
-    does not say), with its foot bodies if the run used soles (``meta["soles"]``).
+    ``bc.load_robot(traj.record.robot.source)``, with its foot bodies if the run
+    used soles.
     """
-    robot = load_robot(traj.meta.get("robot_source", "five_link"))
-    return robot.with_feet() if traj.meta.get("soles") else robot
+    robot = load_robot(traj.record.robot.source)
+    return robot.with_feet() if traj.record.robot.soles else robot
 
 
 def _is_array_field(name: str) -> bool:
-    return name not in ("internals", "events", "meta")
+    return name not in ("internals", "events", "record", "result")
 
 
 def _json_default(value: Any) -> Any:

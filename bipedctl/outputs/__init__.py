@@ -5,5 +5,5 @@
 * :mod:`~bipedctl.outputs.plots`: ``figures/*.png``;
 * :mod:`~bipedctl.outputs.artifacts`: a run folder written whole;
 * :mod:`~bipedctl.outputs.run_folder`: folders claimed before a run, written atomically;
-* :mod:`~bipedctl.outputs.provenance`: the software versions a run folder records.
+* :mod:`~bipedctl.provenance`: the software versions a run folder records.
 """

@@ -16,13 +16,16 @@ from __future__ import annotations
 
 import json
 import math
+from collections.abc import Mapping
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 from bipedctl.hybrid.trajectory import Trajectory, run_robot
 from bipedctl.outputs import metrics, report
-from bipedctl.outputs.provenance import versions
 from bipedctl.outputs.run_folder import atomic_folder
+from bipedctl.outputs.summary import Summary
+from bipedctl.provenance import versions
 
 
 def strict_json(value: Any) -> str:
@@ -35,7 +38,7 @@ def strict_json(value: Any) -> str:
     def finite(item: Any) -> Any:
         if isinstance(item, float) and not math.isfinite(item):
             return None
-        if isinstance(item, dict):
+        if isinstance(item, Mapping):  # a dict, or a record (Summary) that reads as one
             return {key: finite(x) for key, x in item.items()}
         if isinstance(item, list | tuple):
             return [finite(x) for x in item]
@@ -84,13 +87,15 @@ def _write_run_files(
     animation_rate_hz: float,
     physical: Trajectory | str | None,
 ) -> list[Path]:
+    traj = stamped(traj)
     summary = _summary(traj)
     written = [traj.save(out / "trajectory.npz"), *_write_scenario(traj, out / "scenario.toml")]
     metrics_path = out / "metrics.json"
     metrics_path.write_text(strict_json(summary))
     written.append(metrics_path)
-    physical_run: tuple[dict[str, Any], Trajectory] | str | None = None
+    physical_run: tuple[Summary, Trajectory] | str | None = None
     if isinstance(physical, Trajectory):
+        physical = stamped(physical)
         (out / "physical").mkdir(exist_ok=True)
         physical_summary = _summary(physical)
         written.append(physical.save(out / "physical" / "trajectory.npz"))
@@ -120,14 +125,19 @@ def _write_run_files(
     return written
 
 
-def _summary(traj: Trajectory) -> dict[str, Any]:
+def stamped(traj: Trajectory) -> Trajectory:
+    """``traj`` with the software it is written by in its record (``record.versions``)."""
+    return replace(traj, record=replace(traj.record, versions=versions()))
+
+
+def _summary(traj: Trajectory) -> Summary:
     """metrics.json: the run's metrics and the versions of the software writing them."""
-    return {**metrics.summarize(traj), "versions": versions()}
+    return replace(metrics.summarize(traj), versions=versions())
 
 
 def _write_scenario(traj: Trajectory, path: Path) -> list[Path]:
-    """The run's resolved scenario (``meta["scenario_toml"]``) headed by the software versions."""
-    text = traj.meta.get("scenario_toml")
+    """The run's resolved scenario (``record.scenario_toml``) headed by the software versions."""
+    text = traj.record.scenario_toml
     if not text:
         return []
     stamp = ", ".join(f"{name} {value}" for name, value in versions().items())
@@ -157,7 +167,7 @@ def write_comparison(
 ) -> str:
     """Write the comparison directory; returns the Markdown table and, below it, why runs failed.
 
-    A run a controller failed (``meta["outcome"]`` "controller failed") has its row
+    A run a controller failed (outcome "controller failed") has its row
     and its reason like any other. The folder is written atomically (see
     :func:`write_run`).
     """
@@ -170,6 +180,7 @@ def _write_comparison_files(trajectories: dict[str, Trajectory], out: Path) -> s
 
     rows, whys = {}, []
     for name, traj in trajectories.items():
+        traj = stamped(traj)
         summary = _summary(traj)
         (out / f"metrics-{name}.json").write_text(strict_json(summary))
         _write_scenario(traj, out / f"scenario-{name}.toml")

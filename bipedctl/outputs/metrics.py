@@ -24,6 +24,8 @@ much and when first:
 
 from __future__ import annotations
 
+import math
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -32,6 +34,14 @@ from bipedctl.actuation.feasibility_layer import FeasibilityStatus
 from bipedctl.gait.zmp import support_interval_m, zmp_margin_m, zmp_x
 from bipedctl.hybrid import events
 from bipedctl.hybrid.trajectory import PHASE_CODES, Trajectory
+from bipedctl.outputs.summary import (
+    FORMAT_VERSION,
+    ActuationSummary,
+    BindingUse,
+    ContactSolverSummary,
+    Summary,
+    TouchdownSummary,
+)
 from bipedctl.plant.interface import ContactStatus
 from bipedctl.robot.spec import SoleSpec
 
@@ -45,7 +55,7 @@ def sample_weights_s(traj: Trajectory) -> np.ndarray:
     """Δt_n of each sample [s]: the hold interval up to the next sample / the end."""
     if len(traj) == 0:
         return np.zeros(0)
-    end = float(traj.meta.get("sim_time_s", traj.t_s[-1]))
+    end = traj.result.sim_time_s
     return np.diff(traj.t_s, append=max(end, float(traj.t_s[-1])))
 
 
@@ -136,7 +146,7 @@ def joint_limit_violation_rad(traj: Trajectory) -> dict[str, float]:
     The plant does not stop a joint at its limit; this says whether it had to.
     """
     result = {}
-    for name, (index, lower, upper) in traj.meta.get("joint_limits_rad", {}).items():
+    for name, (index, lower, upper) in traj.record.robot.joint_limits_rad.items():
         angle = traj.q[:, int(index)]
         excess = np.maximum(lower - angle, angle - upper)
         result[name] = float(max(excess.max(), 0.0)) if len(angle) else 0.0
@@ -145,7 +155,7 @@ def joint_limit_violation_rad(traj: Trajectory) -> dict[str, float]:
 
 def paper_limit_violation_rad(traj: Trajectory) -> list[float] | None:
     """Largest excursion of each θ_i beyond the spec's sec. 3 limits [rad]; None without."""
-    limits = traj.meta.get("paper_theta_limits_rad")
+    limits = traj.record.robot.paper_theta_limits_rad
     if limits is None or len(traj) == 0:
         return None
     lower, upper = np.asarray(limits[0]), np.asarray(limits[1])
@@ -153,7 +163,7 @@ def paper_limit_violation_rad(traj: Trajectory) -> list[float] | None:
     return np.maximum(excess, 0.0).tolist()
 
 
-def actuation_summary(traj: Trajectory) -> dict[str, Any]:
+def actuation_summary(traj: Trajectory) -> ActuationSummary:
     """What the feasibility layer did: fractions of samples, and what bound, first when.
 
     ``changed_fraction``: the command was not deliverable and was replaced, by the
@@ -164,20 +174,20 @@ def actuation_summary(traj: Trajectory) -> dict[str, Any]:
     n_log = len(traj)
     n = max(n_log, 1)
     status = traj.actuation_status
-    names = traj.meta.get("actuation_bindings", [])
+    names = traj.result.actuation_bindings
     binding = {}
     for code, name in enumerate(names):
         hits = np.flatnonzero(traj.actuation_binding == code)
         if hits.size:
-            binding[name] = {"fraction": hits.size / n, "first_t_s": float(traj.t_s[hits[0]])}
-    return {
-        "layer": traj.meta.get("actuation", "paper maps"),
-        "changed_fraction": float(np.mean(status != FeasibilityStatus.EXACT)) if n_log else 0.0,
-        "infeasible_fraction": float(np.mean(status == FeasibilityStatus.INFEASIBLE))
+            binding[name] = BindingUse(hits.size / n, float(traj.t_s[hits[0]]))
+    return ActuationSummary(
+        layer=traj.record.controller.actuation,
+        changed_fraction=float(np.mean(status != FeasibilityStatus.EXACT)) if n_log else 0.0,
+        infeasible_fraction=float(np.mean(status == FeasibilityStatus.INFEASIBLE))
         if n_log
         else 0.0,
-        "binding": dict(sorted(binding.items(), key=lambda item: -item[1]["fraction"])),
-    }
+        binding=dict(sorted(binding.items(), key=lambda item: -item[1].fraction)),
+    )
 
 
 def torque_at_limit(traj: Trajectory) -> np.ndarray:
@@ -187,8 +197,7 @@ def torque_at_limit(traj: Trajectory) -> np.ndarray:
     there; beyond it only in runs without torque limits (the paper's replica). A joint
     whose limit is 0 has no motor (a point foot's ankle): it is never "at its limit".
     """
-    limits = np.asarray(traj.meta.get("torque_limits_Nm") or np.full(traj.u.shape[1], np.inf))
-    limits = np.asarray([np.inf if x is None else x for x in limits], dtype=float)
+    limits = np.asarray(traj.record.robot.limits_Nm, dtype=float)
     return (np.abs(traj.u) >= limits - _FORCE_SLACK) & (limits > 0.0)
 
 
@@ -201,7 +210,7 @@ def saturation_fraction(traj: Trajectory) -> np.ndarray:
 
 def _point_columns(traj: Trajectory, side: str) -> list[int]:
     """Columns of the contact-point arrays that belong to the foot on ``side``."""
-    points = traj.meta.get("contact_points", [])
+    points = traj.record.robot.contact_points
     return [k for k, name in enumerate(points) if name.startswith(f"{side}_")]
 
 
@@ -230,7 +239,7 @@ def slip_distances_m(traj: Trajectory) -> list[float]:
     return result
 
 
-def validity_reasons(traj: Trajectory, summary: dict[str, Any] | None = None) -> list[str]:
+def validity_reasons(traj: Trajectory, summary: Summary | None = None) -> list[str]:
     """Why the run would not happen on a real floor with real motors (empty: it would).
 
     Args:
@@ -250,26 +259,27 @@ def validity_reasons(traj: Trajectory, summary: dict[str, Any] | None = None) ->
         reasons.append(
             f"tension: a foot the phase has down carries no load ({kind}); min normal force"
             f" {normals.min():.1f} N ({side} foot, t = {t[n]:.3f} s), first at t = {t[first]:.3f}"
-            f" s, on {s['tensile_contact_fraction'] * 100:.0f} % of the foot-down samples"
+            f" s, on {s.tensile_contact_fraction * 100:.0f} % of the foot-down samples"
         )
-    mu = float(traj.meta.get("friction_coefficient", 0.7))
-    ratio = s["max_friction_ratio"]
+    mu = traj.record.plant.friction_coefficient
+    ratio = s.max_friction_ratio
     if ratio is not None and ratio > mu + 1e-9:
         reasons.append(f"friction: max |F_x|/F_z = {ratio:.3g} > μ = {mu:g}")
-    limits = np.asarray(traj.meta.get("torque_limits_Nm") or [], dtype=float)
+    limits = np.asarray(traj.record.robot.limits_Nm, dtype=float)
     if limits.size:
-        peaks = np.asarray(s["peak_joint_torque"])
+        peaks = np.asarray(s.peak_joint_torque)
         over = [f"{name} {peak:.0f} > {limit:.0f} N·m"
-                for name, peak, limit in zip(s["actuator_names"], peaks, limits, strict=True)
+                for name, peak, limit in zip(s.actuator_names, peaks, limits, strict=True)
                 if peak > limit + _FORCE_SLACK]  # fmt: skip
         if over:
             reasons.append("torque over limit: " + "; ".join(over))
-    if s["contact_model"] == "ideal" and s["zmp_outside_fraction"]:
+    if traj.record.plant.holds_feet and s.zmp_outside_fraction:
+        assert s.zmp_min_margin_m is not None
         reasons.append(
-            f"CoP outside the sole: ZMP up to {-s['zmp_min_margin_m'] * 100:.1f} cm outside the"
-            f" support interval, on {s['zmp_outside_fraction'] * 100:.0f} % of the samples"
+            f"CoP outside the sole: ZMP up to {-s.zmp_min_margin_m * 100:.1f} cm outside the"
+            f" support interval, on {s.zmp_outside_fraction * 100:.0f} % of the samples"
         )
-    for side, slide in zip(("left", "right"), s["max_slip_distance_m"], strict=True):
+    for side, slide in zip(("left", "right"), s.max_slip_distance_m, strict=True):
         if slide > SLIP_TOLERANCE_M:
             reasons.append(
                 f"slip: the {side} foot slid {slide * 100:.1f} cm while down"
@@ -302,9 +312,9 @@ def contact_timeline(traj: Trajectory) -> list[tuple[float, str]]:
                 events.append(
                     (float(traj.t_s[hits[0]]), f"the {side} foot, which the phase has down, {what}")
                 )
-    limits = np.asarray(traj.meta.get("torque_limits_Nm") or [], dtype=float)
-    names = traj.meta.get("actuator_names") or []
-    if limits.size and traj.meta.get("torque_limits_applied"):
+    limits = np.asarray(traj.record.robot.limits_Nm, dtype=float)
+    names = traj.record.robot.actuator_names
+    if limits.size and traj.record.plant.torque_limits_applied:
         at_limit = torque_at_limit(traj)
         for k, name in enumerate(names):
             hits = np.flatnonzero(at_limit[:, k])
@@ -326,7 +336,7 @@ def hip_height_error_m(traj: Trajectory) -> np.ndarray:
 
 def mean_speed_mps(traj: Trajectory) -> float:
     """Hip advance over the run divided by its duration [m/s]."""
-    duration = float(traj.meta.get("sim_time_s", 0.0))
+    duration = traj.result.sim_time_s
     if len(traj) < 2 or duration <= 0:
         return 0.0
     hip_x = traj.hip_position_m[:, 0]
@@ -339,108 +349,131 @@ def stop_reason(traj: Trajectory) -> str | None:
     return stops[-1].reason if stops else None
 
 
-def summarize(traj: Trajectory) -> dict[str, Any]:
-    """The metrics of a run as a JSON-ready dict (the content of metrics.json).
+def summarize(traj: Trajectory) -> Summary:
+    """The metrics of a run (the content of ``metrics.json``): a :class:`Summary`.
 
     Units: errors rad, ISE of errors rad²·s, of torques N²·m²·s, torques N·m,
-    forces N, chattering N·m/s, work J, speeds m/s, times s. Per-actuator lists
-    follow ``meta["actuator_names"]``; per-coordinate lists are θ1..θ5.
+    forces N, chattering N·m/s, work J, speeds m/s, times s. Per-actuator values
+    follow ``record.robot.actuator_names``; per-coordinate values are θ1..θ5.
     """
+    record, result = traj.record, traj.result
     weights = sample_weights_s(traj)
-    duration = float(traj.meta.get("sim_time_s", weights.sum()))
+    duration = result.sim_time_s
     normals = normal_forces_in_contact(traj)
     ratios = friction_ratios(traj)
-    sole = SoleSpec(**traj.meta["sole"]) if "sole" in traj.meta else SoleSpec()
-    margins = zmp_margins_m(traj, sole)
+    margins = zmp_margins_m(traj, record.robot.sole)
     in_dsp = traj.phase == PHASE_CODES["dsp"]
     touchdowns = traj.events_of(events.Touchdown)
     hip_error = hip_height_error_m(traj)
-    summary = {
-        "scenario": traj.meta.get("scenario"),
-        "controller": traj.meta.get("controller"),
-        "robot": traj.meta.get("robot"),
-        "contact_model": traj.meta.get("contact_model", "ideal"),
-        "friction_coefficient": traj.meta.get("friction_coefficient"),
-        "outcome": traj.outcome,
-        "complete": bool(traj.meta.get("complete", True)),
-        "stop_reason": stop_reason(traj),
-        "fell": traj.fell,
-        "fall_reason": traj.meta.get("fall_reason"),
-        "steps_completed": int(traj.meta.get("steps_completed", 0)),
-        "sim_time": duration,
-        "wall_time": float(traj.meta.get("wall_time_s", 0.0)),
-        "real_time_factor": duration / traj.meta["wall_time_s"]
-        if traj.meta.get("wall_time_s")
-        else None,
-        "mean_speed": mean_speed_mps(traj),
-        "ise_error": ise(traj.error, weights).tolist(),
-        "ise_torque": ise(traj.T_theta, weights).tolist(),
-        "ise_joint_torque": ise(traj.u, weights).tolist(),
-        "max_abs_error": max_abs(traj.error).tolist(),
-        "max_abs_error_ssp": max_abs(traj.error[~in_dsp]).tolist(),
-        "max_abs_error_dsp": max_abs(traj.error[in_dsp]).tolist(),
-        "max_hip_height_error_m": float(np.abs(hip_error).max()) if len(traj) else 0.0,
-        "peak_joint_torque": max_abs(traj.u).tolist(),
-        "peak_joint_torque_command": max_abs(traj.u_command).tolist(),
-        "saturation_fraction": saturation_fraction(traj).tolist(),
-        "torque_limits_applied": bool(traj.meta.get("torque_limits_applied", False)),
-        "rms_joint_torque": rms(traj.u, weights).tolist(),
-        "peak_torque": max_abs(traj.T_theta).tolist(),
-        "torque_limits": traj.meta.get("torque_limits_Nm"),
-        "chattering": chattering(traj.u, duration).tolist(),
-        "mechanical_work_J": mechanical_work_J(traj, weights),
-        "min_normal_force": float(normals.min()) if normals.size else None,
-        "max_friction_ratio": float(ratios.max()) if ratios.size else None,
-        "tensile_contact_fraction": tensile_contact_fraction(traj),
-        "handover_samples": int(unsensed_handover(traj).any(axis=1).sum()),
-        "max_slip_distance_m": slip_distances_m(traj),
-        "actuation": actuation_summary(traj),
-        "contact_solver": traj.meta.get("contact_solver"),
-        "joint_limit_violation_rad": joint_limit_violation_rad(traj),
-        "paper_limit_violation_rad": paper_limit_violation_rad(traj),
-        "zmp_min_margin_m": float(np.nanmin(margins)) if np.isfinite(margins).any() else None,
-        "zmp_outside_fraction": float(np.mean(margins[np.isfinite(margins)] < 0))
-        if np.isfinite(margins).any()
-        else None,
-        "touchdowns": [
-            {key: getattr(event, key) for key in ("t_s", "timing", "foot_height_m", "impulses_Ns")}
+    finite_margins = margins[np.isfinite(margins)]
+    solver = result.contact_solver
+    summary = Summary(
+        format_version=FORMAT_VERSION,
+        scenario=record.scenario,
+        controller=record.controller.name,
+        robot=record.robot.name,
+        contact_model=record.plant.contact_model,
+        friction_coefficient=record.plant.friction_coefficient,
+        outcome=result.outcome,
+        complete=result.complete,
+        stop_reason=stop_reason(traj),
+        fell=result.fell,
+        fall_reason=result.fall_reason,
+        steps_completed=result.steps_completed,
+        sim_time=duration,
+        wall_time=result.wall_time_s,
+        real_time_factor=duration / result.wall_time_s if result.wall_time_s else None,
+        mean_speed=mean_speed_mps(traj),
+        ise_error=_floats(ise(traj.error, weights)),
+        ise_torque=_floats(ise(traj.T_theta, weights)),
+        ise_joint_torque=_floats(ise(traj.u, weights)),
+        max_abs_error=_floats(max_abs(traj.error)),
+        max_abs_error_ssp=_floats(max_abs(traj.error[~in_dsp])),
+        max_abs_error_dsp=_floats(max_abs(traj.error[in_dsp])),
+        max_hip_height_error_m=float(np.abs(hip_error).max()) if len(traj) else 0.0,
+        peak_joint_torque=_floats(max_abs(traj.u)),
+        peak_joint_torque_command=_floats(max_abs(traj.u_command)),
+        saturation_fraction=_floats(saturation_fraction(traj)),
+        torque_limits_applied=record.plant.torque_limits_applied,
+        rms_joint_torque=_floats(rms(traj.u, weights)),
+        peak_torque=_floats(max_abs(traj.T_theta)),
+        torque_limits=record.robot.torque_limits_Nm,
+        chattering=_floats(chattering(traj.u, duration)),
+        mechanical_work_J=mechanical_work_J(traj, weights),
+        min_normal_force=float(normals.min()) if normals.size else None,
+        max_friction_ratio=float(ratios.max()) if ratios.size else None,
+        tensile_contact_fraction=tensile_contact_fraction(traj),
+        handover_samples=int(unsensed_handover(traj).any(axis=1).sum()),
+        max_slip_distance_m=tuple(slip_distances_m(traj)),
+        actuation=actuation_summary(traj),
+        contact_solver=None
+        if solver is None
+        else ContactSolverSummary(
+            int(solver["steps"]),
+            int(solver["unconverged_steps"]),
+            solver["worst_residual"],
+            solver["tolerance_Ns"],
+        ),  # fmt: skip
+        joint_limit_violation_rad=joint_limit_violation_rad(traj),
+        paper_limit_violation_rad=None
+        if (violation := paper_limit_violation_rad(traj)) is None
+        else tuple(violation),
+        zmp_min_margin_m=float(finite_margins.min()) if finite_margins.size else None,
+        zmp_outside_fraction=float(np.mean(finite_margins < 0)) if finite_margins.size else None,
+        touchdowns=tuple(
+            TouchdownSummary(
+                event.t_s,
+                event.timing,
+                _finite_or_none(event.foot_height_m),
+                None
+                if event.impulses_Ns is None
+                else {side: tuple(impulse) for side, impulse in event.impulses_Ns.items()},
+            )  # fmt: skip
             for event in touchdowns
-        ],
-        "actuator_names": traj.meta.get("actuator_names"),
-        "versions": None,  # the software's, filled in by the writer (artifacts.write_run)
-    }
+        ),
+        actuator_names=record.robot.actuator_names,
+        versions=None,  # the software's, filled in by the writer (artifacts.write_run)
+        physically_valid=True,
+        validity_reasons=(),
+    )
     reasons = validity_reasons(traj, summary)
-    summary["physically_valid"] = not reasons
-    summary["validity_reasons"] = reasons
-    return summary
+    return replace(summary, physically_valid=not reasons, validity_reasons=tuple(reasons))
 
 
-def headline_figures(summary: dict[str, Any]) -> dict[str, Any]:
+def _floats(values: np.ndarray) -> tuple[float, ...]:
+    return tuple(float(x) for x in values)
+
+
+def _finite_or_none(value: float) -> float | None:
+    return value if math.isfinite(value) else None
+
+
+def headline_figures(summary: Summary) -> dict[str, Any]:
     """One run's scalar figures (sums and maxima over joints and actuators) from its summary.
 
     What ``bipedctl compare`` tabulates per controller and the report sets side by
     side for the two plants.
     """
     return {
-        "outcome": summary["outcome"],
-        "valid": summary["physically_valid"],
-        "friction": summary["max_friction_ratio"],
-        "saturated": 100 * max(summary["saturation_fraction"]),
-        "changed": 100 * summary["actuation"]["changed_fraction"],
-        "steps": summary["steps_completed"],
-        "ise_total": float(np.sum(summary["ise_error"])),
-        "max_error": float(np.max(summary["max_abs_error"])),
-        "hip_z_error_cm": 100 * summary["max_hip_height_error_m"],
-        "peak_u": float(np.max(summary["peak_joint_torque"])),
-        "rms_u": float(np.sqrt(np.mean(np.square(summary["rms_joint_torque"])))),
-        "chattering": float(np.sum(summary["chattering"])),
-        "work": summary["mechanical_work_J"],
-        "min_normal": summary["min_normal_force"],
+        "outcome": summary.outcome,
+        "valid": summary.physically_valid,
+        "friction": summary.max_friction_ratio,
+        "saturated": 100 * max(summary.saturation_fraction),
+        "changed": 100 * summary.actuation.changed_fraction,
+        "steps": summary.steps_completed,
+        "ise_total": float(np.sum(summary.ise_error)),
+        "max_error": float(np.max(summary.max_abs_error)),
+        "hip_z_error_cm": 100 * summary.max_hip_height_error_m,
+        "peak_u": float(np.max(summary.peak_joint_torque)),
+        "rms_u": float(np.sqrt(np.mean(np.square(summary.rms_joint_torque)))),
+        "chattering": float(np.sum(summary.chattering)),
+        "work": summary.mechanical_work_J,
+        "min_normal": summary.min_normal_force,
     }
 
 
-def validity_verdict(summary: dict[str, Any]) -> str:
+def validity_verdict(summary: Summary) -> str:
     """The verdict line: yes, or no and the reasons, of a run's summary."""
-    if summary["physically_valid"]:
+    if summary.physically_valid:
         return "yes"
-    return "no: " + "; ".join(summary["validity_reasons"])
+    return "no: " + "; ".join(summary.validity_reasons)

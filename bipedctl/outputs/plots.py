@@ -32,7 +32,6 @@ from bipedctl.gait.zmp import support_interval_m
 from bipedctl.hybrid.trajectory import PHASE_CODES, Trajectory
 from bipedctl.model import SIDES, Robot
 from bipedctl.outputs import metrics
-from bipedctl.robot.spec import SoleSpec
 
 THETA_LABELS = [f"θ{i}" for i in range(1, 6)]
 #: Resolution of the PNG files [dots per inch].
@@ -329,15 +328,16 @@ def swing_foot_tracking(traj: Trajectory, pool: FigurePool | None = None) -> Fig
 
 def torques(traj: Trajectory, pool: FigurePool | None = None) -> Figure:
     """Fig. 9: joint torques u per actuator (column-major over 3×2 panels), limits dashed."""
-    names = traj.meta.get("actuator_names", [f"u{i}" for i in range(traj.u.shape[1])])
-    limits = traj.meta.get("torque_limits_Nm")
+    names = traj.record.robot.actuator_names
+    limits = traj.record.robot.torque_limits_Nm
     fig, axes = _take(pool, 3, 2, 10, 7)
     for i, ax in enumerate(axes.T.reshape(-1)):
         _shade_dsp(ax, traj)
         _plot(ax, traj.t_s, traj.u[:, i], lw=1.0)
-        if limits is not None and np.isfinite(limits[i]) and limits[i] > 0:
+        limit = limits[i]
+        if limit is not None and limit > 0:
             for sign in (1, -1):
-                ax.axhline(sign * limits[i], color="r", ls="--", lw=0.8)
+                ax.axhline(sign * limit, color="r", ls="--", lw=0.8)
         ax.set_ylabel(f"{names[i]} [N·m]")
         ax.grid(alpha=0.3)
     axes[0, 0].set_title("joint torques u (DSP shaded, limits dashed)")
@@ -377,7 +377,7 @@ def contact_forces(traj: Trajectory, pool: FigurePool | None = None) -> Figure:
 
 def zmp(traj: Trajectory, pool: FigurePool | None = None) -> Figure:
     """ZMP x against the support interval of the soles on the ground."""
-    sole = SoleSpec(**traj.meta["sole"]) if "sole" in traj.meta else SoleSpec()
+    sole = traj.record.robot.sole
     lower, upper = support_interval_m(traj.feet_position_m[..., 0], traj.in_contact, sole)
     fig, axes = _take(pool, 1, 1, 8, 3.5)
     ax = axes[0, 0]

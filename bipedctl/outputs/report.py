@@ -18,6 +18,7 @@ from bipedctl.outputs.metrics import (
     headline_figures,
     validity_verdict,
 )
+from bipedctl.outputs.summary import Summary
 
 #: Table 3 of the paper. τ3's exponent is illegible in the source ("5.33 × 10^∘").
 PAPER_TABLE_3_ISE_ERROR = (0.0834, 0.0053, 6.7e-4, 2.9821, 0.375)
@@ -82,10 +83,10 @@ def chattering_ratio(traj: Trajectory) -> np.ndarray:
     return np.array(ratios)
 
 
-def claims(summary: dict[str, Any], traj: Trajectory) -> list[tuple[str, str, str]]:
+def claims(summary: Summary, traj: Trajectory) -> list[tuple[str, str, str]]:
     """(claim, verdict, evidence) for each of the paper's stated claims."""
     rows = []
-    hip = summary["max_hip_height_error_m"]
+    hip = summary.max_hip_height_error_m
     rows.append(
         (
             "hip z error < 1 cm (sec. 5)",
@@ -93,9 +94,9 @@ def claims(summary: dict[str, Any], traj: Trajectory) -> list[tuple[str, str, st
             f"max |z_hip − z_hip,d| = {hip * 100:.2f} cm",
         )
     )
-    peaks = np.asarray(summary["peak_joint_torque"])
-    limits = np.asarray(summary["torque_limits"] or [np.inf] * len(peaks), dtype=float)
-    names = summary["actuator_names"] or [str(i) for i in range(len(peaks))]
+    peaks = np.asarray(summary.peak_joint_torque)
+    limits = np.asarray(summary.torque_limits or [np.inf] * len(peaks), dtype=float)
+    names = summary.actuator_names or [str(i) for i in range(len(peaks))]
     over = [f"{n} {p:.0f} > {lim:.0f} N·m" for n, p, lim in zip(names, peaks, limits, strict=True)
             if p > lim]  # fmt: skip
     rows.append(
@@ -107,7 +108,7 @@ def claims(summary: dict[str, Any], traj: Trajectory) -> list[tuple[str, str, st
             + f" (peaks {', '.join(f'{p:.0f}' for p in peaks)} N·m)",
         )
     )
-    margin = summary["zmp_min_margin_m"]
+    margin = summary.zmp_min_margin_m
     rows.append(
         (
             "ZMP always in the support polygon (sec. 1, 6)",
@@ -115,7 +116,7 @@ def claims(summary: dict[str, Any], traj: Trajectory) -> list[tuple[str, str, st
             "point feet, no foot size in the paper; against our assumed sole: "
             + ("no ZMP" if margin is None else
                f"min margin {margin * 100:.1f} cm, outside on "
-               f"{summary['zmp_outside_fraction'] * 100:.0f} % of the samples"),
+               f"{(summary.zmp_outside_fraction or 0.0) * 100:.0f} % of the samples"),
         )
     )  # fmt: skip
     ratio = chattering_ratio(traj)
@@ -125,14 +126,14 @@ def claims(summary: dict[str, Any], traj: Trajectory) -> list[tuple[str, str, st
             "held" if ratio.max() < CHATTERING_RATIO_BOUND else "not held",
             f"total variation of u / of u smoothed over {SMOOTHING_WINDOW_S * 1e3:.0f} ms: "
             f"max {ratio.max():.2f} (criterion < {CHATTERING_RATIO_BOUND}); chattering "
-            f"{', '.join(f'{c:.0f}' for c in summary['chattering'])} N·m/s",
+            f"{', '.join(f'{c:.0f}' for c in summary.chattering)} N·m/s",
         )
     )
     rows.append(
         (
             "the robot walks at 1 m/s (sec. 5)",
             "not held",
-            f"mean hip speed {summary['mean_speed']:.3f} m/s; with these legs and timings the "
+            f"mean hip speed {summary.mean_speed:.3f} m/s; with these legs and timings the "
             "body advances SL/2 per step, 0.43 m/s under R1",
         )
     )
@@ -157,23 +158,23 @@ def claims(summary: dict[str, Any], traj: Trajectory) -> list[tuple[str, str, st
                 "largest excursion beyond the limits per θ_i: "
                 + ", ".join(f"{x:.3g}" for x in paper_excess)
                 + " rad; URDF joints: "
-                + ", ".join(f"{k} {v:.3g}" for k, v in summary["joint_limit_violation_rad"].items())
+                + ", ".join(f"{k} {v:.3g}" for k, v in summary.joint_limit_violation_rad.items())
                 + " rad",
             )
         )
-    normal = summary["min_normal_force"]
-    friction = summary["max_friction_ratio"]
-    mu = summary["friction_coefficient"]
-    pulls = ("the ground would have to pull" if summary["contact_model"] == "ideal"
+    normal = summary.min_normal_force
+    friction = summary.max_friction_ratio
+    mu = summary.friction_coefficient
+    pulls = ("the ground would have to pull" if summary.contact_model == "ideal"
              else "the foot was off the ground")  # fmt: skip
-    slips = max(summary["max_slip_distance_m"])
+    slips = max(summary.max_slip_distance_m)
     held = normal is not None and normal > 0 and (friction or 0.0) <= (mu or np.inf)
     rows.append(
         (
             "no slip, no lift-off (assumed, sec. 2)",
             "held" if held and slips <= SLIP_TOLERANCE_M else "not held",
             f"min normal force {_fmt(normal)} N (≤ 0 on "
-            f"{summary['tensile_contact_fraction'] * 100:.0f} % of the foot-on-ground samples: "
+            f"{summary.tensile_contact_fraction * 100:.0f} % of the foot-on-ground samples: "
             f"{pulls}); max |F_x|/F_z {_fmt(friction)} where F_z > 0 (μ = {_fmt(mu)}); largest"
             f" slide of a foot while down {slips * 100:.1f} cm",
         )
@@ -181,22 +182,22 @@ def claims(summary: dict[str, Any], traj: Trajectory) -> list[tuple[str, str, st
     return rows
 
 
-def failure_lines(name: str, summary: dict[str, Any], traj: Trajectory) -> list[str]:
+def failure_lines(name: str, summary: Summary, traj: Trajectory) -> list[str]:
     """Markdown bullets: why the run ``name`` fell or is not physical (none if neither)."""
     lines = []
-    if summary["fell"]:
-        lines.append(f"* **{name}** fell at t = {summary['sim_time']:.3f} s:"
-                     f" {_cell(str(summary['fall_reason']))}")  # fmt: skip
-    elif summary["outcome"] != "walked":
-        why = f": {summary['stop_reason']}" if summary.get("stop_reason") else ""
-        lines.append(f"* **{name}** {summary['outcome']} at t = {summary['sim_time']:.3f} s{why}")
+    if summary.fell:
+        lines.append(f"* **{name}** fell at t = {summary.sim_time:.3f} s:"
+                     f" {_cell(str(summary.fall_reason))}")  # fmt: skip
+    elif summary.outcome != "walked":
+        why = f": {summary.stop_reason}" if summary.stop_reason else ""
+        lines.append(f"* **{name}** {summary.outcome} at t = {summary.sim_time:.3f} s{why}")
     lines += [f"* **{name}** not physical: {_cell(reason)}" for reason in
-              summary["validity_reasons"]]  # fmt: skip
+              summary.validity_reasons]  # fmt: skip
     if lines:
-        binding = summary["actuation"]["binding"]
+        binding = summary.actuation.binding
         if binding:
             top, stats = next(iter(binding.items()))
-            share = _percent(100 * stats["fraction"])
+            share = _percent(100 * stats.fraction)
             lines.append(
                 f"  * the feasibility layer was bound most by {_cell(top)} ({share} of the"
                 f" samples, first at t = {stats['first_t_s']:.3f} s)"
@@ -208,56 +209,55 @@ def failure_lines(name: str, summary: dict[str, Any], traj: Trajectory) -> list[
     return lines
 
 
-def physics_section(summary: dict[str, Any], traj: Trajectory) -> list[str]:
+def physics_section(summary: Summary, traj: Trajectory) -> list[str]:
     """Markdown lines: the plant, whether the run is physically valid and why, what happened."""
-    meta = traj.meta
-    model = summary["contact_model"]
-    feet = "soles (heel and toe)" if meta.get("soles") else "point feet"
+    model = summary.contact_model
+    feet = "soles (heel and toe)" if traj.record.robot.soles else "point feet"
     plant = (
         "ideal: bilateral feet held by the phase machine, plastic impacts (the paper's model)"
         if model == "ideal"
         else "frictional: unilateral contact points with Coulomb friction"
     )
-    limits = "on" if summary["torque_limits_applied"] else "off (the paper states none)"
-    actuation = summary["actuation"]
-    if actuation["layer"] == "feasibility layer":
+    limits = "on" if summary.torque_limits_applied else "off (the paper states none)"
+    actuation = summary.actuation
+    if actuation.layer == "feasibility layer":
         layer = (
             "the feasibility layer between the controller and the motors (it changed the"
-            f" command on {_percent(100 * actuation['changed_fraction'])} of the samples; none"
-            f" deliverable on {_percent(100 * actuation['infeasible_fraction'])})"
+            f" command on {_percent(100 * actuation.changed_fraction)} of the samples; none"
+            f" deliverable on {_percent(100 * actuation.infeasible_fraction)})"
         )
     else:
         layer = "the paper's maps (Tθ to joint torques, the DSP split of least norm)"
     lines = [
         "## Physics",
         "",
-        f"Plant {plant}; {feet}; μ = {_fmt(summary['friction_coefficient'])};"
+        f"Plant {plant}; {feet}; μ = {_fmt(summary.friction_coefficient)};"
         f" torque limits {limits}; actuation: {layer}.",
         "",
-        "**Physically valid: " + ("yes**" if summary["physically_valid"] else "no**"),
+        "**Physically valid: " + ("yes**" if summary.physically_valid else "no**"),
     ]
-    solver = summary.get("contact_solver")
-    if solver and solver["unconverged_steps"]:
+    solver = summary.contact_solver
+    if solver and solver.unconverged_steps:
         lines.insert(3, (
-            f"Contact solver: {solver['unconverged_steps']} of {solver['steps']} steps stopped at"
-            f" the iteration limit short of the solver's {solver['tolerance_Ns']:g} tolerance"
-            f" (worst residual {solver['worst_residual']:.2g})."
+            f"Contact solver: {solver.unconverged_steps} of {solver.steps} steps stopped at"
+            f" the iteration limit short of the solver's {solver.tolerance_Ns:g} tolerance"
+            f" (worst residual {solver.worst_residual:.2g})."
         ))  # fmt: skip
-    lines += [f"* {_cell(reason)}" for reason in summary["validity_reasons"]]
-    names = summary["actuator_names"] or []
-    at_limit = "at its limit" if summary["torque_limits_applied"] else "over its limit"
+    lines += [f"* {_cell(reason)}" for reason in summary.validity_reasons]
+    names = summary.actuator_names
+    at_limit = "at its limit" if summary.torque_limits_applied else "over its limit"
     lines += ["", "| actuator | peak asked [N·m] | peak applied [N·m] | limit [N·m]"
               f" | {at_limit} |", "|---|---|---|---|---|"]  # fmt: skip
     for k, name in enumerate(names):
-        limit = (summary["torque_limits"] or [None] * len(names))[k]
+        limit = (summary.torque_limits or [None] * len(names))[k]
         lines.append(
-            f"| {name} | {summary['peak_joint_torque_command'][k]:.1f} |"
-            f" {summary['peak_joint_torque'][k]:.1f} | {_fmt(limit)} |"
-            f" {_percent(100 * summary['saturation_fraction'][k])} |"
+            f"| {name} | {summary.peak_joint_torque_command[k]:.1f} |"
+            f" {summary.peak_joint_torque[k]:.1f} | {_fmt(limit)} |"
+            f" {_percent(100 * summary.saturation_fraction[k])} |"
         )
-    if actuation["binding"]:
+    if actuation.binding:
         lines += ["", "| constraint the layer held | samples | first at [s] |", "|---|---|---|"]
-        for name, stats in list(actuation["binding"].items())[:6]:
+        for name, stats in list(actuation.binding.items())[:6]:
             lines.append(f"| {_cell(name)} | {_percent(100 * stats['fraction'])} |"
                          f" {stats['first_t_s']:.3f} |")  # fmt: skip
     timeline = contact_timeline(traj)
@@ -265,7 +265,7 @@ def physics_section(summary: dict[str, Any], traj: Trajectory) -> list[str]:
         lines += ["", "What happened, in order (first occurrences):", ""]
         lines += [f"* t = {t_s:.3f} s: {_cell(what)}" for t_s, what in timeline]
         if traj.fell:
-            lines.append(f"* t = {summary['sim_time']:.3f} s: fell ({summary['fall_reason']})")
+            lines.append(f"* t = {summary.sim_time:.3f} s: fell ({summary.fall_reason})")
     return lines + [""]
 
 
@@ -279,7 +279,7 @@ def _phase_ends(traj: Trajectory) -> list[tuple[str, int]]:
 
 
 def physical_floor_section(
-    summary: dict[str, Any], ideal: Trajectory, physical: tuple[dict[str, Any], Trajectory] | str
+    summary: Summary, ideal: Trajectory, physical: tuple[Summary, Trajectory] | str
 ) -> list[str]:
     """Markdown lines: this (ideal) run beside the same scenario on a physical floor."""
     lines = ["## On a physical floor", ""]
@@ -288,13 +288,13 @@ def physical_floor_section(
     other, traj = physical
     lines += [
         "The same controller, gait and disturbances on the frictional plant: soles (heel and"
-        f" toe), Coulomb friction μ = {_fmt(other['friction_coefficient'])}, the motors'"
+        f" toe), Coulomb friction μ = {_fmt(other.friction_coefficient)}, the motors'"
         " torque limits, the feasibility layer between the law and the motors"
         + (
             "; the robot enters the first step walking (θ̇(0) = θ̇_d(0)): from rest, its COM"
             " behind the stance heel, once the rear foot lifts it topples backwards"
-            if ideal.meta.get("initial_velocity") == "zero"
-            and traj.meta.get("initial_velocity") == "reference"
+            if ideal.record.gait.initial_velocity == "zero"
+            and traj.record.gait.initial_velocity == "reference"
             else ""
         )
         + " (`physical/`).",
@@ -310,12 +310,12 @@ def physical_floor_section(
     return lines
 
 
-def _side_by_side_cells(summary: dict[str, Any]) -> list[tuple[str, str]]:
+def _side_by_side_cells(summary: Summary) -> list[tuple[str, str]]:
     """(row label, cell) of one run for the "On a physical floor" table."""
     figures = headline_figures(summary)
-    fell = f" ({_cell(str(summary['fall_reason']))})" if summary["fell"] else ""
+    fell = f" ({_cell(str(summary.fall_reason))})" if summary.fell else ""
     return [
-        ("outcome", summary["outcome"] + fell),
+        ("outcome", summary.outcome + fell),
         ("steps completed", str(figures["steps"])),
         ("physically valid", _cell(validity_verdict(summary))),
         ("ISE e, Σ over θ_i [rad²·s]", _fmt(figures["ise_total"])),
@@ -330,36 +330,32 @@ def _side_by_side_cells(summary: dict[str, Any]) -> list[tuple[str, str]]:
 
 
 def render(
-    summary: dict[str, Any],
+    summary: Summary,
     traj: Trajectory,
     figures: list[str] | None = None,
-    physical: tuple[dict[str, Any], Trajectory] | str | None = None,
+    physical: tuple[Summary, Trajectory] | str | None = None,
 ) -> str:
     """The report as Markdown; ``physical``: the same scenario on a real floor, or why not."""
-    meta = traj.meta
-    integrator = "RK4" if summary["contact_model"] == "ideal" else "contact time step"
+    record = traj.record
+    integrator = "RK4" if record.plant.holds_feet else "contact time step"
     lines = [
-        f"# {meta.get('scenario')}: {meta.get('controller')} on {meta.get('robot')}",
+        f"# {record.scenario}: {record.controller.name} on {record.robot.name}",
         "",
-        f"Plant: {meta.get('plant_robot')}, {summary['contact_model']} contacts. Control"
-        f" {meta.get('control_rate_hz'):g} Hz (zero-order hold), plant {integrator}"
-        f" {meta.get('plant_dt_s', 0) * 1e3:g} ms.",
+        f"Plant: {record.robot.plant_robot}, {summary.contact_model} contacts. Control"
+        f" {record.plant.control_rate_hz:g} Hz (zero-order hold), plant {integrator}"
+        f" {record.plant.plant_dt_s * 1e3:g} ms.",
         "",
         "| outcome | value |",
         "|---|---|",
-        f"| outcome | {summary['outcome']}"
-        + (f" ({summary['fall_reason']})" if summary["fell"] else "")
-        + (
-            f" ({_cell(summary['stop_reason'])}; the run is incomplete)"
-            if summary.get("stop_reason")
-            else ""
-        )
+        f"| outcome | {summary.outcome}"
+        + (f" ({summary.fall_reason})" if summary.fell else "")
+        + (f" ({_cell(summary.stop_reason)}; the run is incomplete)" if summary.stop_reason else "")
         + " |",
-        "| physically valid | " + ("yes" if summary["physically_valid"] else "no") + " |",
-        f"| steps completed | {summary['steps_completed']} of {meta.get('steps_requested')} |",
-        f"| simulated time | {summary['sim_time']:.3f} s |",
-        f"| wall time | {summary['wall_time']:.3f} s |",
-        f"| mean hip speed | {summary['mean_speed']:.3f} m/s |",
+        "| physically valid | " + ("yes" if summary.physically_valid else "no") + " |",
+        f"| steps completed | {summary.steps_completed} of {record.steps_requested} |",
+        f"| simulated time | {summary.sim_time:.3f} s |",
+        f"| wall time | {summary.wall_time:.3f} s |",
+        f"| mean hip speed | {summary.mean_speed:.3f} m/s |",
         "",
         *physics_section(summary, traj),
         *(physical_floor_section(summary, traj, physical) if physical is not None else []),
@@ -374,13 +370,13 @@ def render(
     ]
     for i in range(5):
         lines.append(f"| e{i + 1} [rad²·s] | {_fmt(PAPER_TABLE_3_ISE_ERROR[i])} | "
-                     f"{_fmt(summary['ise_error'][i])} |")  # fmt: skip
+                     f"{_fmt(summary.ise_error[i])} |")  # fmt: skip
     for i in range(5):
         paper = PAPER_TABLE_3_ISE_TORQUE[i]
         shown = "5.33×10^? (exponent illegible)" if paper is None else _fmt(paper)
-        lines.append(f"| Tθ{i + 1} [N²·m²·s] | {shown} | {_fmt(summary['ise_torque'][i])} |")
-    names = summary["actuator_names"] or []
-    for name, value in zip(names, summary["ise_joint_torque"], strict=False):
+        lines.append(f"| Tθ{i + 1} [N²·m²·s] | {shown} | {_fmt(summary.ise_torque[i])} |")
+    names = summary.actuator_names
+    for name, value in zip(names, summary.ise_joint_torque, strict=False):
         lines.append(f"| u {name} [N²·m²·s] | — | {_fmt(value)} |")
     lines += [
         "",
@@ -388,7 +384,7 @@ def render(
         "thousands of N·m over 0.7 s; they are consistent with β = 5.3, the inverse of a "
         "singular matrix or the infeasible gait, not with a walking robot.",
         "",
-        f"Max |e_i| [rad]: {', '.join(_fmt(x) for x in summary['max_abs_error'])}.",
+        f"Max |e_i| [rad]: {', '.join(_fmt(x) for x in summary.max_abs_error)}.",
         "",
         "## The paper's claims",
         "",

@@ -42,7 +42,15 @@ import pinocchio as pin
 
 from bipedctl.errors import ConfigurationError
 from bipedctl.model import SIDES, Robot
-from bipedctl.plant.interface import ContactPoint, ContactStatus, Plant
+from bipedctl.plant.interface import (
+    DEFAULT_FRICTION_COEFFICIENT,
+    ContactPoint,
+    ContactStatus,
+    Plant,
+    PlantOptions,
+    plant_settings,
+)
+from bipedctl.plant.registry import register_plant
 
 _XZ = slice(0, 3, 2)
 _STICK = int(ContactStatus.STICK)
@@ -50,10 +58,10 @@ _STICK = int(ContactStatus.STICK)
 
 @dataclass(frozen=True)
 class FrictionalSettings:
-    """The contact model's constants.
+    """The contact model's constants: ``plant.friction_coefficient`` and ``[plant.settings]``.
 
     Attributes:
-        friction_coefficient: Coulomb μ, the same for every point.
+        friction_coefficient: Coulomb μ, the same for every point (``plant.friction_coefficient``).
         tolerance_Ns: Absolute feasibility and complementarity tolerance of the
             solver [N·s] (1e-12 N·s is 1 nN over a 1 ms step; at 1e-10 a resting
             body's normal forces were off by 1e-6 of its weight, at 1e-12 by 1e-8).
@@ -63,7 +71,7 @@ class FrictionalSettings:
             SLIP, else STICK [m/s].
     """
 
-    friction_coefficient: float = 0.7
+    friction_coefficient: float = DEFAULT_FRICTION_COEFFICIENT
     tolerance_Ns: float = 1e-12
     max_iterations: int = 500
     damping: float = 1e-10
@@ -240,6 +248,7 @@ class CoulombContacts:
         self.point_status = (loaded * (_STICK + sliding)).astype(np.int8)
 
 
+@register_plant("frictional")
 class FrictionalPlant(Plant):
     """The robot on a real floor: :class:`CoulombContacts` at every contact point.
 
@@ -266,6 +275,18 @@ class FrictionalPlant(Plant):
             [[float(joint == ankle) for joint, _ in self.contacts.point_groups] for ankle in ankles]
         )
 
+    @classmethod
+    def settings_from(cls, options: PlantOptions) -> FrictionalSettings:
+        """μ from ``[plant]``, the solver's settings from ``[plant.settings]``."""
+        return plant_settings(
+            FrictionalSettings, options, friction_coefficient=options.friction_coefficient
+        )
+
+    @classmethod
+    def build(cls, robot: Robot, options: PlantOptions) -> FrictionalPlant:
+        """The frictional plant of ``robot`` with the scenario's μ and solver settings."""
+        return cls(robot, cls.settings_from(options))
+
     def with_robot(self, robot: Robot) -> FrictionalPlant:
         """The same contact model on a changed robot, warm-started from this one."""
         plant = FrictionalPlant(robot, self.settings)
@@ -274,6 +295,13 @@ class FrictionalPlant(Plant):
         new.steps, new.unconverged_steps = old.steps, old.unconverged_steps
         new.worst_residual = old.worst_residual
         return plant
+
+    def solver_record(self) -> dict[str, float]:
+        """The contact solver's steps, unconverged steps, worst residual and tolerance."""
+        contacts = self.contacts
+        return {"steps": contacts.steps, "unconverged_steps": contacts.unconverged_steps,
+                "worst_residual": contacts.worst_residual,
+                "tolerance_Ns": contacts.settings.tolerance_Ns}  # fmt: skip
 
     # -- the phase machine's view: contacts are not its to decide ---------------------
 

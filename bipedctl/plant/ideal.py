@@ -36,7 +36,8 @@ import pinocchio as pin
 
 from bipedctl.errors import ConfigurationError
 from bipedctl.model import SIDES, Robot, check_side
-from bipedctl.plant.interface import ContactStatus, Plant
+from bipedctl.plant.interface import ContactStatus, Plant, PlantOptions, no_settings
+from bipedctl.plant.registry import register_plant
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 #: Proximal damping of the constraint solve. Planar models need μ > 0 (the y rows
@@ -62,15 +63,20 @@ class BaumgarteGains:
     kd_per_s: float = 40.0
 
 
+@register_plant("ideal")
 class IdealPlant(Plant):
     """Bilateral contacts held by the phase machine, integrated by RK4.
 
-    The instance keeps Pinocchio workspaces; use one per simulated plant.
+    The instance keeps Pinocchio workspaces; use one per simulated plant. Its
+    settings are ``plant.baumgarte_kp_per_s2`` and ``plant.baumgarte_kd_per_s``; it
+    takes no ``[plant.settings]``.
 
     Args:
         robot: The plant robot (true parameters).
         baumgarte: Stabilisation gains.
     """
+
+    holds_feet = True
 
     def __init__(self, robot: Robot, baumgarte: BaumgarteGains | None = None) -> None:
         """Create workspaces for ``robot``; no foot is held until :meth:`hold`."""
@@ -89,6 +95,17 @@ class IdealPlant(Plant):
         self._force_map = np.zeros((2 * len(self.points), 0))
         self._moment_map = np.zeros((2, 0))
         self._weights: dict[float, tuple[np.ndarray, ...]] = {}
+
+    @classmethod
+    def settings_from(cls, options: PlantOptions) -> BaumgarteGains:
+        """The Baumgarte gains of the scenario's ``[plant]`` table."""
+        no_settings("ideal", options)
+        return BaumgarteGains(options.baumgarte_kp_per_s2, options.baumgarte_kd_per_s)
+
+    @classmethod
+    def build(cls, robot: Robot, options: PlantOptions) -> IdealPlant:
+        """The ideal plant of ``robot`` with the scenario's Baumgarte gains."""
+        return cls(robot, cls.settings_from(options))
 
     # -- held feet -----------------------------------------------------------------
 

@@ -23,13 +23,16 @@ frame; a foot body (``robot.with_feet()``) touches at the heel and toe of its so
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from enum import IntEnum
+from typing import Any, ClassVar, NamedTuple, Protocol, TypeVar
 
 import numpy as np
 import pinocchio as pin
 
+from bipedctl.config import from_mapping
+from bipedctl.errors import ConfigurationError
 from bipedctl.model import SIDES, Robot
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -37,6 +40,8 @@ _XZ = slice(0, 3, 2)  # the x and z rows (a view: fancy indexing costs ~2 µs pe
 _LANDMARK_XZ = np.array([0, 2, 3, 5, 6, 8])  # x, z of three stacked 3-D points
 #: Plant integration step used unless a scenario says otherwise [s].
 DEFAULT_PLANT_DT_S = 1e-3
+#: Coulomb μ of the floor unless a scenario says otherwise (rubber on concrete: 0.6–0.9).
+DEFAULT_FRICTION_COEFFICIENT = 0.7
 
 
 class ContactStatus(IntEnum):
@@ -82,16 +87,95 @@ def contact_points(robot: Robot) -> tuple[ContactPoint, ...]:
     return tuple(points)
 
 
+class PlantOptions(Protocol):
+    """What a scenario's ``[plant]`` table gives a contact model (``Scenario.plant``)."""
+
+    @property
+    def friction_coefficient(self) -> float:
+        """Coulomb μ of the floor."""
+
+    @property
+    def baumgarte_kp_per_s2(self) -> float:
+        """Contact stabilisation position gain of held feet [1/s²]."""
+
+    @property
+    def baumgarte_kd_per_s(self) -> float:
+        """Contact stabilisation velocity gain of held feet [1/s]."""
+
+    @property
+    def settings(self) -> Mapping[str, Any]:
+        """The contact model's own settings (``[plant.settings]``)."""
+
+
+class ContactReport(NamedTuple):
+    """What a plant step tells of the ground: per contact point and per foot.
+
+    Attributes:
+        point_forces_N: Ground force on each contact point, rows in ``Plant.points``
+            order, world (x, z) [N]: the ideal plant's at the step's start, a time
+            stepper's mean over the step.
+        point_status: Each point's :class:`ContactStatus` code.
+        foot_moments_Nm: Ground moment about +y on each foot about its ankle (left,
+            right) [N·m].
+    """
+
+    point_forces_N: np.ndarray
+    point_status: np.ndarray
+    foot_moments_Nm: np.ndarray
+
+
+S = TypeVar("S")
+
+
+def plant_settings(settings_type: type[S], options: PlantOptions, **given: Any) -> S:
+    """A contact model's settings: ``[plant.settings]`` read strictly into ``settings_type``.
+
+    ``given`` are fields the ``[plant]`` table itself sets (``friction_coefficient``);
+    ``[plant.settings]`` may not set them again.
+
+    Raises:
+        ConfigurationError: An unknown key, a wrong type, or a key ``[plant]`` sets.
+    """
+    table = dict(options.settings)
+    repeated = sorted(set(table) & set(given))
+    if repeated:
+        raise ConfigurationError(
+            f"plant.settings.{repeated[0]} repeats a key of [plant]",
+            f"set {repeated[0]} under [plant] only",
+        )
+    return from_mapping(settings_type, {**table, **given}, "plant.settings", ConfigurationError)
+
+
+def no_settings(name: str, options: PlantOptions) -> None:
+    """Refuse a ``[plant.settings]`` table for a contact model that takes none."""
+    if options.settings:
+        key = next(iter(options.settings))
+        raise ConfigurationError(
+            f"plant.settings.{key}: the {name} plant takes no [plant.settings]",
+            "remove the [plant.settings] table (docs/simulation.md lists each plant's settings)",
+        )
+
+
 class Plant(ABC):
     """One simulated robot on flat ground: a contact model plus shared kinematics.
 
+    A contact model is a subclass registered under its :attr:`name`
+    (:func:`bipedctl.plant.register_plant`); scenarios name it as ``plant.contact``.
     After each :meth:`step`, :attr:`point_forces_N` holds the ground force on every
     contact point (rows in :attr:`points` order, columns world (x, z) [N]) and
-    :attr:`point_status` its :class:`ContactStatus`.
+    :attr:`point_status` its :class:`ContactStatus`; :meth:`contact_report` gives
+    both with the foot moments.
 
     Args:
         robot: The plant robot (true parameters).
     """
+
+    #: The registry name (``plant.contact`` of a scenario).
+    name: ClassVar[str] = ""
+    #: True: the phase machine decides the contacts (it puts feet down and lifts them;
+    #: touchdown is a state guard and an impact map). False: the contact model decides
+    #: them and the phase machine senses them through foot forces, as a robot would.
+    holds_feet: ClassVar[bool] = False
 
     def __init__(self, robot: Robot) -> None:
         """Kinematic workspaces and the contact points of ``robot``."""
@@ -110,6 +194,22 @@ class Plant(ABC):
         self._foot_of_point = np.array(
             [[point.side == side for point in self.points] for side in SIDES], dtype=float
         )
+
+    # -- construction ------------------------------------------------------------------
+
+    @classmethod
+    @abstractmethod
+    def settings_from(cls, options: PlantOptions) -> Any:
+        """This contact model's settings from a scenario's ``[plant]`` table.
+
+        Raises:
+            ConfigurationError: A setting it does not know, or a bad value.
+        """
+
+    @classmethod
+    @abstractmethod
+    def build(cls, robot: Robot, options: PlantOptions) -> Plant:
+        """The contact model on ``robot`` with the settings of ``options``."""
 
     # -- contact model -------------------------------------------------------------
 
@@ -147,6 +247,14 @@ class Plant(ABC):
         """The phase machine takes the foot on ``side`` off the ground (ideal: releases it)."""
 
     # -- forces --------------------------------------------------------------------
+
+    def solver_record(self) -> dict[str, float] | None:
+        """The contact solver's record over the run (steps, unconverged steps ...); None if none."""
+        return None
+
+    def contact_report(self) -> ContactReport:
+        """The last step's ground forces and statuses per point and moments per foot."""
+        return ContactReport(self.point_forces_N, self.point_status, self.foot_moments_Nm())
 
     def foot_forces_N(self) -> np.ndarray:
         """Ground force on each foot of the last step, rows (left, right), (x, z) [N]."""

@@ -18,9 +18,14 @@ from pathlib import Path
 from typing import Any, Literal
 
 from bipedctl.config import from_mapping, mapping_toml, named_file, read_toml, to_mapping
-from bipedctl.errors import BipedctlError
+from bipedctl.errors import BipedctlError, ConfigurationError
 from bipedctl.gait import GaitParameters
-from bipedctl.plant import DEFAULT_PLANT_DT_S
+from bipedctl.plant import (
+    DEFAULT_FRICTION_COEFFICIENT,
+    DEFAULT_PLANT_DT_S,
+    PlantError,
+    plant_class,
+)
 
 
 class ScenarioError(BipedctlError):
@@ -32,9 +37,11 @@ class PlantConfig:
     """The plant: contact model, feet, motors and true parameters vs the nominal robot.
 
     Attributes:
-        contact: "ideal" (bilateral feet, the paper's assumption, exact) or
-            "frictional" (unilateral contact points with Coulomb friction).
-        friction_coefficient: Coulomb μ of the floor; the frictional plant's, and the
+        contact: The contact model, a registered plant name (``bipedctl.plant``):
+            "ideal" (bilateral feet, the paper's assumption, exact), "frictional"
+            (unilateral contact points with Coulomb friction) or "mujoco" (MuJoCo's
+            soft contacts, extra ``bipedctl[mujoco]``).
+        friction_coefficient: Coulomb μ of the floor; the contact model's, and the
             bound the ideal plant's forces are judged against.
         feet: "point" (the URDF's point feet), "sole" (the spec's [foot] bodies with
             heel and toe) or "auto" (soles for the frictional plant, point feet for the
@@ -47,12 +54,14 @@ class PlantConfig:
         baumgarte_kd_per_s: Ideal plant: contact stabilisation velocity gain [1/s].
         virtual_ankle_torque: Let a robot without ankle motors (spec
             ``ankle_actuated = false``) take stance-ankle torque: the virtual-foot
-            assumption that fully actuated control laws need (docs/robots.md). Ideal
-            plant only: a real floor gives no moment at a point.
+            assumption that fully actuated control laws need (docs/robots.md). Only on
+            a plant that holds the feet (ideal): a real floor gives no moment at a point.
+        settings: The contact model's own settings (``[plant.settings]``; each plant's
+            are listed in docs/simulation.md), checked by the plant.
     """
 
-    contact: Literal["ideal", "frictional"] = "ideal"
-    friction_coefficient: float = 0.7
+    contact: str = "ideal"
+    friction_coefficient: float = DEFAULT_FRICTION_COEFFICIENT
     feet: Literal["auto", "point", "sole"] = "auto"
     torque_limits: bool = True
     mass_scale: float = 1.0
@@ -60,6 +69,7 @@ class PlantConfig:
     baumgarte_kp_per_s2: float = 400.0
     baumgarte_kd_per_s: float = 40.0
     virtual_ankle_torque: bool = False
+    settings: dict[str, Any] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -279,14 +289,24 @@ class Scenario:
         """1 / control rate [s]."""
         return 1.0 / self.simulation.control_rate_hz
 
-    def on_plant(self, contact: Literal["ideal", "frictional"]) -> Scenario:
+    def on_plant(self, contact: str) -> Scenario:
         """A copy on the ``contact`` plant; a real floor comes with real motors.
 
-        The frictional plant turns the torque limits on (a scenario that wants it
-        without them says so in its TOML); the ideal plant keeps the scenario's choice.
+        A plant that does not hold the feet (a floor: frictional, mujoco) turns the
+        torque limits on (a scenario that wants it without them says so in its TOML);
+        the ideal plant keeps the scenario's choice. The plant's own settings
+        (``[plant.settings]``) are dropped when the plant changes.
+
+        Raises:
+            ScenarioError: ``contact`` is not a registered plant.
         """
-        plant = dataclasses.replace(self.plant, contact=contact)
-        if contact == "frictional":
+        try:
+            floor = not plant_class(contact).holds_feet
+        except PlantError as exc:
+            raise ScenarioError(f"scenario '{self.name}': {exc.problem}", exc.fix) from exc
+        settings = self.plant.settings if contact == self.plant.contact else {}
+        plant = dataclasses.replace(self.plant, contact=contact, settings=settings)
+        if floor:
             plant = dataclasses.replace(plant, torque_limits=True)
         return dataclasses.replace(self, plant=plant)
 
@@ -395,6 +415,10 @@ def check_scenario(scenario: Scenario, source: str = "scenario") -> None:
         bad_number = isinstance(value, float) and not math.isfinite(value)
         if bad_number or not within(value):
             raise ScenarioError(f"{source}: {key} = {value!r} is out of range", fix)
+    try:
+        plant_class(scenario.plant.contact).settings_from(scenario.plant)
+    except (PlantError, ConfigurationError) as exc:
+        raise ScenarioError(f"{source}: {exc.problem}", exc.fix) from exc
     sim = scenario.simulation
     ratio = 1.0 / (sim.control_rate_hz * sim.plant_dt_s)
     if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:

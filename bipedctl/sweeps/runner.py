@@ -19,7 +19,7 @@ import time
 from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -34,6 +34,9 @@ from bipedctl.sweeps.sweep_spec import (
     runs,
     spec_toml,
 )
+
+if TYPE_CHECKING:
+    from bipedctl.outputs.summary import Summary
 
 #: Rows are written as a part file at least this often [s] (and every PART_ROWS rows).
 PART_INTERVAL_S = 10.0
@@ -101,15 +104,15 @@ def run_one(
     return row, npz
 
 
-def _cause(summary: dict[str, Any]) -> str | None:
+def _cause(summary: Summary) -> str | None:
     """Why a run is not a success: the fall, the stop, or the first validity reason."""
-    if summary["fell"]:
-        return str(summary["fall_reason"])
-    if summary.get("stop_reason"):
-        return str(summary["stop_reason"])
-    if summary["validity_reasons"]:
-        return str(summary["validity_reasons"][0])
-    return None if summary["outcome"] == "walked" else str(summary["outcome"])
+    if summary.fell:
+        return str(summary.fall_reason)
+    if summary.stop_reason:
+        return summary.stop_reason
+    if summary.validity_reasons:
+        return summary.validity_reasons[0]
+    return None if summary.outcome == "walked" else summary.outcome
 
 
 def execute(

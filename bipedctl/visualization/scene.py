@@ -501,9 +501,8 @@ def legend_html(traj: Trajectory, ghost: bool = True) -> str:
         r, g, b, _ = COLORS_RGBA[name]
         color = f"rgb({int(r * 255)}, {int(g * 255)}, {int(b * 255)})"
         swatches.append(f'<span style="color: {color}">&#9632;</span> {label}')
-    run = " · ".join(
-        html.escape(str(traj.meta[key])) for key in ("scenario", "controller") if key in traj.meta
-    )
+    run = " · ".join(html.escape(text) for text in (traj.record.scenario,
+                                                      traj.record.controller.name))  # fmt: skip
     return f'<div id="bipedctl-legend">bipedctl {run} &nbsp; {" &nbsp; ".join(swatches)}</div>'
 
 
@@ -531,7 +530,7 @@ def write_html(
         The path written.
     """
     path = Path(path)
-    title = f"bipedctl: {traj.meta.get('scenario', 'run')}"
+    title = f"bipedctl: {traj.record.scenario}"
     viewer = offline_viewer(title=title, overlay_html=legend_html(traj, ghost))
     scene = build_scene(robot, viewer, ghost=ghost)
     viewer.set_animation(animate(scene, traj, rate_hz), play=True, repetitions=math.inf)
