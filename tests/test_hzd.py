@@ -147,6 +147,41 @@ def test_shipped_gait_meets_every_design_constraint(rabbit, gait):
     assert problem.violations(problem.variables_of(gait.constraints)) == {}
 
 
+def test_stacked_rows_are_the_named_rows_and_one_evaluation_serves_a_gradient(rabbit, gait):
+    """c_eq, c_in are the named rows in order; f, c_eq, c_in at x + h e_j: one orbit per point.
+
+    SciPy's forward differences visit x and x + h e_j (j = 1 … n) for the cost, then
+    for c_eq, then for c_in: n + 1 evaluations in all when they share the cache.
+    """
+    problem = GaitProblem(rabbit, DesignSettings(**gait.design["settings"]))
+    x = problem.variables_of(gait.constraints)
+    rows = problem.rows(x)
+    eq, ineq = problem.equalities(x), problem.inequalities(x)
+    assert np.array_equal(eq, np.concatenate([r for n, r in rows.items() if n.startswith("eq:")]))
+    assert np.array_equal(
+        ineq, np.concatenate([r for n, r in rows.items() if not n.startswith("eq:")])
+    )
+    named = problem.layout.named(eq, ineq)
+    assert list(named) == list(rows)
+    assert all(np.array_equal(named[n], rows[n]) for n in rows)
+    before = problem.evaluations
+    points = [x] + [x + 1.5e-8 * np.eye(len(x))[j] for j in range(len(x))]
+    for function in (problem.cost, problem.equalities, problem.inequalities):
+        for point in points:
+            function(point.copy())
+    assert problem.evaluations - before == len(x)  # x itself was evaluated above
+
+
+def test_a_violated_stacked_row_is_named_back(rabbit, gait):
+    """Raising the speed target by 10 % violates the 'eq:speed' row and only that one."""
+    settings = DesignSettings(**gait.design["settings"])
+    faster = dataclasses.replace(settings, speed_mps=1.1 * settings.speed_mps)
+    problem = GaitProblem(rabbit, faster)
+    violations = problem.violations(problem.variables_of(gait.constraints))
+    assert list(violations) == ["speed"]
+    assert violations["speed"] == pytest.approx(1.0 - 1.0 / 1.1, rel=1e-5)
+
+
 def test_an_unreachable_step_fails_naming_the_violated_constraints(rabbit):
     """A 2 m step for 0.8 m legs: the NLP cannot meet it, and says which rows failed."""
     settings = DesignSettings(speed_mps=0.6, step_length_m=2.0, max_iterations=3, intervals=10)

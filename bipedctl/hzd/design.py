@@ -30,6 +30,16 @@ rows), each evaluation is one zero-dynamics quadrature (milliseconds), and
 SLSQP is already a dependency; IPOPT through CasADi would need the dynamics in
 CasADi symbols, which pip's Pinocchio (no ``pinocchio.casadi``) cannot give.
 
+SLSQP sees two stacked constraints, c_eq(x) = 0 (the rows named ``eq:``) and
+c_in(x) ≥ 0 (the others), each the concatenation of the named rows in the order
+of :meth:`GaitProblem.rows` (:class:`RowLayout`), and the cost f(x); all three come
+from one cached :class:`Evaluation` of x. SciPy differentiates each of f, c_eq
+and c_in by forward differences, (f(x + h e_j) − f(x))/h for every column j, at
+the same points x + h e_j, so one evaluation per point serves all three: n + 1
+evaluations per gradient instead of one per point for every separate constraint.
+Stacking changes no number SLSQP sees (SciPy stacks separate constraints in the
+same order), so the gait is the same to the last bit.
+
 After SLSQP, θ⁻ is moved (:func:`land_exactly`, ~1e-8 rad) so that the foot lands at
 s = 1 to 1e-14 m. A run that ends with any constraint violated raises
 :class:`GaitDesignFailed` naming each one: never a silent bad gait.
@@ -37,6 +47,7 @@ s = 1 to 1e-14 m. A run that ends with any constraint violated raises
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
 
@@ -53,6 +64,9 @@ from bipedctl.robot import Robot
 
 #: Outputs: θ2 … θ5 (stance thigh, torso, swing thigh, swing shank).
 OUTPUT_MATRIX = np.eye(5)[1:]
+
+#: Every stacked row of an x without an orbit: violated as a NaN row is (``rows``).
+UNDEFINED_ROW = -1e3
 
 
 class GaitDesignFailed(BipedctlError):
@@ -108,6 +122,62 @@ class DesignSettings:
     max_iterations: int = 150
 
 
+@dataclass(frozen=True)
+class Evaluation:
+    """The NLP at one x: its virtual constraints and orbit, the cost and the named rows.
+
+    Attributes:
+        constraints: Θ's virtual constraints; None where x defines none.
+        orbit: The periodic orbit of their zero dynamics; None where undefined.
+        cost: f(x) = ∫‖u‖² dt / L / Σ u_max² (1e3 where no walk exists).
+        rows: {name: rows ≥ 0, or = 0 for names 'eq:…'} (:meth:`GaitProblem.rows`).
+    """
+
+    constraints: VirtualConstraints | None
+    orbit: Orbit | None
+    cost: float
+    rows: dict[str, np.ndarray]
+
+
+@dataclass(frozen=True)
+class RowLayout:
+    """Where each named constraint sits in SLSQP's two stacked vectors c_eq and c_in.
+
+    c_eq = [rows named 'eq:…'], c_in = [the other rows], each in the order of the
+    named rows (the order SciPy stacks separate constraints in).
+
+    Attributes:
+        blocks: {name: (is an equality, its slice of c_eq or c_in)}, in the rows' order.
+        equality_size: len(c_eq).
+        inequality_size: len(c_in).
+    """
+
+    blocks: dict[str, tuple[bool, slice]]
+    equality_size: int
+    inequality_size: int
+
+    @classmethod
+    def of(cls, rows: dict[str, np.ndarray]) -> RowLayout:
+        """The layout of the named rows of one defined evaluation."""
+        blocks, sizes = {}, {True: 0, False: 0}
+        for name, row in rows.items():
+            equality = name.startswith("eq:")
+            blocks[name] = (equality, slice(sizes[equality], sizes[equality] + len(row)))
+            sizes[equality] += len(row)
+        return cls(blocks, sizes[True], sizes[False])
+
+    def stack(self, rows: dict[str, np.ndarray], equality: bool) -> np.ndarray:
+        """c_eq (``equality``) or c_in of the named rows."""
+        return np.concatenate(
+            [rows[name] for name, (kind, _) in self.blocks.items() if kind == equality]
+        )
+
+    def named(self, equalities: np.ndarray, inequalities: np.ndarray) -> dict[str, np.ndarray]:
+        """The named rows of stacked c_eq and c_in: each stacked row back to its constraint."""
+        return {name: (equalities if kind else inequalities)[part]
+                for name, (kind, part) in self.blocks.items()}  # fmt: skip
+
+
 class GaitProblem:
     """The NLP of one robot and settings: variables ↔ constraints, cost, rows by name.
 
@@ -134,7 +204,12 @@ class GaitProblem:
                 self._limits.append((index, model.lowerPositionLimit[index],
                                      model.upperPositionLimit[index]))  # fmt: skip
         self.torque_limits_Nm = robot.torque_limits_Nm()[:4]
-        self._cache: tuple[bytes, VirtualConstraints | None, Orbit | None] | None = None
+        self.evaluations = 0
+        # x and the n points of one forward-difference gradient: f, c_eq and c_in are
+        # differenced at the same points one after the other, each point evaluated once.
+        self._cache_size = 1 + len(OUTPUT_MATRIX) * (settings.degree - 1) + 1
+        self._cache: OrderedDict[bytes, Evaluation] = OrderedDict()
+        self._layout: RowLayout | None = None
 
     # -- variables -----------------------------------------------------------------
 
@@ -175,26 +250,75 @@ class GaitProblem:
 
     # -- evaluation ----------------------------------------------------------------
 
-    def evaluate(self, x: np.ndarray) -> tuple[VirtualConstraints | None, Orbit | None]:
-        """Constraints and orbit of x (cached for the last x; None where undefined)."""
+    def evaluate(self, x: np.ndarray) -> Evaluation:
+        """Constraints, orbit, cost and rows of x, computed once per x.
+
+        The last n + 1 evaluations are kept (least recently used dropped): SciPy's
+        finite differences of the cost, c_eq and c_in then cost one evaluation per point.
+        """
         key = np.asarray(x, dtype=float).tobytes()
-        if self._cache is not None and self._cache[0] == key:
-            return self._cache[1], self._cache[2]
+        cached = self._cache.get(key)
+        if cached is not None:
+            self._cache.move_to_end(key)
+            return cached
         try:
             vc = self.constraints_of(x)
             with np.errstate(all="ignore"):
                 orbit = ZeroDynamics(self.coords, vc).orbit(self.impact, self.settings.intervals)
         except (BipedctlError, np.linalg.LinAlgError):
             vc, orbit = None, None
-        self._cache = (key, vc, orbit)
-        return vc, orbit
+        if vc is None or orbit is None:
+            evaluation = Evaluation(None, None, 1e3, {"eq:defined": np.array([-1.0])})
+        else:
+            evaluation = Evaluation(vc, orbit, self._cost(orbit), self._rows(vc, orbit))
+            if self._layout is None:
+                self._layout = RowLayout.of(evaluation.rows)
+        self.evaluations += 1
+        self._cache[key] = evaluation
+        if len(self._cache) > self._cache_size:
+            self._cache.popitem(last=False)
+        return evaluation
+
+    @property
+    def layout(self) -> RowLayout:
+        """The stacked rows' layout (from the first x with an orbit).
+
+        Raises:
+            GaitDesignFailed: No x evaluated so far has an orbit.
+        """
+        if self._layout is None:
+            raise GaitDesignFailed(
+                f"robot '{self.robot.name}': no evaluated posture has a zero-dynamics orbit",
+                "start from another gait (--start) or check the robot's legs (docs/hzd.md)",
+                {"defined": 1.0},
+            )
+        return self._layout
 
     def rows(self, x: np.ndarray) -> dict[str, np.ndarray]:
-        """Every constraint as rows that must be ≥ 0 (inequalities) or = 0 (names 'eq:')."""
-        vc, orbit = self.evaluate(x)
+        """Every constraint as rows that must be ≥ 0 (inequalities) or = 0 (names 'eq:').
+
+        Where x has no orbit the only row is 'eq:defined' = −1.
+        """
+        return self.evaluate(x).rows
+
+    def equalities(self, x: np.ndarray) -> np.ndarray:
+        """c_eq(x) = 0: the 'eq:' rows stacked (:class:`RowLayout`; −1e3 where undefined)."""
+        return self._stacked(x, equality=True)
+
+    def inequalities(self, x: np.ndarray) -> np.ndarray:
+        """c_in(x) ≥ 0: the other rows stacked (:class:`RowLayout`; −1e3 where undefined)."""
+        return self._stacked(x, equality=False)
+
+    def _stacked(self, x: np.ndarray, equality: bool) -> np.ndarray:
+        evaluation, layout = self.evaluate(x), self.layout
+        if evaluation.orbit is None:
+            size = layout.equality_size if equality else layout.inequality_size
+            return np.full(size, UNDEFINED_ROW)
+        return layout.stack(evaluation.rows, equality)
+
+    def _rows(self, vc: VirtualConstraints, orbit: Orbit) -> dict[str, np.ndarray]:
+        """The named rows of one orbit (module docstring; NaN rows count as −1e3)."""
         st = self.settings
-        if orbit is None or vc is None:
-            return {"eq:defined": np.array([-1.0])}
         weight = self.robot.total_mass_kg * self.robot.gravity_mps2
         fx, fz = orbit.ground_force_N.T
         ix, iz = orbit.front_impulse_Ns
@@ -242,19 +366,28 @@ class GaitProblem:
         return {name: np.nan_to_num(value, nan=-1e3, posinf=1e3, neginf=-1e3)
                 for name, value in rows.items()}  # fmt: skip
 
-    def cost(self, x: np.ndarray) -> float:
-        """∫‖u‖² dt / L, scaled by the motors' limits (1e3 where the orbit is undefined)."""
-        _, orbit = self.evaluate(x)
-        if orbit is None or not orbit.exists:
+    def _cost(self, orbit: Orbit) -> float:
+        """∫‖u‖² dt / L, scaled by the motors' limits (1e3 where no walk exists)."""
+        if not orbit.exists:
             return 1e3
         scale = float(np.sum(self.torque_limits_Nm**2))
         value = orbit.torque_cost() / scale
         return float(value) if np.isfinite(value) else 1e3
 
+    def cost(self, x: np.ndarray) -> float:
+        """f(x) = ∫‖u‖² dt / L, scaled by the motors' limits (1e3 where undefined)."""
+        return self.evaluate(x).cost
+
     def violations(self, x: np.ndarray, tolerance: float = 1e-6) -> dict[str, float]:
-        """{constraint: worst violation} of the rows violated beyond ``tolerance``."""
+        """{constraint: worst violation} of the stacked rows violated beyond ``tolerance``.
+
+        Each stacked row of c_eq(x) and c_in(x) is named back by the layout.
+        """
+        if self.evaluate(x).orbit is None:
+            return {"defined": 1.0}
+        named = self.layout.named(self.equalities(x), self.inequalities(x))
         out = {}
-        for name, row in self.rows(x).items():
+        for name, row in named.items():
             worst = float(np.abs(row).max()) if name.startswith("eq:") else float(-row.min())
             if worst > tolerance:
                 out[name.removeprefix("eq:")] = worst
@@ -319,12 +452,14 @@ def design_gait(
     """
     problem = GaitProblem(robot, settings)
     x0 = problem.initial_guess() if start is None else problem.variables_of(start)
-    names = list(problem.rows(x0))
-
-    def constraint(name: str) -> dict[str, object]:
-        kind = "eq" if name.startswith("eq:") else "ineq"
-        return {"type": kind, "fun": lambda x: problem.rows(x)[name]}
-
+    if problem.evaluate(x0).orbit is None:
+        raise GaitDesignFailed(
+            f"HZD gait design for '{robot.name}': the start has no zero-dynamics orbit",
+            "start from another gait (--start GAIT) or another speed; no gait was written",
+            {"defined": 1.0},
+        )
+    constraints = [{"type": "eq", "fun": problem.equalities},
+                   {"type": "ineq", "fun": problem.inequalities}]  # fmt: skip
     iteration = [0]
 
     def callback(x: np.ndarray) -> None:
@@ -332,7 +467,7 @@ def design_gait(
         if progress is not None:
             progress(iteration[0], problem.cost(x))
 
-    result = minimize(problem.cost, x0, method="SLSQP", constraints=[constraint(n) for n in names],
+    result = minimize(problem.cost, x0, method="SLSQP", constraints=constraints,
                       callback=callback, options={"maxiter": settings.max_iterations,
                                                   "ftol": 1e-7})  # fmt: skip
     x = land_exactly(problem, result.x)
@@ -347,9 +482,10 @@ def design_gait(
             " or relax its margin (DesignSettings); no gait was written",
             violations,
         )
-    vc, orbit = problem.evaluate(x)
-    assert vc is not None and orbit is not None  # no violation ⇒ defined
-    return HZDGait(robot.name, vc, design_summary(robot, orbit, settings, int(result.nit)))
+    final = problem.evaluate(x)
+    assert final.constraints is not None and final.orbit is not None  # no violation ⇒ defined
+    return HZDGait(robot.name, final.constraints,
+                   design_summary(robot, final.orbit, settings, int(result.nit)))  # fmt: skip
 
 
 def design_summary(
