@@ -7,12 +7,13 @@ optimised here except a deliberately starved NLP that must fail loudly.
 from __future__ import annotations
 
 import dataclasses
+import shlex
 
 import numpy as np
 import pytest
 
 import bipedctl as bc
-from bipedctl.cli import main
+from bipedctl.cli import _parser, main
 from bipedctl.controllers import check_controller, make_controller
 from bipedctl.controllers.hzd import hzd_torque
 from bipedctl.errors import ControllerError
@@ -25,7 +26,8 @@ from bipedctl.hzd.design import (
     decoupling_conditions,
     design_gait,
 )
-from bipedctl.hzd.gait import GaitFileError, HZDGait, load_gait
+from bipedctl.hzd.gait import GaitFileError, HZDGait, load_gait, shipped_gaits
+from bipedctl.hzd.hzd_cli import design_settings
 from bipedctl.hzd.impact import ImpactMap, invariant_constraints
 from bipedctl.hzd.poincare import FullOrderMap, stability
 from bipedctl.hzd.virtual_constraints import VirtualConstraints
@@ -180,6 +182,23 @@ def test_a_violated_stacked_row_is_named_back(rabbit, gait):
     violations = problem.violations(problem.variables_of(gait.constraints))
     assert list(violations) == ["speed"]
     assert violations["speed"] == pytest.approx(1.0 - 1.0 / 1.1, rel=1e-5)
+
+
+def test_each_shipped_gait_records_the_command_of_its_settings():
+    """The [design] command parses, and its settings are the file's [design.settings].
+
+    That the command writes the file again byte for byte is checked by
+    benchmarks/check_shipped_gaits.py (one full design per gait, minutes).
+    """
+    for robot, path in shipped_gaits().items():
+        shipped = load_gait(path)
+        argv = shlex.split(shipped.design["command"])
+        assert argv[:4] == ["bipedctl", "hzd", "design", robot]
+        args = _parser().parse_args(argv[1:])
+        assert args.out.name == path.name and args.start is None
+        recorded = {k: v for k, v in dataclasses.asdict(design_settings(args)).items()
+                    if v is not None}  # fmt: skip
+        assert recorded == shipped.design["settings"]
 
 
 def test_an_unreachable_step_fails_naming_the_violated_constraints(rabbit):

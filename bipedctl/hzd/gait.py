@@ -18,6 +18,7 @@ Example::
     alpha = [[...], [...], [...], [...]]           # 4 × (degree + 1)
 
     [design]                                       # informational
+    command = "bipedctl hzd design rabbit --speed 0.7 ..."  # what wrote the file
     speed_mps = 0.7 ...
 """
 
@@ -100,7 +101,8 @@ class HZDGait:
             table["design"] = self.design
         header = (
             f"HZD gait for robot '{self.robot}' (bipedctl hzd; docs/hzd.md).\n`bipedctl"
-            " hzd check` on this file recomputes its orbit and Poincaré eigenvalues."
+            " hzd check` on this file recomputes its orbit and Poincaré eigenvalues;\nthe"
+            " [design] command, where recorded, writes this file again byte for byte."
         )
         return mapping_toml(table, header)
 

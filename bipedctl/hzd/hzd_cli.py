@@ -13,12 +13,15 @@ Example::
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import shlex
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 if TYPE_CHECKING:
+    from bipedctl.hzd.design import DesignSettings
     from bipedctl.hzd.gait import HZDGait
     from bipedctl.robot import Robot
 
@@ -85,7 +88,7 @@ def _print_help(parser: argparse.ArgumentParser) -> int:
 def design_command(args: argparse.Namespace) -> int:
     """``bipedctl hzd design``: solve the NLP, write the gait, print its summary."""
     from bipedctl.errors import ConfigurationError
-    from bipedctl.hzd.design import DesignSettings, design_gait
+    from bipedctl.hzd.design import design_gait
     from bipedctl.hzd.gait import load_gait
     from bipedctl.robot import load_robot
 
@@ -102,8 +105,7 @@ def design_command(args: argparse.Namespace) -> int:
                                              and args.step_length > 0):  # fmt: skip
         raise ConfigurationError(f"--step-length {args.step_length} is not a positive length",
                                  "give the step length in m, e.g. --step-length 0.3")  # fmt: skip
-    settings = DesignSettings(speed_mps=args.speed, step_length_m=args.step_length,
-                              max_iterations=args.max_iterations)  # fmt: skip
+    settings = design_settings(args)
     print(f"bipedctl hzd design: {robot.name} at {args.speed} m/s (SLSQP, docs/hzd.md)")
 
     def progress(iteration: int, cost: float) -> None:
@@ -111,10 +113,36 @@ def design_command(args: argparse.Namespace) -> int:
             print(f"  iteration {iteration}: cost {cost:.6g}", flush=True)
 
     gait = design_gait(robot, settings, start=start, progress=progress)
+    gait = dataclasses.replace(gait, design={"command": design_command_line(args), **gait.design})
     gait.save(args.out)
     print(f"  wrote {args.out}")
     _print_orbit(robot, gait)
     return 0
+
+
+def design_settings(args: argparse.Namespace) -> DesignSettings:
+    """The NLP's settings of ``bipedctl hzd design`` arguments (the rest: defaults)."""
+    from bipedctl.hzd.design import DesignSettings
+
+    return DesignSettings(speed_mps=args.speed, step_length_m=args.step_length,
+                          max_iterations=args.max_iterations)  # fmt: skip
+
+
+def design_command_line(args: argparse.Namespace) -> str:
+    """The ``bipedctl hzd design`` line that writes this gait file again, byte for byte.
+
+    Every option is spelled out (defaults included, floats as their exact repr);
+    ``--out`` keeps only the file's name, so the text does not depend on the folder
+    it was written to. The other settings (margins, degree, intervals) have no option: they are the
+    defaults, recorded under [design.settings].
+    """
+    words = ["bipedctl", "hzd", "design", args.robot, "--speed", repr(args.speed)]
+    if args.step_length is not None:
+        words += ["--step-length", repr(args.step_length)]
+    if args.start:
+        words += ["--start", args.start]
+    words += ["--max-iterations", str(args.max_iterations), "--out", args.out.name]
+    return shlex.join(words)
 
 
 def check_command(args: argparse.Namespace) -> int:
