@@ -7,15 +7,16 @@ optimised here except a deliberately starved NLP that must fail loudly.
 from __future__ import annotations
 
 import dataclasses
+import shlex
 
 import numpy as np
 import pytest
 
 import bipedctl as bc
 from bipedctl.actuation import single_support_torques
-from bipedctl.cli.main import main
+from bipedctl.cli.hzd import design_settings
+from bipedctl.cli.main import _parser, main
 from bipedctl.controllers import check_controller, make_controller
-from bipedctl.controllers.hzd import hzd_torque
 from bipedctl.errors import ControllerError
 from bipedctl.hybrid.events import Swap, Touchdown
 from bipedctl.hzd.bezier import Bezier
@@ -26,8 +27,9 @@ from bipedctl.hzd.design import (
     decoupling_conditions,
     design_gait,
 )
-from bipedctl.hzd.hzd_gait import GaitFileError, HZDGait, load_gait
+from bipedctl.hzd.hzd_gait import GaitFileError, HZDGait, load_gait, shipped_gaits
 from bipedctl.hzd.impact import ImpactMap, invariant_constraints
+from bipedctl.hzd.output_linearization import hzd_torque
 from bipedctl.hzd.poincare import FullOrderMap, stability
 from bipedctl.hzd.virtual_constraints import VirtualConstraints
 from bipedctl.hzd.zero_dynamics import NoPeriodicWalk, actuated_columns, unactuated_row
@@ -146,6 +148,58 @@ def test_shipped_gait_meets_every_design_constraint(rabbit, gait):
     settings = DesignSettings(**gait.design["settings"])
     problem = GaitProblem(rabbit, settings)
     assert problem.violations(problem.variables_of(gait.constraints)) == {}
+
+
+def test_stacked_rows_are_the_named_rows_and_one_evaluation_serves_a_gradient(rabbit, gait):
+    """c_eq, c_in are the named rows in order; f, c_eq, c_in at x + h e_j: one orbit per point.
+
+    SciPy's forward differences visit x and x + h e_j (j = 1 … n) for the cost, then
+    for c_eq, then for c_in: n + 1 evaluations in all when they share the cache.
+    """
+    problem = GaitProblem(rabbit, DesignSettings(**gait.design["settings"]))
+    x = problem.variables_of(gait.constraints)
+    rows = problem.rows(x)
+    eq, ineq = problem.equalities(x), problem.inequalities(x)
+    assert np.array_equal(eq, np.concatenate([r for n, r in rows.items() if n.startswith("eq:")]))
+    assert np.array_equal(
+        ineq, np.concatenate([r for n, r in rows.items() if not n.startswith("eq:")])
+    )
+    named = problem.layout.named(eq, ineq)
+    assert list(named) == list(rows)
+    assert all(np.array_equal(named[n], rows[n]) for n in rows)
+    before = problem.evaluations
+    points = [x] + [x + 1.5e-8 * np.eye(len(x))[j] for j in range(len(x))]
+    for function in (problem.cost, problem.equalities, problem.inequalities):
+        for point in points:
+            function(point.copy())
+    assert problem.evaluations - before == len(x)  # x itself was evaluated above
+
+
+def test_a_violated_stacked_row_is_named_back(rabbit, gait):
+    """Raising the speed target by 10 % violates the 'eq:speed' row and only that one."""
+    settings = DesignSettings(**gait.design["settings"])
+    faster = dataclasses.replace(settings, speed_mps=1.1 * settings.speed_mps)
+    problem = GaitProblem(rabbit, faster)
+    violations = problem.violations(problem.variables_of(gait.constraints))
+    assert list(violations) == ["speed"]
+    assert violations["speed"] == pytest.approx(1.0 - 1.0 / 1.1, rel=1e-5)
+
+
+def test_each_shipped_gait_records_the_command_of_its_settings():
+    """The [design] command parses, and its settings are the file's [design.settings].
+
+    That the command writes the file again byte for byte is checked by
+    benchmarks/check_shipped_gaits.py (one full design per gait, minutes).
+    """
+    for robot, path in shipped_gaits().items():
+        shipped = load_gait(path)
+        argv = shlex.split(shipped.design["command"])
+        assert argv[:4] == ["bipedctl", "hzd", "design", robot]
+        args = _parser().parse_args(argv[1:])
+        assert args.out.name == path.name and args.start is None
+        recorded = {k: v for k, v in dataclasses.asdict(design_settings(args)).items()
+                    if v is not None}  # fmt: skip
+        assert recorded == shipped.design["settings"]
 
 
 def test_an_unreachable_step_fails_naming_the_violated_constraints(rabbit):
