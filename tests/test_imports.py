@@ -16,6 +16,7 @@ NOT_ON_THE_SIMULATE_PATH = (
     "scipy.spatial", "lxml",
     "email", "bipedctl.plots", "bipedctl.visualization", "bipedctl.gait.reference_analysis",
     "bipedctl.hzd", "bipedctl.sweeps", "dask", "distributed", "pyarrow", "scipy.optimize",
+    "mujoco", "bipedctl.plant.mujoco",
 )  # fmt: skip
 
 
