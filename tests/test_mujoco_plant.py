@@ -70,7 +70,8 @@ def test_mass_matrix_bias_forces_and_contact_points_equal_pinocchios(name, varia
         mj_data.qpos[:], mj_data.qvel[:] = q, v
         mujoco.mj_forward(mj_model, mj_data)
         mass = np.zeros((model.nv, model.nv))
-        mujoco.mj_fullM(mj_model, mj_data, mass)
+        for row, unit in zip(mass, np.eye(model.nv), strict=True):  # M eᵢ: any MuJoCo version
+            mujoco.mj_mulM(mj_model, mj_data, row, unit)
         expected = pin.crba(model, data, q)
         expected = np.triu(expected) + np.triu(expected, 1).T
         np.testing.assert_allclose(mass, expected, rtol=0, atol=1e-12 * np.abs(expected).max())

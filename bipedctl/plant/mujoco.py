@@ -492,7 +492,7 @@ class MujocoPlant(Plant):
 
     def with_robot(self, robot: Robot) -> MujocoPlant:
         """The same contact model on a changed robot, warm-started from this one."""
-        plant = MujocoPlant(robot, self.settings)
+        plant = type(self)(robot, self.settings)
         plant.contacts.carry_from(self.contacts)
         return plant
 
