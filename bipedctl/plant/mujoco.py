@@ -78,7 +78,7 @@ _STICK = int(ContactStatus.STICK)
 #: Smallest principal moment of inertia given to MuJoCo [kg·m²] (it needs > 1e-15): the
 #: mass matrix then differs from Pinocchio's by at most this where a URDF has a point mass.
 MIN_INERTIA_KGM2 = 1e-14
-#: Single-axis joints by Pinocchio short name: (MuJoCo joint type name, axis in the joint frame).
+#: The axis (in the joint frame) of a Pinocchio RX/RY/RZ or PX/PY/PZ joint, by its letter.
 _AXES = {"X": (1.0, 0.0, 0.0), "Y": (0.0, 1.0, 0.0), "Z": (0.0, 0.0, 1.0)}
 
 
@@ -394,9 +394,8 @@ class MujocoContacts:
         data.qvel[:] = v
         data.qfrc_applied[:] = tau
         bad_before = data.warning[self._bad_qacc].number
-        points = len(self.points)
-        #: Per point: Σ f_x, Σ f_z, Σ moment about its joint, over the MuJoCo steps.
-        sums = [[0.0, 0.0, 0.0] for _ in range(points)]
+        # Per point: Σ f_x, Σ f_z and Σ moment about its joint over the MuJoCo steps.
+        sums = [[0.0, 0.0, 0.0] for _ in self.points]
         touched: dict[int, list[float]] = {}  # where each point last touched
         for _ in range(count):
             mujoco.mj_step(model, data)
@@ -406,8 +405,8 @@ class MujocoContacts:
             raise MujocoPlantError(
                 f"MuJoCo's accelerations are not finite stepping from q ="
                 f" {np.round(q, 4).tolist()} over {dt_s:g} s",
-                "check τ and the state for NaN or huge values; a smaller plant step"
-                " (simulation.plant_dt_s) helps a stiff contact",
+                "check τ and the state for NaN or huge values; or shorten MuJoCo's steps"
+                " (MujocoSettings.max_substep_s)",
             )
         self.steps += 1
         means = np.array(sums) / count
