@@ -199,6 +199,10 @@ def _spec_with_unknown_key(tmp_path: Path) -> str:
 
 #: (id, argv builder, text the message must contain).
 CLI_CASES = [
+    ("plant-unknown", lambda p: ["run", "--plant", "x"],
+     "plant.contact = 'x' is not a registered contact model"),
+    ("compare-plant-unknown", lambda p: ["compare", "--plant", "x"],
+     "plant.contact = 'x' is not a registered contact model"),
     ("controller-colon", lambda p: ["run", "--controller", ":"], "':'"),
     ("controller-empty", lambda p: ["run", "--controller", ""], "controller.name = ''"),
     ("controller-no-class", lambda p: ["run", "--controller", "json:"], "empty class name"),
@@ -265,7 +269,7 @@ def test_bad_command_line_exits_2_naming_the_problem(tmp_path, capsys, monkeypat
     assert not runs.exists() or not any(runs.iterdir())  # no empty folder left behind
 
 
-@pytest.mark.parametrize("argv", [["view", "paper", "--rate", "0"], ["run", "--plant", "x"]])
+@pytest.mark.parametrize("argv", [["view", "paper", "--rate", "0"]])
 def test_argument_type_errors_are_usage_errors(capsys, argv):
     with pytest.raises(SystemExit) as info:
         main(argv)

@@ -15,13 +15,13 @@ import time
 import traceback
 from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING
 
 from bipedctl.errors import BipedctlError, ControllerFailure, RunAborted, RunInterrupted
-from bipedctl.outputs.summary import Summary, load_summary
 
 if TYPE_CHECKING:
     from bipedctl.hybrid.trajectory import Trajectory
+    from bipedctl.outputs.summary import Summary
     from bipedctl.scenarios.scenario import Scenario
 
 
@@ -88,9 +88,10 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--controller", help="override the scenario's controller (name or mod:Class)")
     run.add_argument("--robot", help="override the scenario's robot (name or spec path)")
     run.add_argument("--steps", type=int, help="override the number of steps")
-    run.add_argument("--plant", choices=("ideal", "frictional"),
-                     help="contact model: ideal (bilateral feet, the paper's) or frictional (a"
-                     " real floor: soles, Coulomb friction, torque limits)")  # fmt: skip
+    run.add_argument("--plant", metavar="NAME",
+                     help="contact model, a registered plant: ideal (bilateral feet, the"
+                     " paper's), frictional (a real floor: soles, Coulomb friction, torque"
+                     " limits) or mujoco (MuJoCo's soft contacts, bipedctl[mujoco])")  # fmt: skip
     run.add_argument("--no-figures", action="store_true", help="skip figures/*.png")
     run.add_argument("--no-animation", action="store_true", help="skip animation.html")
     run.set_defaults(func=run_command)
@@ -102,8 +103,9 @@ def _parser() -> argparse.ArgumentParser:
     compare.add_argument("--out", type=Path, help="output folder (default: runs/compare-...)")
     compare.add_argument("--overwrite", action="store_true",
                          help="replace a non-empty --out once written")  # fmt: skip
-    compare.add_argument("--plant", choices=("ideal", "frictional"),
-                         help="contact model for every run (default: the scenario's)")  # fmt: skip
+    compare.add_argument("--plant", metavar="NAME",
+                         help="contact model for every run: ideal, frictional, mujoco ..."
+                         " (default: the scenario's)")  # fmt: skip
     compare.set_defaults(func=compare_command)
 
     controllers = sub.add_parser("controllers", help="list registered controllers")
@@ -198,11 +200,12 @@ def _on_robot(scenario: Scenario, robot_name: str) -> Scenario:
                    plant=plant)  # fmt: skip
 
 
-def on_plant(scenario: Scenario, contact: Literal["ideal", "frictional"]) -> Scenario:
+def on_plant(scenario: Scenario, contact: str) -> Scenario:
     """``scenario.on_plant(contact)``, saying so when that turns the torque limits on."""
     moved = scenario.on_plant(contact)
     if moved.plant.torque_limits and not scenario.plant.torque_limits:
-        print("note: frictional plant: torque limits on (the robot's motors, docs/robots.md)")
+        print(f"note: {contact} plant: a floor, so torque limits on (the robot's motors,"
+              " docs/robots.md)")  # fmt: skip
     return moved
 
 
@@ -254,6 +257,8 @@ def _run_into(scenario: Scenario, out: Path, args: argparse.Namespace) -> int:
         animation_rate_hz=outputs.animation_rate_hz,
         physical=physical,
     )
+    from bipedctl.outputs.summary import load_summary
+
     summary = load_summary(out / "metrics.json")
     print(summary_table(summary))
     print("wrote: " + ", ".join(str(p.relative_to(out)) for p in written))

@@ -19,6 +19,7 @@ from typing import Any, Literal
 from bipedctl.config import from_mapping
 from bipedctl.errors import BipedctlError
 from bipedctl.gait import GaitParameters
+from bipedctl.plant.interface import SolverRecord
 from bipedctl.robot.spec import SoleSpec
 
 #: How a run ended (:class:`~bipedctl.hybrid.phase_table.Outcome`'s values).
@@ -181,7 +182,7 @@ class RunResult:
     wall_time_s: float
     complete: bool
     actuation_bindings: tuple[str, ...]
-    contact_solver: dict[str, float] | None = None
+    contact_solver: SolverRecord | None = None
 
     @property
     def fell(self) -> bool:
@@ -272,7 +273,9 @@ def record_from_legacy_meta(meta: dict[str, Any]) -> tuple[RunRecord, RunResult]
             wall_time_s=float(meta["wall_time_s"]),
             complete=bool(meta["complete"]),
             actuation_bindings=tuple(meta["actuation_bindings"]),
-            contact_solver=meta["contact_solver"],
+            contact_solver=None
+            if meta["contact_solver"] is None
+            else from_mapping(SolverRecord, meta["contact_solver"], "contact_solver", RecordError),
         )
     except KeyError as exc:
         raise RecordError(

@@ -38,7 +38,6 @@ from bipedctl.outputs.summary import (
     FORMAT_VERSION,
     ActuationSummary,
     BindingUse,
-    ContactSolverSummary,
     Summary,
     TouchdownSummary,
 )
@@ -366,7 +365,6 @@ def summarize(traj: Trajectory) -> Summary:
     touchdowns = traj.events_of(events.Touchdown)
     hip_error = hip_height_error_m(traj)
     finite_margins = margins[np.isfinite(margins)]
-    solver = result.contact_solver
     summary = Summary(
         format_version=FORMAT_VERSION,
         scenario=record.scenario,
@@ -406,14 +404,7 @@ def summarize(traj: Trajectory) -> Summary:
         handover_samples=int(unsensed_handover(traj).any(axis=1).sum()),
         max_slip_distance_m=tuple(slip_distances_m(traj)),
         actuation=actuation_summary(traj),
-        contact_solver=None
-        if solver is None
-        else ContactSolverSummary(
-            int(solver["steps"]),
-            int(solver["unconverged_steps"]),
-            solver["worst_residual"],
-            solver["tolerance_Ns"],
-        ),  # fmt: skip
+        contact_solver=result.contact_solver,
         joint_limit_violation_rad=joint_limit_violation_rad(traj),
         paper_limit_violation_rad=None
         if (violation := paper_limit_violation_rad(traj)) is None

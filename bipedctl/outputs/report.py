@@ -240,8 +240,10 @@ def physics_section(summary: Summary, traj: Trajectory) -> list[str]:
     if solver and solver.unconverged_steps:
         lines.insert(3, (
             f"Contact solver: {solver.unconverged_steps} of {solver.steps} steps stopped at"
-            f" the iteration limit short of the solver's {solver.tolerance_Ns:g} tolerance"
-            f" (worst residual {solver.worst_residual:.2g})."
+            " the iteration limit short of the solver's tolerance"
+            + (f" ({solver.tolerance_Ns:g} N·s; worst residual {solver.worst_residual:.2g})"
+               if solver.tolerance_Ns is not None and solver.worst_residual is not None else "")
+            + "."
         ))  # fmt: skip
     lines += [f"* {_cell(reason)}" for reason in summary.validity_reasons]
     names = summary.actuator_names

@@ -24,6 +24,7 @@ from typing import Annotated, Any, NamedTuple
 from bipedctl.config import from_mapping
 from bipedctl.errors import BipedctlError
 from bipedctl.hybrid.record import OutcomeName
+from bipedctl.plant.interface import SolverRecord
 
 #: The ``metrics.json`` format this version writes (1: before ``format_version``).
 FORMAT_VERSION = 2
@@ -114,23 +115,6 @@ class TouchdownSummary(Record):
     timing: str
     foot_height_m: float | None
     impulses_Ns: dict[str, tuple[float, ...]] | None
-
-
-@dataclass(frozen=True)
-class ContactSolverSummary(Record):
-    """A time-stepping contact solver's record over the run.
-
-    Attributes:
-        steps: Steps solved.
-        unconverged_steps: Steps that hit the iteration limit before the tolerance.
-        worst_residual: The largest residual of those steps.
-        tolerance_Ns: The solver's absolute tolerance [N·s].
-    """
-
-    steps: int
-    unconverged_steps: int
-    worst_residual: float
-    tolerance_Ns: float
 
 
 @dataclass(frozen=True)
@@ -230,7 +214,7 @@ class Summary(Record):
     handover_samples: Count
     max_slip_distance_m: tuple[float, ...]
     actuation: ActuationSummary
-    contact_solver: ContactSolverSummary | None
+    contact_solver: SolverRecord | None
     joint_limit_violation_rad: dict[str, float]
     paper_limit_violation_rad: tuple[float, ...] | None
     zmp_min_margin_m: float | None
@@ -281,6 +265,8 @@ def _plain(value: Any) -> Any:
     """JSON values of a field: records as dicts, tuples as lists, non-finite floats as None."""
     if isinstance(value, Record):
         return value.to_json()
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {f.name: _plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
     if isinstance(value, dict):
         return {key: _plain(item) for key, item in value.items()}
     if isinstance(value, list | tuple):

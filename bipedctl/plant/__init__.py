@@ -26,6 +26,7 @@ from bipedctl.plant.interface import (
     ContactStatus,
     Plant,
     PlantOptions,
+    SolverRecord,
     contact_points,
 )
 from bipedctl.plant.registry import (
@@ -52,6 +53,7 @@ __all__ = [
     "Plant",
     "PlantError",
     "PlantOptions",
+    "SolverRecord",
     "available_plants",
     "contact_points",
     "plant_class",

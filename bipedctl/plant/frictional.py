@@ -48,6 +48,7 @@ from bipedctl.plant.interface import (
     ContactStatus,
     Plant,
     PlantOptions,
+    SolverRecord,
     plant_settings,
 )
 from bipedctl.plant.registry import register_plant
@@ -296,12 +297,11 @@ class FrictionalPlant(Plant):
         new.worst_residual = old.worst_residual
         return plant
 
-    def solver_record(self) -> dict[str, float]:
+    def solver_record(self) -> SolverRecord:
         """The contact solver's steps, unconverged steps, worst residual and tolerance."""
         contacts = self.contacts
-        return {"steps": contacts.steps, "unconverged_steps": contacts.unconverged_steps,
-                "worst_residual": contacts.worst_residual,
-                "tolerance_Ns": contacts.settings.tolerance_Ns}  # fmt: skip
+        return SolverRecord(contacts.steps, contacts.unconverged_steps, contacts.worst_residual,
+                            contacts.settings.tolerance_Ns)  # fmt: skip
 
     # -- the phase machine's view: contacts are not its to decide ---------------------
 

@@ -124,6 +124,24 @@ class ContactReport(NamedTuple):
     foot_moments_Nm: np.ndarray
 
 
+@dataclass(frozen=True)
+class SolverRecord:
+    """A time-stepping contact solver's record over a run.
+
+    Attributes:
+        steps: Steps solved.
+        unconverged_steps: Steps that hit the iteration limit before the tolerance.
+        worst_residual: The largest residual of those steps (None: the solver has no
+            impulse residual, MuJoCo's).
+        tolerance_Ns: The solver's absolute tolerance [N·s] (None: not an impulse).
+    """
+
+    steps: int
+    unconverged_steps: int
+    worst_residual: float | None
+    tolerance_Ns: float | None
+
+
 S = TypeVar("S")
 
 
@@ -248,8 +266,8 @@ class Plant(ABC):
 
     # -- forces --------------------------------------------------------------------
 
-    def solver_record(self) -> dict[str, float] | None:
-        """The contact solver's record over the run (steps, unconverged steps ...); None if none."""
+    def solver_record(self) -> SolverRecord | None:
+        """The contact solver's record over the run; None for a plant without one."""
         return None
 
     def contact_report(self) -> ContactReport:
