@@ -100,11 +100,11 @@ def test_an_interrupted_sweep_resumes_running_only_the_missing_runs(tmp_path, mo
     calls = []
     real_run_one = sweep_runner.run_one
 
-    def interrupted(run, spec, keep_trajectory=False):
+    def interrupted(task, spec, keep_trajectory=False):
         if len(calls) == 4:
             raise KeyboardInterrupt
-        calls.append(run.run_id)
-        return real_run_one(run, spec, keep_trajectory)
+        calls.append(task.run.run_id)
+        return real_run_one(task, spec, keep_trajectory)
 
     monkeypatch.setattr(sweep_runner, "run_one", interrupted)
     with pytest.raises(KeyboardInterrupt):
@@ -252,6 +252,28 @@ BAD_SWEEPS = [
     ({"parameters": [{"name": "steps", "keys": ["simulation.steps"], "kind": "grid",
                       "values": [1, 2]}]}, "the name is taken"),
     ({"trajectories": {"outliers": 2, "outlier_metric": "beauty"}}, "outlier_metric"),
+    ({"parameters": [{"name": "outcome", "keys": ["plant.mass_scale"], "kind": "uniform",
+                      "low": 1.0, "high": 2.0}]}, "taken by a result column"),
+    ({"parameters": [{"name": "run_s", "keys": ["plant.mass_scale"], "kind": "uniform",
+                      "low": 1.0, "high": 2.0}]}, "taken by a result column"),
+    ({"parameters": [{"name": "floor", "keys": ["physical_floor"], "kind": "choice",
+                      "values": [False, "yes"]}]}, "mix booleans and strings"),
+    ({"parameters": [{"name": "floor", "keys": ["physical_floor"], "kind": "grid",
+                      "values": [False, 3]}]}, "mix booleans and numbers"),
+    ({"parameters": [{"name": "floor", "keys": ["physical_floor"], "kind": "choice",
+                      "values": [0, 1]}]}, "holds a boolean, but the parameter draws numbers"),
+    ({"parameters": [{"name": "floor", "keys": ["physical_floor"], "kind": "uniform",
+                      "low": 0.0, "high": 1.0}]}, "holds a boolean"),
+    ({"parameters": [{"name": "kp", "keys": ["controller.params.kp_per_s2"], "kind": "grid",
+                      "values": [100.0, "high"]}]}, "mix numbers and strings"),
+    ({"parameters": [{"name": "kp", "keys": ["controller.params.kp_per_s2"], "kind": "uniform",
+                      "low": 100.0, "high": 200.0}]}, "sets every run's controller"),
+    ({"parameters": [{"name": "offsets", "keys": ["simulation.initial_offset_rad"],
+                      "kind": "uniform", "low": 0.0, "high": 0.1}]}, "is an array"),
+    ({"parameters": [{"name": "", "keys": ["plant.mass_scale"], "kind": "uniform",
+                      "low": 1.0, "high": 2.0}]}, "the name is empty"),
+    ({"samples": 10_000_000_000}, "more than a sweep's maximum of 100,000"),
+    ({"samples": 50_001}, "100,002 runs"),
 ]  # fmt: skip
 
 
@@ -266,6 +288,31 @@ def test_bad_sweep_files_fail_naming_the_key(tmp_path, capsys, change, needle):
     assert needle in err and "Traceback" not in err
     assert not (tmp_path / "out").exists()
     assert isinstance(info.value, SweepError | bc.ScenarioError | bc.ControllerError)
+
+
+def test_a_draw_the_scenario_refuses_fails_before_any_run_naming_the_sample(tmp_path, capsys):
+    """A normal distribution whose mean is valid but whose tail is not: refused at once."""
+    path = _sweep_file(tmp_path, samples=4, parameters=[
+        {"name": "scale", "keys": ["plant.mass_scale"], "kind": "normal", "mean": 0.05,
+         "std": 1.0}])  # fmt: skip
+    spec = load_sweep(path)  # the mean is a valid mass scale
+    negative = [r.sample for r in runs(spec) if r.values["scale"] <= 0]
+    assert negative, "the seed draws no negative scale: the case tests nothing"
+    out = tmp_path / "out"
+    assert main(["sweep", str(path), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert f"sample {negative[0]} (scale = " in err and "plant.mass_scale" in err
+    assert "Traceback" not in err and not out.exists()  # nothing written, nothing run
+
+
+def test_a_sweep_larger_than_the_memory_is_refused_before_any_run(tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr(sweep_runner, "available_memory_bytes", lambda: 100_000)
+    path, out = _sweep_file(tmp_path), tmp_path / "out"
+    assert main(["sweep", str(path), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "plans 6 runs, about 120 kB" in err and "100 kB are available" in err
+    assert "give at most 1 sample here" in err
+    assert not out.exists()
 
 
 def test_bc_sweep_returns_the_table_for_notebooks(tmp_path):

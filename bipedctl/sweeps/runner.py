@@ -2,28 +2,33 @@
 
 By default an embedded ``LocalCluster`` of processes runs the sweep (one worker
 process per core, one thread each: a run holds the GIL); ``scheduler`` sends the
-same tasks to an existing cluster. Each task is one run (:func:`run_one`): it
-builds the scenario from the draw, simulates it and returns its metrics row;
-a run that raises is a row with its error. Rows reach the store in part files as
-they complete. A worker lost mid-run has its tasks rescheduled by Dask on
-another worker; a re-run of the same results folder skips the run ids already
-stored.
+same tasks to an existing cluster. Before the first run the client checks what
+every run needs: the number of runs and the memory they take, and every draw's
+scenario, built here once (:func:`plan_tasks`), so that a bad draw fails before
+any computing. Each task is one run (:func:`run_one`): it simulates the scenario
+it carries and returns its metrics row; a run that raises is a row with its
+error. Rows reach the store in part files as they complete. A worker lost
+mid-run has its tasks rescheduled by Dask on another worker; a re-run of the
+same results folder skips the run ids already stored.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import io
 import logging
 import os
 import time
 from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from bipedctl.errors import BipedctlError
+from bipedctl.scenario import ControllerConfig, Scenario
 from bipedctl.sweeps.spec import (
     Run,
     SweepError,
@@ -39,33 +44,117 @@ from bipedctl.sweeps.store import ResultStore
 PART_INTERVAL_S = 10.0
 PART_ROWS = 200
 
+#: Client memory per planned run [bytes]: the run, its scenario, its Dask task (the
+#: LocalCluster's scheduler lives in the client) and its result until stored. Measured:
+#: 14 kB per run of ``paper-robustness`` at 20 000 runs; rounded up.
+MEMORY_PER_RUN_BYTES = 20_000
+
+#: A sweep may plan at most this fraction of the machine's available memory.
+MEMORY_FRACTION = 0.5
+
+
+@dataclass(frozen=True)
+class Task:
+    """One run as a worker receives it: everything it needs, built on the client.
+
+    Attributes:
+        run: The run (id, draw, controller).
+        scenario: Its scenario: the base with the draw applied, under the run's
+            controller (checked on the client: a worker reads no sweep or base file).
+    """
+
+    run: Run
+    scenario: Scenario
+
+
+def plan_tasks(spec: SweepSpec, todo: list[Run]) -> list[Task]:
+    """The tasks of ``todo``: every draw's scenario built once, here, before any run.
+
+    Raises:
+        SweepError: A draw the scenario refuses (a normal distribution's tail below
+            a key's range, say), naming the sample, the parameter and the value.
+    """
+    base = load_base(spec)
+    draws: dict[tuple[int, tuple[tuple[str, Any], ...]], Scenario] = {}
+    tasks = []
+    for run in todo:
+        key = (run.sample, tuple(run.values.items()))
+        if key not in draws:
+            drawn = ", ".join(f"{name} = {value!r}" for name, value in run.values.items())
+            draws[key] = apply_values(base, run.values, spec, f"sample {run.sample} ({drawn})")
+        scenario = dataclasses.replace(draws[key], controller=ControllerConfig(name=run.controller))
+        tasks.append(Task(run, scenario))
+    return tasks
+
+
+def check_memory(spec: SweepSpec) -> None:
+    """Refuse a sweep whose planned runs would take more than half the available memory.
+
+    Raises:
+        SweepError: Naming the runs, the estimate and what the machine has.
+    """
+    available = available_memory_bytes()
+    needed = spec.planned_runs * MEMORY_PER_RUN_BYTES
+    if available is not None and needed > MEMORY_FRACTION * available:
+        most = max(1, int(MEMORY_FRACTION * available / MEMORY_PER_RUN_BYTES)
+                   // (spec.planned_runs // spec.samples))  # fmt: skip
+        raise SweepError(
+            f"sweep '{spec.name}' plans {spec.planned_runs:,} runs, about {_size(needed)} on"
+            f" this machine ({_size(MEMORY_PER_RUN_BYTES)} each), and {_size(available)} are"
+            " available",
+            f"give at most {most:,} sample{'s' if most > 1 else ''} here, or run the sweep"
+            " from a machine with more memory",
+        )
+
+
+def _size(count_bytes: float) -> str:
+    """A byte count for people: kB, MB or GB."""
+    for unit, scale in (("GB", 1e9), ("MB", 1e6)):
+        if count_bytes >= scale:
+            return f"{count_bytes / scale:.1f} {unit}"
+    return f"{count_bytes / 1e3:.0f} kB"
+
+
+def available_memory_bytes() -> int | None:
+    """The memory available to new processes (``MemAvailable``), or None if unknown."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as meminfo:
+            for line in meminfo:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return None
+
 
 def run_one(
-    run: Run, spec: SweepSpec, keep_trajectory: bool = False
+    task: Task, spec: SweepSpec, keep_trajectory: bool = False
 ) -> tuple[dict[str, Any], bytes | None]:
     """One run: its metrics row, and its ``trajectory.npz`` bytes if it fell or failed.
 
     Args:
-        run: The run (id, draw, controller).
-        spec: Its sweep.
+        task: The run and its scenario.
+        spec: Its sweep (the metrics kept, the trajectory policy).
         keep_trajectory: Return the trajectory of this run whatever its outcome.
 
     Returns:
         (row, npz bytes or None). Never raises for a failing run: its ``error``
-        column says why (a bad draw, a controller failure, or a bug).
+        column says why (a controller that fails, a plug-in missing, or a bug).
     """
     from bipedctl.errors import RunAborted
     from bipedctl.hybrid import simulate
     from bipedctl.metrics import headline_figures, summarize
-    from bipedctl.scenario import ControllerConfig
 
     started = time.perf_counter()
+    run = task.run
     row: dict[str, Any] = {"run_id": run.run_id, "sample": run.sample,
                            "controller": run.controller, **run.values}  # fmt: skip
     traj = None
     try:
-        scenario = apply_values(load_base(spec), run.values, spec, f"run {run.run_id}")
-        scenario = scenario.with_changes(controller=ControllerConfig(name=run.controller))
+        scenario = task.scenario
         try:
             traj = simulate(scenario)
         except RunAborted as exc:  # a failing controller: its samples still have metrics
@@ -112,6 +201,40 @@ def _cause(summary: dict[str, Any]) -> str | None:
     return None if summary["outcome"] == "walked" else str(summary["outcome"])
 
 
+@dataclass(frozen=True)
+class SweepPlan:
+    """What a sweep will do in its results folder, decided before anything is written.
+
+    Attributes:
+        out: The results folder.
+        stored: Runs already stored there (resumed).
+        tasks: The runs left, each with its scenario.
+        replace: The folder holds another sweep's results, to delete (``overwrite``).
+    """
+
+    out: Path
+    stored: int
+    tasks: list[Task]
+    replace: bool
+
+
+def plan_sweep(spec: SweepSpec, out: Path, *, overwrite: bool = False) -> SweepPlan:
+    """Check everything the sweep needs and list what is left, writing nothing.
+
+    Raises:
+        SweepError: ``out`` is a file or holds another sweep (without
+            ``overwrite``), the runs need more memory than the machine has, or a
+            draw's scenario is refused (:func:`plan_tasks`).
+    """
+    replace = _check_folder(spec, out, overwrite=overwrite)
+    check_memory(spec)
+    done = set() if replace else ResultStore(out, spec).done_ids()
+    todo = [run for run in runs(spec) if run.run_id not in done]
+    tasks = plan_tasks(spec, todo)
+    ResultStore(out, spec).check_storable([task.run.values for task in tasks])
+    return SweepPlan(out, len(done), tasks, replace)
+
+
 def execute(
     spec: SweepSpec,
     out: Path,
@@ -121,6 +244,7 @@ def execute(
     progress: bool = True,
     overwrite: bool = False,
     on_client: Callable[[Any], None] | None = None,
+    plan: SweepPlan | None = None,
 ) -> ResultStore:
     """Run every run of ``spec`` not yet in ``out``; returns the store.
 
@@ -133,17 +257,16 @@ def execute(
         progress: Show a progress bar (runs done, falls, ETA) on stderr.
         overwrite: Start afresh in a folder holding another sweep.
         on_client: Called with the Dask client once connected (tests use it).
+        plan: The plan of :func:`plan_sweep` if the caller made it already.
 
     Raises:
-        SweepError: ``out`` holds a different sweep (without ``overwrite``) or the
-            scheduler cannot be reached.
+        SweepError: ``out`` holds a different sweep (without ``overwrite``), a
+            check of :func:`plan_sweep` fails, or the scheduler cannot be reached.
         KeyboardInterrupt: After storing every row finished so far (resume later).
     """
-    store = prepare_folder(spec, out, overwrite=overwrite)
-    done = store.done_ids()
-    todo = [run for run in runs(spec) if run.run_id not in done]
-    if not todo:
-        return store
+    plan = plan or plan_sweep(spec, out, overwrite=overwrite)
+    if not plan.tasks:
+        return ResultStore(out, spec)
     try:
         from dask.distributed import Client, LocalCluster
     except ImportError as exc:
@@ -152,6 +275,7 @@ def execute(
             "pip install 'bipedctl[sweep]'",
         ) from exc
 
+    store = _claim_folder(spec, plan)
     cluster = None
     try:
         if scheduler is None:
@@ -173,11 +297,11 @@ def execute(
     try:
         if on_client is not None:
             on_client(client)
-        keys = [f"bipedctl-run-{spec.fingerprint}-{run.run_id}" for run in todo]
-        futures = client.map(run_one, todo, spec=spec, key=keys, pure=False, retries=2)
+        keys = [f"bipedctl-run-{spec.fingerprint}-{task.run.run_id}" for task in plan.tasks]
+        futures = client.map(run_one, plan.tasks, spec=spec, key=keys, pure=False, retries=2)
         from dask.distributed import as_completed
 
-        _collect(as_completed(futures, with_results=True), len(todo), store, out, progress)
+        _collect(as_completed(futures, with_results=True), len(futures), store, out, progress)
         _store_outliers(spec, store, out, client)
     finally:
         with _quiet("distributed"):  # closing races heartbeats; they log tracebacks
@@ -201,11 +325,10 @@ def _quiet(logger_name: str) -> Iterator[None]:
 
 def execute_serial(spec: SweepSpec, out: Path, *, progress: bool = False) -> ResultStore:
     """:func:`execute` in this process, one run after another (the benchmark's reference)."""
-    store = prepare_folder(spec, out)
-    done = store.done_ids()
-    todo = [run for run in runs(spec) if run.run_id not in done]
-    results = ((None, run_one(run, spec)) for run in todo)
-    _collect(results, len(todo), store, out, progress)
+    plan = plan_sweep(spec, out)
+    store = _claim_folder(spec, plan)
+    results = ((None, run_one(task, spec)) for task in plan.tasks)
+    _collect(results, len(plan.tasks), store, out, progress)
     _store_outliers(spec, store, out, None)
     return store
 
@@ -217,8 +340,16 @@ def prepare_folder(spec: SweepSpec, out: Path, *, overwrite: bool = False) -> Re
         SweepError: ``out`` is a file, or holds another sweep (a different
             fingerprint) and ``overwrite`` is not set.
     """
-    import shutil
+    replace = _check_folder(spec, out, overwrite=overwrite)
+    return _claim_folder(spec, SweepPlan(out, 0, [], replace))
 
+
+def _check_folder(spec: SweepSpec, out: Path, *, overwrite: bool = False) -> bool:
+    """Whether ``out`` holds another sweep's results, to delete; raise if it may not.
+
+    Raises:
+        SweepError: As :func:`prepare_folder`.
+    """
     from bipedctl.sweeps.spec import read_spec_toml
 
     if out.exists() and not out.is_dir():
@@ -226,21 +357,34 @@ def prepare_folder(spec: SweepSpec, out: Path, *, overwrite: bool = False) -> Re
     marker = out / "sweep.toml"
     if marker.is_file():
         stored = read_spec_toml(marker.read_text(), str(marker))
-        if stored.fingerprint != spec.fingerprint:
-            if not overwrite:
-                raise SweepError(
-                    f"'{out}' holds the results of another sweep ('{stored.name}', fingerprint"
-                    f" {stored.fingerprint}; this one is {spec.fingerprint})",
-                    "give another --out, or add --overwrite to delete those results",
-                )
-            shutil.rmtree(out)
-    elif out.is_dir() and any(out.iterdir()) and not overwrite:
-        raise SweepError(
-            f"'{out}' exists and holds no sweep.toml",
-            "give another --out, or add --overwrite to delete what it holds",
-        )
+        if stored.fingerprint == spec.fingerprint:
+            return False
+        if not overwrite:
+            raise SweepError(
+                f"'{out}' holds the results of another sweep ('{stored.name}', fingerprint"
+                f" {stored.fingerprint}; this one is {spec.fingerprint})",
+                "give another --out, or add --overwrite to delete those results",
+            )
+        return True
+    if out.is_dir() and any(out.iterdir()):
+        if not overwrite:
+            raise SweepError(
+                f"'{out}' exists and holds no sweep.toml",
+                "give another --out, or add --overwrite to delete what it holds",
+            )
+        return True
+    return False
+
+
+def _claim_folder(spec: SweepSpec, plan: SweepPlan) -> ResultStore:
+    """Make the plan's folder the sweep's: delete what it replaces, write ``sweep.toml``."""
+    import shutil
+
+    out = plan.out
+    if plan.replace:
+        shutil.rmtree(out)
     out.mkdir(parents=True, exist_ok=True)
-    _atomic_write(marker, spec_toml(spec).encode())
+    _atomic_write(out / "sweep.toml", spec_toml(spec).encode())
     return ResultStore(out, spec)
 
 
@@ -294,7 +438,7 @@ def _store_outliers(spec: SweepSpec, store: ResultStore, out: Path, client: Any)
     wanted = [int(table.column("run_id")[int(i)].as_py()) for i in ranked]
     missing = [i for i in wanted if not (out / "trajectories" / f"run-{i}.npz").is_file()]
     by_id = {run.run_id: run for run in runs(spec)}
-    todo = [by_id[i] for i in missing if i in by_id]
+    todo = plan_tasks(spec, [by_id[i] for i in missing if i in by_id])
     if client is None:
         results = [run_one(run, spec, True) for run in todo]
     else:

@@ -41,6 +41,18 @@ METRICS = (
     "min_normal", "friction", "saturated", "changed", "steps", "mean_speed", "sim_time",
 )  # fmt: skip
 
+#: Columns every row has besides its parameters and metrics (typed in the store).
+RUN_COLUMNS = (
+    "run_id", "sample", "controller", "outcome", "walked", "fell", "physically_valid",
+    "success", "cause", "error", "run_s", "simulate_s",
+)  # fmt: skip
+
+#: Most runs one sweep may plan (samples × grid points × controllers). Every run is
+#: a Dask task and a stored row, and every draw's scenario is built on the client
+#: before the first run (about 2 ms each): 100 000 runs of ``paper`` are 3 to 12
+#: CPU-hours and a minute of checks. A larger study is several sweeps (other seeds).
+MAX_RUNS = 100_000
+
 
 class SweepError(BipedctlError):
     """A sweep file is malformed, names something that does not exist, or its DIR conflicts."""
@@ -120,11 +132,27 @@ class SweepSpec:
         table = to_mapping(dataclasses.replace(self, samples=0, description=""))
         return hashlib.sha256(mapping_toml(table).encode()).hexdigest()[:16]
 
+    @property
+    def grid_points(self) -> int:
+        """Points of the grid the ``grid`` parameters span (1 without any)."""
+        return math.prod(len(p.values) for p in self.parameters if p.kind == "grid")
+
+    @property
+    def planned_runs(self) -> int:
+        """``samples × grid points × controllers``, computed without listing the runs."""
+        return self.samples * self.grid_points * len(self.controllers)
+
     def with_samples(self, samples: int) -> SweepSpec:
-        """A copy with another sample count (``--samples``)."""
+        """A copy with another sample count (``--samples``).
+
+        Raises:
+            SweepError: Fewer than 1 sample, or more runs than :data:`MAX_RUNS`.
+        """
         if samples < 1:
             raise SweepError(f"--samples {samples}", "give at least 1 sample")
-        return dataclasses.replace(self, samples=samples)
+        changed = dataclasses.replace(self, samples=samples)
+        _check_run_count(changed, f"--samples {samples}")
+        return changed
 
 
 @dataclass(frozen=True)
@@ -182,19 +210,99 @@ def check_sweep(spec: SweepSpec, source: str = "sweep") -> None:
             f"use one of: {', '.join(METRICS)}",
         )
     base = load_base(spec)
+    table = to_mapping(base)
     names = [p.name for p in spec.parameters]
-    reserved = {"run_id", "sample", "controller", "error", "cause", *METRICS}
     for index, parameter in enumerate(spec.parameters):
         where = f"{source}: parameters[{index}] ('{parameter.name}')"
-        if names.count(parameter.name) > 1 or parameter.name in reserved:
+        if not parameter.name.strip():
+            raise SweepError(f"{where}: the name is empty", 'name its column, e.g. name = "mass"')
+        if parameter.name in (*RUN_COLUMNS, *METRICS):
+            raise SweepError(
+                f"{where}: the name is taken by a result column",
+                f"give the parameter another name (not one of: {', '.join(RUN_COLUMNS)}, or a"
+                " metric)",
+            )
+        if names.count(parameter.name) > 1:
             raise SweepError(f"{where}: the name is taken", "give each parameter its own name")
         if not parameter.keys:
             raise SweepError(
                 f"{where}: keys is empty",
                 'name the scenario keys it sets, e.g. ["plant.mass_scale"]',
             )
-        for value in _extremes(parameter, where):
+        extremes = _extremes(parameter, where)
+        for key in parameter.keys:
+            _check_key_type(parameter, key, table, where)
+        for value in extremes:
             apply_values(base, {parameter.name: value}, spec, where)
+    _check_run_count(spec, f"{source}: samples = {spec.samples}")
+
+
+def _check_run_count(spec: SweepSpec, where: str) -> None:
+    """Refuse a sweep planning more than :data:`MAX_RUNS` runs, before any is listed."""
+    if spec.planned_runs > MAX_RUNS:
+        per_sample = spec.grid_points * len(spec.controllers)
+        raise SweepError(
+            f"{where}: {spec.planned_runs:,} runs ({spec.samples:,} samples × {per_sample}"
+            f" runs each), more than a sweep's maximum of {MAX_RUNS:,}",
+            f"give at most {MAX_RUNS // per_sample:,} samples; a larger study is several"
+            " sweeps with other seeds, each in its own --out",
+        )
+
+
+#: What a value is, as a sweep file's reader sees it (ints and floats are both numbers).
+_VALUE_KINDS: tuple[tuple[type | tuple[type, ...], str], ...] = (
+    (bool, "boolean"), ((int, float), "number"), (str, "string"),
+)  # fmt: skip
+
+
+def _value_kind(value: Any) -> str:
+    """The value's kind: boolean, number, string, or its type's name (True is an int too)."""
+    for kind, label in _VALUE_KINDS:
+        if isinstance(value, kind):
+            return label
+    return type(value).__name__
+
+
+def _check_key_type(parameter: Parameter, key: str, table: dict[str, Any], where: str) -> None:
+    """The values of ``parameter`` are of the one type the scenario key ``key`` holds.
+
+    The scenario's own check (applying each bound) refuses most mismatches; what it
+    cannot see is the pseudo-key's type, keys the sweep replaces (the controller),
+    and arrays set whole.
+    """
+    if key == "controller" or key.startswith("controller."):
+        raise SweepError(
+            f"{where}: key '{key}': the sweep's controllers list sets every run's controller",
+            "list the controllers in `controllers`; a controller's parameters are not swept",
+        )
+    expected = "boolean" if key == PHYSICAL_FLOOR else _value_kind(_lookup(table, key))
+    if expected in ("list", "dict"):
+        raise SweepError(
+            f"{where}: key '{key}' is {'an array' if expected == 'list' else 'a table'} of the"
+            " scenario, not one value",
+            f"name one entry, e.g. '{key}.0'" if expected == "list" else "name a key inside it",
+        )
+    levelled = parameter.kind in ("choice", "grid")
+    drawn = {_value_kind(v) for v in parameter.values} if levelled else {"number"}
+    if expected != "NoneType" and drawn != {expected}:
+        raise SweepError(
+            f"{where}: key '{key}' holds a {expected}, but the parameter draws"
+            f" {' and '.join(sorted(k + 's' for k in drawn))}",
+            f"give {expected} values only" + (" (true or false)" if expected == "boolean" else ""),
+        )
+
+
+def _lookup(table: dict[str, Any], key: str) -> Any:
+    """The value at dotted ``key`` of a scenario table; None where it has none (yet)."""
+    node: Any = table
+    for part in key.split("."):
+        if isinstance(node, list) and part.isdigit() and int(part) < len(node):
+            node = node[int(part)]
+        elif isinstance(node, dict) and part in node:
+            node = node[part]
+        else:
+            return None
+    return node
 
 
 def load_base(spec: SweepSpec) -> Scenario:
@@ -297,6 +405,13 @@ def _extremes(parameter: Parameter, where: str) -> list[Any]:
         raise SweepError(
             f"{where}: values = {values!r}",
             "give a non-empty array of numbers, strings or booleans",
+        )
+    kinds = sorted({_value_kind(v) for v in values})
+    if len(kinds) > 1:
+        raise SweepError(
+            f"{where}: values = {values!r} mix {' and '.join(k + 's' for k in kinds)}",
+            "give values of one type (all numbers, all strings or all booleans): they are"
+            " one column of the results",
         )
     return list(values)
 

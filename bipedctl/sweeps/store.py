@@ -18,22 +18,15 @@ from typing import Any
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from bipedctl.sweeps.spec import SweepSpec
+from bipedctl.sweeps.spec import RUN_COLUMNS, SweepError, SweepSpec
 
-#: Columns every row has besides the parameters and the kept metrics.
+_RUN_TYPES = {"run_id": pa.int64(), "sample": pa.int64(), "run_s": pa.float64(),
+              "simulate_s": pa.float64(), "walked": pa.bool_(), "fell": pa.bool_(),
+              "physically_valid": pa.bool_(), "success": pa.bool_()}  # fmt: skip
+
+#: Columns every row has besides the parameters and the kept metrics (strings unless typed).
 BASE_COLUMNS: list[tuple[str, pa.DataType]] = [
-    ("run_id", pa.int64()),
-    ("sample", pa.int64()),
-    ("controller", pa.string()),
-    ("outcome", pa.string()),
-    ("walked", pa.bool_()),
-    ("fell", pa.bool_()),
-    ("physically_valid", pa.bool_()),
-    ("success", pa.bool_()),
-    ("cause", pa.string()),
-    ("error", pa.string()),
-    ("run_s", pa.float64()),
-    ("simulate_s", pa.float64()),
+    (name, _RUN_TYPES.get(name, pa.string())) for name in RUN_COLUMNS
 ]
 
 
@@ -85,6 +78,22 @@ class ResultStore:
         pq.write_table(pa.table(columns, schema=self.schema), partial)
         os.replace(partial, path)
         return path
+
+    def check_storable(self, values: list[dict[str, Any]]) -> None:
+        """Raise SweepError unless every draw's parameter ``values`` fit their columns.
+
+        Called before the first run, so that no run is lost to a row the store refuses.
+        """
+        drawn = {name for row in values for name in row}
+        for name in (field.name for field in self.schema if field.name in drawn):
+            try:
+                pa.array([row.get(name) for row in values], type=self.schema.field(name).type)
+            except (pa.ArrowInvalid, pa.ArrowTypeError, TypeError, ValueError) as exc:
+                raise SweepError(
+                    f"the draws of parameter '{name}' do not fit its results column of type"
+                    f" {self.schema.field(name).type} ({exc})",
+                    "give the parameter values of one type, the type of the key it sets",
+                ) from exc
 
     def table(self) -> pa.Table:
         """Every stored run, one row per run id (the first written), sorted by run id."""

@@ -30,7 +30,6 @@ def sweep_command(args: argparse.Namespace) -> int:
     from bipedctl.sweeps import SweepError, load_sweep, report_sweep, shipped_sweeps
     from bipedctl.sweeps.report import check_map, success_rates, write_report
     from bipedctl.sweeps.runner import execute
-    from bipedctl.sweeps.spec import runs
 
     map_over = _pair(args.map)
     if args.report is not None:
@@ -51,7 +50,7 @@ def sweep_command(args: argparse.Namespace) -> int:
         raise SweepError(f"--workers {args.workers}", "give at least 1 worker process")
     out = args.out or Path("runs") / f"sweep-{spec.name}"
     where = args.scheduler or f"a local cluster ({args.workers or 'one per core'} workers)"
-    print(f"bipedctl sweep: '{spec.name}', {len(runs(spec))} runs on {where} → {out}",
+    print(f"bipedctl sweep: '{spec.name}', {spec.planned_runs} runs on {where} → {out}",
           flush=True)  # fmt: skip
     try:
         store = execute(spec, out, scheduler=args.scheduler, workers=args.workers,
