@@ -321,3 +321,33 @@ def test_bc_sweep_returns_the_table_for_notebooks(tmp_path):
     assert isinstance(table, pa.Table) and table.num_rows == 1
     assert table.column("controller").to_pylist() == ["pd"]
     assert (tmp_path / "out" / "summary.md").is_file()
+
+
+def test_a_damaged_part_is_moved_aside_and_its_runs_are_run_again(tmp_path, capsys):
+    spec = load_sweep(_sweep_file(tmp_path, samples=1, controllers=["pd"],
+                                  trajectories={"falls": False, "outliers": 0}))  # fmt: skip
+    out = tmp_path / "out"
+    sweep_runner.execute_serial(spec, out)
+    sweep_runner.execute_serial(spec.with_samples(2), out)  # a second part: run 1
+    first, second = sorted((out / "runs").glob("part-*.parquet"))
+    truncated = first.read_bytes()[:100]  # as a full disk or a broken copy leaves it
+    first.write_bytes(truncated)
+    assert main(["sweep", "--report", str(out)]) == 0
+    err = capsys.readouterr().err
+    damaged = out / "runs" / "damaged" / first.name
+    assert f"bipedctl: warning: results part {first} cannot be read" in err
+    assert f"moved to {damaged}" in err and "Traceback" not in err
+    assert damaged.read_bytes() == truncated and not first.exists()  # moved, never deleted
+    assert "| pd | 1 |" in (out / "summary.md").read_text()  # the report goes on with run 1
+    table = sweep_runner.execute_serial(spec.with_samples(2), out).table()
+    assert table.column("run_id").to_pylist() == [0, 1]  # run 0 ran again, stored once
+    assert damaged.read_bytes() == truncated
+
+
+def test_a_damaged_sweep_toml_is_named(tmp_path, capsys):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "sweep.toml").write_bytes(b"name = \x00\xff")
+    assert main(["sweep", "--report", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "sweep.toml: not valid TOML" in err and "Traceback" not in err

@@ -17,12 +17,20 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from bipedctl.sweeps.spec import SweepError, SweepSpec, load_sweep, shipped_sweeps
+from bipedctl.sweeps.spec import SweepError, SweepSpec, SweepWarning, load_sweep, shipped_sweeps
 
 if TYPE_CHECKING:
     import pyarrow as pa
 
-__all__ = ["SweepError", "SweepSpec", "load_sweep", "report_sweep", "shipped_sweeps", "sweep"]
+__all__ = [
+    "SweepError",
+    "SweepSpec",
+    "SweepWarning",
+    "load_sweep",
+    "report_sweep",
+    "shipped_sweeps",
+    "sweep",
+]
 
 
 def sweep(
@@ -82,5 +90,5 @@ def report_sweep(out: str | Path, map_over: tuple[str, str] | None = None) -> Pa
             f"'{folder}' holds no sweep.toml: not a sweep's results folder",
             "give the --out folder of a `bipedctl sweep` run",
         )
-    spec = read_spec_toml(marker.read_text(), str(marker))
+    spec = read_spec_toml(marker.read_text(errors="replace"), str(marker))
     return write_report(ResultStore(folder, spec).table(), spec, folder, map_over)

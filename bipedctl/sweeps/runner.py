@@ -356,7 +356,7 @@ def _check_folder(spec: SweepSpec, out: Path, *, overwrite: bool = False) -> boo
         raise SweepError(f"results folder '{out}' is a file", "give a folder with --out")
     marker = out / "sweep.toml"
     if marker.is_file():
-        stored = read_spec_toml(marker.read_text(), str(marker))
+        stored = read_spec_toml(marker.read_text(errors="replace"), str(marker))
         if stored.fingerprint == spec.fingerprint:
             return False
         if not overwrite:

@@ -58,6 +58,10 @@ class SweepError(BipedctlError):
     """A sweep file is malformed, names something that does not exist, or its DIR conflicts."""
 
 
+class SweepWarning(UserWarning):
+    """Something a sweep worked around and the user should know: a damaged part, run errors."""
+
+
 @dataclass(frozen=True)
 class Parameter:
     """One swept quantity: the scenario keys it sets and the distribution it is drawn from.
@@ -468,5 +472,17 @@ def spec_toml(spec: SweepSpec) -> str:
 
 
 def read_spec_toml(text: str, source: str) -> SweepSpec:
-    """A sweep from :func:`spec_toml` text (a results folder's ``sweep.toml``)."""
-    return from_mapping(SweepSpec, tomllib.loads(text), "", SweepError, source)
+    """A sweep from :func:`spec_toml` text (a results folder's ``sweep.toml``).
+
+    Raises:
+        SweepError: The text is not TOML or not a sweep (a damaged ``sweep.toml``).
+    """
+    try:
+        table = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise SweepError(
+            f"{source}: not valid TOML ({exc}): the results folder's record of its sweep is"
+            " damaged",
+            "restore it from a copy, or give another --out (or --overwrite to start afresh)",
+        ) from exc
+    return from_mapping(SweepSpec, table, "", SweepError, source)

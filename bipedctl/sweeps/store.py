@@ -4,7 +4,10 @@ A results folder holds ``sweep.toml`` (the sweep as run), ``runs/part-*.parquet`
 (each written to a temporary name and renamed, so a killed sweep leaves only
 complete parts), ``trajectories/run-<id>.npz`` for falls and outliers,
 ``summary.md`` and ``figures/``. Reading the store keeps the first row of every
-run id, so a run a lost worker's retry repeated is counted once.
+run id, so a run a lost worker's retry repeated is counted once. A part that
+cannot be read (truncated by a full disk, damaged by a copy) is moved to
+``runs/damaged/``, never deleted, with a :class:`~bipedctl.sweeps.spec.SweepWarning`
+naming it: the store goes on with the other parts, and a resume runs its runs again.
 """
 
 from __future__ import annotations
@@ -12,13 +15,14 @@ from __future__ import annotations
 import os
 import time
 import uuid
+import warnings
 from pathlib import Path
 from typing import Any
 
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from bipedctl.sweeps.spec import RUN_COLUMNS, SweepError, SweepSpec
+from bipedctl.sweeps.spec import RUN_COLUMNS, SweepError, SweepSpec, SweepWarning
 
 _RUN_TYPES = {"run_id": pa.int64(), "sample": pa.int64(), "run_s": pa.float64(),
               "simulate_s": pa.float64(), "walked": pa.bool_(), "fell": pa.bool_(),
@@ -98,17 +102,36 @@ class ResultStore:
     def table(self) -> pa.Table:
         """Every stored run, one row per run id (the first written), sorted by run id."""
         files = sorted(self.parts.glob("part-*.parquet")) if self.parts.is_dir() else []
-        if not files:
+        parts = [part for part in map(self._read, files) if part is not None]
+        if not parts:
             return self.schema.empty_table()
-        table = pa.concat_tables(
-            [pq.read_table(f).select(self.schema.names).cast(self.schema) for f in files]
-        )
+        table = pa.concat_tables(parts)
         ids = table.column("run_id").to_pylist()
         first: dict[int, int] = {}
         for row, run_id in enumerate(ids):
             first.setdefault(run_id, row)
         table = table.take(sorted(first.values()))
         return table.sort_by("run_id")
+
+    def _read(self, path: Path) -> pa.Table | None:
+        """One part in the store's schema; None (and the part moved aside) if unreadable."""
+        try:
+            return pq.read_table(path).select(self.schema.names).cast(self.schema)
+        except (pa.ArrowException, OSError, KeyError, ValueError) as exc:
+            damaged = self.parts / "damaged" / path.name
+            try:
+                damaged.parent.mkdir(exist_ok=True)
+                os.replace(path, damaged)
+                where = f"moved to {damaged}"
+            except OSError as move:
+                where = f"left in place (moving it failed: {move.strerror or move})"
+            warnings.warn(
+                f"results part {path} cannot be read ({exc}); {where}. The other parts are"
+                " used; resuming the sweep runs its runs again",
+                SweepWarning,
+                stacklevel=3,
+            )
+            return None
 
     def done_ids(self) -> set[int]:
         """Run ids with a stored row."""

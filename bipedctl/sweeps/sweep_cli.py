@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import argparse
 import sys
+import warnings
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -27,6 +30,30 @@ def add_sweep_parser(sub: Any) -> None:
 
 def sweep_command(args: argparse.Namespace) -> int:
     """Run or resume the sweep, then write its summary; or only the summary (``--report``)."""
+    with _printed_warnings():
+        return _sweep(args)
+
+
+@contextmanager
+def _printed_warnings() -> Iterator[None]:
+    """Print a SweepWarning as one ``bipedctl: warning:`` line (not Python's source line)."""
+    from bipedctl.sweeps import SweepWarning
+
+    with warnings.catch_warnings():
+        default = warnings.showwarning
+
+        def show(message: Any, category: type[Warning], *where: Any, **options: Any) -> None:
+            if issubclass(category, SweepWarning):
+                print(f"bipedctl: warning: {message}", file=sys.stderr, flush=True)
+            else:
+                default(message, category, *where, **options)
+
+        warnings.showwarning = show
+        warnings.simplefilter("always", SweepWarning)
+        yield
+
+
+def _sweep(args: argparse.Namespace) -> int:
     from bipedctl.sweeps import SweepError, load_sweep, report_sweep, shipped_sweeps
     from bipedctl.sweeps.report import check_map, success_rates, write_report
     from bipedctl.sweeps.runner import execute
