@@ -53,3 +53,11 @@ class Interrupting(Failing):
     def __init__(self, *, at_s: float = 0.3, mode: str = "interrupt") -> None:
         """Ctrl-C at ``at_s``."""
         super().__init__(at_s=at_s, mode=mode)
+
+
+class Unbuildable(Failing):
+    """:class:`Failing` whose constructor always refuses (a plug-in that cannot be built)."""
+
+    def __init__(self, *, at_s: float = 0.2, mode: str = "explode") -> None:
+        """Refuse ``mode``, whatever it is."""
+        super().__init__(at_s=at_s, mode=mode)

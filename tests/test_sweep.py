@@ -13,6 +13,7 @@ import subprocess
 import sys
 import threading
 import time
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -162,14 +163,43 @@ def test_killing_a_worker_mid_sweep_still_gives_every_run_once(tmp_path):
     assert _without_timings(table) == _without_timings(reference)
 
 
-def test_an_existing_scheduler_gives_the_same_table_as_a_local_cluster(tmp_path):
-    spec = load_sweep(_sweep_file(tmp_path, samples=2))
+def _client_folder(tmp_path: Path) -> Path:
+    """A client's folder: a sweep on a scenario and a robot given by relative paths.
+
+    The scenario is the shipped ``paper`` on a copy of the seed robot, and the second
+    controller is a loose module of the tests' folder: a worker elsewhere has none of
+    these files.
+    """
+    client = tmp_path / "client"
+    (client / "robots").mkdir(parents=True)
+    shipped = Path(bc.load_robot("five_link").spec.source)
+    for name in (shipped.name, "five_link_biped.urdf"):
+        (client / "robots" / name).write_text((shipped.parent / name).read_text())
+    scenario = tomllib.loads(bc.scenario.shipped_scenarios()["paper"].read_text())
+    scenario["robot"] = f"robots/{shipped.name}"
+    (client / "scenarios").mkdir()
+    (client / "scenarios" / "mine.toml").write_text(mapping_toml(scenario))
+    sweep = {**SMALL, "samples": 2, "base": "scenarios/mine.toml",
+             "controllers": ["pd", "plugin_controller:MyController"]}  # fmt: skip
+    (client / "sweep.toml").write_text(mapping_toml(sweep))
+    return client
+
+
+@pytest.mark.slow
+def test_a_worker_in_another_folder_gives_the_same_table_as_a_local_cluster(tmp_path, monkeypatch):
+    """An external scheduler whose only worker runs elsewhere: the tasks carry every file."""
+    client = _client_folder(tmp_path)
+    monkeypatch.chdir(client)
+    spec = load_sweep("sweep.toml")
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
     scheduler_file = tmp_path / "scheduler.json"
     dask = [sys.executable, "-m", "dask"]  # the `dask` command of this environment
+    environment = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     scheduler = subprocess.Popen(
         [*dask, "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
          "--scheduler-file", str(scheduler_file)],
-        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=elsewhere, env=environment,
     )  # fmt: skip
     worker = None
     try:
@@ -181,16 +211,18 @@ def test_an_existing_scheduler_gives_the_same_table_as_a_local_cluster(tmp_path)
         assert address.startswith("tcp://127.0.0.1:")
         worker = subprocess.Popen(
             [*dask, "worker", address, "--nthreads", "1", "--no-dashboard"],
-            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=elsewhere, env=environment,
         )  # fmt: skip
-        remote = sweep_runner.execute(spec, tmp_path / "remote", scheduler=address,
+        remote = sweep_runner.execute(spec, client / "remote", scheduler=address,
                                       progress=False).table()  # fmt: skip
     finally:
         for process in (worker, scheduler):
             if process is not None:
                 process.terminate()
                 process.wait(timeout=30)
-    local = sweep_runner.execute(spec, tmp_path / "local", workers=1, progress=False).table()
+    local = sweep_runner.execute(spec, client / "local", workers=1, progress=False).table()
+    assert remote.column("error").to_pylist() == [None] * 4
+    assert remote.column("outcome").to_pylist() == local.column("outcome").to_pylist()
     assert _without_timings(remote) == _without_timings(local)
 
 
@@ -351,3 +383,23 @@ def test_a_damaged_sweep_toml_is_named(tmp_path, capsys):
     assert main(["sweep", "--report", str(out)]) == 2
     err = capsys.readouterr().err
     assert "sweep.toml: not valid TOML" in err and "Traceback" not in err
+
+
+@pytest.mark.slow
+def test_runs_that_end_in_an_error_are_reported_apart_and_the_exit_code_says_so(tmp_path, capsys):
+    """A plug-in a worker cannot build: its runs are errors, not failures of the law."""
+    path = _sweep_file(tmp_path, samples=1, controllers=["pd", "failing_controller:Unbuildable"],
+                       trajectories={"falls": True, "outliers": 0})  # fmt: skip
+    out = tmp_path / "out"
+    assert main(["sweep", str(path), "--out", str(out), "--workers", "1"]) == 1
+    captured = capsys.readouterr()
+    assert "1 of 2 runs ended in an error" in captured.err and "Traceback" not in captured.err
+    assert "mode 'explode'" in captured.err  # the first error, named
+    line = next(x for x in captured.out.splitlines() if "Unbuildable" in x)
+    assert "success     0/0" in line and "—" in line and "errors 1" in line
+    summary = (out / "summary.md").read_text()
+    assert "| failing_controller:Unbuildable | 1 | 0 | 0 | — | 1 |" in summary
+    assert "1 runs ended in an error" in summary
+    with pytest.warns(bc.sweeps.SweepWarning, match="1 of 2 runs ended in an error"):
+        table = bc.sweep(path, out, workers=1)  # retried: still an error, still apart
+    assert table.column("outcome").to_pylist() == ["walked", "error"]

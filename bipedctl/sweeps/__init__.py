@@ -57,9 +57,16 @@ def sweep(
         report: Also write ``summary.md`` and ``figures/``.
 
     Returns:
-        One row per run (``pyarrow.Table``; ``.to_pandas()`` for a DataFrame).
+        One row per run (``pyarrow.Table``; ``.to_pandas()`` for a DataFrame). A run
+        that ended in an error has outcome "error" and its ``error``; a
+        :class:`SweepWarning` says how many did (calling again retries them).
+
+    Raises:
+        SweepError: A check before the first run failed (the message names it).
     """
-    from bipedctl.sweeps.report import write_report
+    import warnings
+
+    from bipedctl.sweeps.report import error_summary, write_report
     from bipedctl.sweeps.runner import execute
 
     resolved = spec if isinstance(spec, SweepSpec) else load_sweep(spec)
@@ -70,6 +77,9 @@ def sweep(
     table = store.table()
     if report:
         write_report(table, resolved, Path(out))
+    errors = error_summary(table)
+    if errors is not None:
+        warnings.warn(errors, SweepWarning, stacklevel=2)
     return table
 
 

@@ -3,7 +3,10 @@
 Everything here is a pure function of the stored table (``bipedctl sweep
 --report DIR`` rebuilds it from the store alone). A run is a **success** when it
 walked every requested step and was physically valid on its plant
-(``metrics.json``'s ``physically_valid``). Rates carry Wilson score intervals at
+(``metrics.json``'s ``physically_valid``). A run that ended in an **error**
+(outcome "error": no result, e.g. a robot or plug-in a worker could not load, or a
+bug) is counted apart and left out of the rates: it says nothing about the
+controller. Rates carry Wilson score intervals at
 95 %: for k successes in n runs, with z = 1.96,
 
     p̂ = k/n,  centre = (p̂ + z²/2n) / (1 + z²/n),
@@ -58,18 +61,43 @@ def groups(table: pa.Table, spec: SweepSpec) -> list[tuple[str, dict[str, Any], 
     return result
 
 
+def errored(table: pa.Table) -> np.ndarray:
+    """Per row: whether the run ended in an error (no result), not in a walk or a failure."""
+    return np.array([outcome == "error" for outcome in table.column("outcome").to_pylist()],
+                    dtype=bool)  # fmt: skip
+
+
+def error_summary(table: pa.Table) -> str | None:
+    """One sentence on the runs that ended in an error, naming the first; None if none did."""
+    errors = np.flatnonzero(errored(table))
+    if not len(errors):
+        return None
+    first = int(errors[0])
+    run_id, error = (table.column(name)[first].as_py() for name in ("run_id", "error"))
+    return (
+        f"{len(errors)} of {table.num_rows} runs ended in an error, without a result (not"
+        f" counted as failures: the success rates leave them out); the first, run {run_id}:"
+        f" {error}"
+    )
+
+
 def success_rates(table: pa.Table, spec: SweepSpec) -> list[dict[str, Any]]:
-    """Per group: runs, walked and success counts, success rate and its 95 % interval."""
+    """Per group: runs, errors, walked and success counts, success rate and its 95 % interval.
+
+    The rate is over the runs with a result (``runs − errors``).
+    """
     columns = table.to_pydict()
     success = np.array(columns["success"], dtype=bool)
     walked = np.array(columns["walked"], dtype=bool)
-    errors = np.array([e is not None for e in columns["error"]], dtype=bool)
+    errors = errored(table)
     rows = []
     for label, _, mask in groups(table, spec):
-        n, k = int(mask.sum()), int(success[mask].sum())
+        results = mask & ~errors
+        n, k = int(results.sum()), int(success[results].sum())
         low, high = wilson_interval(k, n)
-        rows.append({"group": label, "runs": n, "walked": int(walked[mask].sum()),
-                     "success": k, "rate": k / n if n else math.nan, "low": low, "high": high,
+        rows.append({"group": label, "runs": int(mask.sum()), "results": n,
+                     "walked": int(walked[results].sum()), "success": k,
+                     "rate": k / n if n else math.nan, "low": low, "high": high,
                      "errors": int(errors[mask].sum())})  # fmt: skip
     return rows
 
@@ -102,13 +130,14 @@ def summary_markdown(table: pa.Table, spec: SweepSpec, figures: list[str]) -> st
         "",
         f"{table.num_rows} runs: {spec.samples} draws (seed {spec.seed}) of base scenario"
         f" '{spec.base}' under {len(spec.controllers)} controllers. A success walked every"
-        " step and was physically valid; intervals are Wilson 95 %.",
+        " step and was physically valid; intervals are Wilson 95 %. Errors are runs that"
+        " ended without a result (not failures): the rates leave them out.",
         "",
         "| group | runs | walked | success | success rate [95 % CI] | errors |",
         "|---|---|---|---|---|---|",
     ]
     for row in success_rates(table, spec):
-        rate = _rate(row)
+        rate = rate_text(row)
         lines.append(f"| {row['group']} | {row['runs']} | {row['walked']} | {row['success']} |"
                      f" {rate} | {row['errors']} |")  # fmt: skip
     lines += ["", "Metric quantiles (5 %, 50 %, 95 %) per controller, over runs with a value:", ""]
@@ -118,30 +147,36 @@ def summary_markdown(table: pa.Table, spec: SweepSpec, figures: list[str]) -> st
         cells = [" / ".join(f"{q:.3g}" for q in metrics[m]) if metrics[m] else "—"
                  for m in spec.metrics]  # fmt: skip
         lines.append(f"| {controller} | " + " | ".join(cells) + " |")
-    causes = _top_causes(table)
+    errors = errored(table)
+    causes = _top_causes(table, ~errors)
     if causes:
         lines += ["", "Most frequent reasons a run was not a success:", ""]
         lines += [f"* {count} × {cause}" for cause, count in causes]
+    failures = _top_causes(table, errors)
+    if failures:
+        lines += ["", f"{int(errors.sum())} runs ended in an error, without a result (run the"
+                  " sweep again to retry them):", ""]  # fmt: skip
+        lines += [f"* {count} × {cause}" for cause, count in failures]
     lines += [""] + [f"![{name}](figures/{name})" for name in figures]
     return "\n".join(lines) + "\n"
 
 
-def _rate(row: dict[str, Any]) -> str:
-    """A success_rates row as "rate % [low, high]"."""
-    if not row["runs"]:
+def rate_text(row: dict[str, Any]) -> str:
+    """A success_rates row as "rate % [low, high]"; "—" without a result."""
+    if not row["results"]:
         return "—"
     return f"{100 * row['rate']:.1f} % [{100 * row['low']:.1f}, {100 * row['high']:.1f}]"
 
 
-def _top_causes(table: pa.Table, count: int = 8) -> list[tuple[str, int]]:
-    """The most frequent causes, with numbers stripped so that like causes group."""
+def _top_causes(table: pa.Table, rows: np.ndarray, count: int = 8) -> list[tuple[str, int]]:
+    """The most frequent causes among ``rows``, numbers stripped so that like causes group."""
     import re
 
     columns = table.to_pydict()
     tally: dict[str, int] = {}
-    for success, cause, error in zip(columns["success"], columns["cause"], columns["error"],
-                                     strict=True):  # fmt: skip
-        if success:
+    for success, cause, error, chosen in zip(columns["success"], columns["cause"],
+                                             columns["error"], rows, strict=True):  # fmt: skip
+        if success or not chosen:
             continue
         text = (error or cause or "unknown").split(";")[0]
         key = re.sub(r"-?\d+(\.\d+)?(e-?\d+)?", "#", text)
@@ -198,6 +233,7 @@ def write_figures(
         x_name, y_name = pair
         x, y = (np.array(columns[n], dtype=float) for n in pair)
         success = np.array(columns["success"], dtype=float)
+        results = ~errored(table)  # an error is no point of the map
         bins = 8
         x_edges = np.linspace(np.nanmin(x), np.nanmax(x), bins + 1)
         y_edges = np.linspace(np.nanmin(y), np.nanmax(y), bins + 1)
@@ -219,7 +255,7 @@ def write_figures(
         )
         for row, level in zip(axes, levels, strict=True):
             for axis, controller in zip(row, spec.controllers, strict=True):
-                mask = controllers == controller
+                mask = (controllers == controller) & results
                 if values is not None:
                     mask = mask & (values == level)
                 total, _, _ = np.histogram2d(x[mask], y[mask], [x_edges, y_edges])

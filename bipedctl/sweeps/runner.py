@@ -29,6 +29,7 @@ import numpy as np
 
 from bipedctl.errors import BipedctlError
 from bipedctl.scenario import ControllerConfig, Scenario
+from bipedctl.sweeps.shipping import ShippedFiles, ship_controller, ship_robot, worker_report
 from bipedctl.sweeps.spec import (
     Run,
     SweepError,
@@ -61,21 +62,49 @@ class Task:
         run: The run (id, draw, controller).
         scenario: Its scenario: the base with the draw applied, under the run's
             controller (checked on the client: a worker reads no sweep or base file).
+        robot: The robot's spec and URDF if the scenario names it by path (None: a
+            shipped robot's name).
+        controller: A file plug-in controller's source (None: imported by name).
     """
 
     run: Run
     scenario: Scenario
+    robot: ShippedFiles | None = None
+    controller: ShippedFiles | None = None
+
+    def unpacked(self) -> Scenario:
+        """The scenario with the shipped files written here and named (on the worker)."""
+        scenario = self.scenario
+        if self.robot is not None:
+            scenario = dataclasses.replace(scenario, robot=self.robot.unpack())
+        if self.controller is not None:
+            controller = ControllerConfig(name=self.controller.unpack())
+            scenario = dataclasses.replace(scenario, controller=controller)
+        return scenario
+
+    def restore(self, text: str) -> str:
+        """``text`` with the worker's paths of the shipped files named as the client named them."""
+        for shipped in (self.robot, self.controller):
+            if shipped is not None:
+                text = shipped.restore(text)
+        return text
 
 
 def plan_tasks(spec: SweepSpec, todo: list[Run]) -> list[Task]:
     """The tasks of ``todo``: every draw's scenario built once, here, before any run.
 
+    A robot or controller named by a path is read here and shipped with the task
+    (:mod:`bipedctl.sweeps.shipping`).
+
     Raises:
         SweepError: A draw the scenario refuses (a normal distribution's tail below
             a key's range, say), naming the sample, the parameter and the value.
+        RobotNotFoundError, SpecError, URDFError: A robot that does not load.
     """
     base = load_base(spec)
     draws: dict[tuple[int, tuple[tuple[str, Any], ...]], Scenario] = {}
+    robots: dict[str, ShippedFiles | None] = {}
+    controllers = {name: ship_controller(name) for name in spec.controllers}
     tasks = []
     for run in todo:
         key = (run.sample, tuple(run.values.items()))
@@ -83,7 +112,11 @@ def plan_tasks(spec: SweepSpec, todo: list[Run]) -> list[Task]:
             drawn = ", ".join(f"{name} = {value!r}" for name, value in run.values.items())
             draws[key] = apply_values(base, run.values, spec, f"sample {run.sample} ({drawn})")
         scenario = dataclasses.replace(draws[key], controller=ControllerConfig(name=run.controller))
-        tasks.append(Task(run, scenario))
+        if Path(scenario.robot).suffix in (".toml", ".urdf"):  # as scenario_toml writes it
+            scenario = dataclasses.replace(scenario, robot=str(Path(scenario.robot).resolve()))
+        if scenario.robot not in robots:
+            robots[scenario.robot] = ship_robot(scenario.robot)
+        tasks.append(Task(run, scenario, robots[scenario.robot], controllers[run.controller]))
     return tasks
 
 
@@ -154,17 +187,20 @@ def run_one(
                            "controller": run.controller, **run.values}  # fmt: skip
     traj = None
     try:
-        scenario = task.scenario
+        scenario = task.unpacked()
         try:
             traj = simulate(scenario)
         except RunAborted as exc:  # a failing controller: its samples still have metrics
             traj = exc.trajectory  # type: ignore[assignment]
-            row["error"] = exc.problem
+            row["error"] = task.restore(exc.problem)
     except BipedctlError as exc:
-        row.update(outcome="error", error=exc.problem)
+        row.update(outcome="error", error=task.restore(exc.problem))
     except Exception as exc:  # a bug, or a plug-in's: recorded, and the sweep goes on
-        row.update(outcome="error", error=f"internal error: {exc!r}")
+        row.update(outcome="error", error=task.restore(f"internal error: {exc!r}"))
     if traj is not None:
+        for name, value in traj.meta.items():  # robot_source, scenario_toml: the client's names
+            if isinstance(value, str):
+                traj.meta[name] = task.restore(value)
         summary = summarize(traj)
         figures = headline_figures(summary)
         figures.update(mean_speed=summary["mean_speed"], sim_time=summary["sim_time"])
@@ -175,7 +211,7 @@ def run_one(
             fell=summary["fell"],
             physically_valid=summary["physically_valid"],
             success=walked and summary["physically_valid"],
-            cause=_cause(summary),
+            cause=None if (cause := _cause(summary)) is None else task.restore(cause),
             simulate_s=summary["wall_time"],
             **{name: figures[name] for name in spec.metrics},
         )
@@ -295,6 +331,7 @@ def execute(
             "start one (`dask scheduler`) and give its address, e.g. tcp://127.0.0.1:8786",
         ) from exc
     try:
+        _check_workers(client, plan.tasks)
         if on_client is not None:
             on_client(client)
         keys = [f"bipedctl-run-{spec.fingerprint}-{task.run.run_id}" for task in plan.tasks]
@@ -309,6 +346,42 @@ def execute(
             if cluster is not None:
                 cluster.close()
     return store
+
+
+def _check_workers(client: Any, tasks: list[Task]) -> None:
+    """Every connected worker runs this bipedctl and imports the controllers not shipped.
+
+    Raises:
+        SweepError: A worker without bipedctl, or without a controller's package.
+    """
+    import warnings
+
+    from bipedctl import __version__
+    from bipedctl.sweeps.spec import SweepWarning
+
+    by_name = sorted({task.run.controller for task in tasks if task.controller is None})
+    try:
+        reports = client.run(worker_report, by_name)
+    except Exception as exc:  # whatever a worker without bipedctl raises, unpickling the call
+        raise SweepError(
+            f"the Dask workers cannot run bipedctl ({type(exc).__name__}: {exc})",
+            f"install bipedctl {__version__} with its sweep extra in every worker's environment:"
+            " pip install 'bipedctl[sweep]'",
+        ) from exc
+    for address, (version, problems) in sorted(reports.items()):
+        if problems:
+            raise SweepError(
+                f"worker {address} cannot run the sweep: {problems[0]}",
+                "install the controller's package on every worker, as here; or give the"
+                " controller as a file, path/law.py:Class, which the tasks carry",
+            )
+        if version != __version__:
+            warnings.warn(
+                f"worker {address} runs bipedctl {version}, this client {__version__}: its"
+                " runs may differ from this machine's",
+                SweepWarning,
+                stacklevel=3,
+            )
 
 
 @contextmanager

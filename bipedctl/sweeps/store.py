@@ -4,7 +4,8 @@ A results folder holds ``sweep.toml`` (the sweep as run), ``runs/part-*.parquet`
 (each written to a temporary name and renamed, so a killed sweep leaves only
 complete parts), ``trajectories/run-<id>.npz`` for falls and outliers,
 ``summary.md`` and ``figures/``. Reading the store keeps the first row of every
-run id, so a run a lost worker's retry repeated is counted once. A part that
+run id (its first result: a row of a run that ended in an error gives way to a later
+result), so a run a lost worker's retry repeated is counted once. A part that
 cannot be read (truncated by a full disk, damaged by a copy) is moved to
 ``runs/damaged/``, never deleted, with a :class:`~bipedctl.sweeps.spec.SweepWarning`
 naming it: the store goes on with the other parts, and a resume runs its runs again.

@@ -55,8 +55,15 @@ def _printed_warnings() -> Iterator[None]:
 
 def _sweep(args: argparse.Namespace) -> int:
     from bipedctl.sweeps import SweepError, load_sweep, report_sweep, shipped_sweeps
-    from bipedctl.sweeps.report import check_map, success_rates, write_report
-    from bipedctl.sweeps.runner import execute
+    from bipedctl.sweeps.report import (
+        check_map,
+        error_summary,
+        rate_text,
+        success_rates,
+        write_report,
+    )
+    from bipedctl.sweeps.runner import execute, plan_sweep
+    from bipedctl.sweeps.store import ResultStore
 
     map_over = _pair(args.map)
     if args.report is not None:
@@ -76,26 +83,38 @@ def _sweep(args: argparse.Namespace) -> int:
     if args.workers is not None and args.workers < 1:
         raise SweepError(f"--workers {args.workers}", "give at least 1 worker process")
     out = args.out or Path("runs") / f"sweep-{spec.name}"
-    where = args.scheduler or f"a local cluster ({args.workers or 'one per core'} workers)"
-    print(f"bipedctl sweep: '{spec.name}', {spec.planned_runs} runs on {where} → {out}",
-          flush=True)  # fmt: skip
-    try:
-        store = execute(spec, out, scheduler=args.scheduler, workers=args.workers,
-                        progress=sys.stderr.isatty(), overwrite=args.overwrite)  # fmt: skip
-    except KeyboardInterrupt:
-        print(f"\nbipedctl sweep: interrupted; the finished runs are stored in {out}. Run the"
-              " same command again to resume.", file=sys.stderr)  # fmt: skip
-        return 130
-    table = store.table()
+    plan = plan_sweep(spec, out, overwrite=args.overwrite)
+    if not plan.tasks:
+        print(f"bipedctl sweep: '{spec.name}': all {spec.planned_runs} runs are stored in {out};"
+              " nothing left to run", flush=True)  # fmt: skip
+    else:
+        where = args.scheduler or f"a local cluster ({args.workers or 'one per core'} workers)"
+        stored = f" ({plan.stored} stored already)" if plan.stored else ""
+        print(f"bipedctl sweep: '{spec.name}', {len(plan.tasks)} runs{stored} on {where} →"
+              f" {out}", flush=True)  # fmt: skip
+        try:
+            execute(spec, out, scheduler=args.scheduler, workers=args.workers,
+                    progress=sys.stderr.isatty(), plan=plan)  # fmt: skip
+        except KeyboardInterrupt:
+            print(f"\nbipedctl sweep: interrupted; the finished runs are stored in {out}. Run"
+                  " the same command again to resume.", file=sys.stderr)  # fmt: skip
+            return 130
+    table = ResultStore(out, spec).table()
     write_report(table, spec, out, map_over)
     for row in success_rates(table, spec):
         if "," in row["group"]:
             continue
+        apart = f"  errors {row['errors']}" if row["errors"] else ""
         print(
-            f"  {row['group']:12s} success {row['success']:5d}/{row['runs']:<5d}"
-            f" {100 * row['rate']:5.1f} % [{100 * row['low']:.1f}, {100 * row['high']:.1f}]"
+            f"  {row['group']:12s} success {row['success']:5d}/{row['results']:<5d}"
+            f" {rate_text(row)}{apart}"
         )
     print(f"wrote {out / 'summary.md'}, {out / 'figures'}, {out / 'runs'}")
+    errors = error_summary(table)
+    if errors is not None:
+        print(f"bipedctl sweep: {errors}\n  fix: remove the cause, then run the same command"
+              " again: it retries the runs that ended in an error", file=sys.stderr)  # fmt: skip
+        return 1
     return 0
 
 
