@@ -8,6 +8,7 @@ controller, infeasible gait ...) print their message and return 2.
 from __future__ import annotations
 
 import argparse
+import errno
 import json
 import math
 import os
@@ -28,28 +29,42 @@ if TYPE_CHECKING:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line with ``argv`` (default: ``sys.argv[1:]``); return the exit code.
 
-    Exit codes: 0 success, 1 a run that did not walk, 2 bad input (the error names
-    it and the fix; no traceback), 70 an internal error (a bug: the traceback is
-    printed for the report), 130 Ctrl-C.
+    Exit codes: 0 success, 1 a run that did not walk (a sweep: runs that ended in
+    an error), 2 bad input (the error names it and the fix; no traceback), 70 an
+    internal error (a bug: the traceback is printed for the report), 74 the disk
+    is full, 130 Ctrl-C, 143 SIGTERM (handled as Ctrl-C: :mod:`bipedctl.interrupts`).
     """
+    from bipedctl.interrupts import exit_code, interruption, sigterm_as_interrupt
+
     parser = _parser()
     args = parser.parse_args(argv)
     if not hasattr(args, "func"):
         parser.print_help()
         return 2
     try:
-        return int(args.func(args))
+        with sigterm_as_interrupt():
+            return int(args.func(args))
     except BipedctlError as exc:
         print(f"bipedctl: error: {exc}", file=sys.stderr)
-        return 130 if isinstance(exc, RunInterrupted) else 2
+        return exit_code() if isinstance(exc, RunInterrupted) else 2
     except KeyboardInterrupt:
-        print("\nbipedctl: interrupted (Ctrl-C); nothing half-written was left", file=sys.stderr)
-        return 130
+        print(f"\nbipedctl: interrupted ({interruption()}); nothing half-written was left",
+              file=sys.stderr)  # fmt: skip
+        return exit_code()
     except BrokenPipeError:  # e.g. `bipedctl gait | head`: the reader left, nothing to say
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return 0
-    except Exception:
+    except Exception as exc:
+        if isinstance(exc, OSError) and exc.errno in (errno.ENOSPC, errno.EDQUOT):
+            where = f" {exc.filename!r}" if exc.filename else ""
+            print(
+                f"bipedctl: error: the disk is full: writing{where} failed ({exc.strerror})\n"
+                "  fix: free space on that disk (or write elsewhere), then run the command"
+                " again: nothing half-written was left, and a sweep resumes",
+                file=sys.stderr,
+            )
+            return 74
         traceback.print_exc()
         print(
             "bipedctl: internal error: this is a bug in bipedctl, not in your input. Please"
@@ -227,6 +242,7 @@ def run_command(args: argparse.Namespace) -> int:
 def _run_into(scenario: Scenario, out: Path, args: argparse.Namespace) -> int:
     from bipedctl.artifacts import write_run
     from bipedctl.hybrid import simulate
+    from bipedctl.interrupts import deferred, interruption
 
     print(f"bipedctl run: scenario '{scenario.name}' → {out}")
     interactive = sys.stderr.isatty()
@@ -244,16 +260,17 @@ def _run_into(scenario: Scenario, out: Path, args: argparse.Namespace) -> int:
         try:
             physical = _physical_companion(scenario)
         except RunInterrupted as exc:  # the main run is complete: write it, then stop
-            stopped, physical = exc, "interrupted (Ctrl-C) before it finished"
-    written = write_run(
-        traj,
-        out,
-        overwrite=args.overwrite,
-        figures=outputs.figures and not args.no_figures,
-        animation=outputs.animation and not args.no_animation,
-        animation_rate_hz=outputs.animation_rate_hz,
-        physical=physical,
-    )
+            stopped, physical = exc, f"interrupted ({interruption()}) before it finished"
+    with deferred():  # a SIGTERM now waits for the folder to be written
+        written = write_run(
+            traj,
+            out,
+            overwrite=args.overwrite,
+            figures=outputs.figures and not args.no_figures,
+            animation=outputs.animation and not args.no_animation,
+            animation_rate_hz=outputs.animation_rate_hz,
+            physical=physical,
+        )
     summary = json.loads((out / "metrics.json").read_text())
     print(summary_table(summary))
     print("wrote: " + ", ".join(str(p.relative_to(out)) for p in written))
@@ -345,6 +362,7 @@ def compare_command(args: argparse.Namespace) -> int:
     from bipedctl.artifacts import write_comparison
     from bipedctl.controllers import controller_class
     from bipedctl.hybrid import simulate
+    from bipedctl.interrupts import deferred, interruption
     from bipedctl.run_folder import claimed_run_folder
     from bipedctl.scenario import ControllerConfig, load_scenario
 
@@ -370,10 +388,12 @@ def compare_command(args: argparse.Namespace) -> int:
                 print(f" failed: {exc.problem}")
             except RunInterrupted as exc:  # keep the runs done; the rest are not started
                 trajectories[name] = exc.trajectory  # type: ignore[assignment]
-                print(" interrupted (Ctrl-C)")
-                print(write_comparison(trajectories, out, overwrite=args.overwrite))
+                print(f" interrupted ({interruption()})")
+                with deferred():
+                    print(write_comparison(trajectories, out, overwrite=args.overwrite))
                 raise
-        print(write_comparison(trajectories, out, overwrite=args.overwrite))
+        with deferred():
+            print(write_comparison(trajectories, out, overwrite=args.overwrite))
     return 0
 
 

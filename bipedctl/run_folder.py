@@ -5,7 +5,9 @@ renamed onto its final name only once every file is complete, so a crash, a
 kill or Ctrl-C while writing leaves either the previous folder or the complete
 new one, never a mixture or a truncated file under its final name. An existing
 non-empty folder is refused unless the caller asks to overwrite it, and default
-names are claimed with an atomic ``mkdir`` so concurrent runs never share one.
+names are claimed with an atomic ``mkdir`` so concurrent runs never share one. A
+folder given by name is held by a lock file beside it while a run computes and
+writes it (:func:`writer_lock`): a second writer fails at once, naming the first.
 """
 
 from __future__ import annotations
@@ -37,11 +39,68 @@ def claimed_run_folder(out: Path | None, label: str, *, overwrite: bool = False)
     """
     path = claim_run_folder(out, label, overwrite=overwrite)
     try:
-        yield path
+        if out is None:
+            yield path  # a default name is this run's alone: claimed by mkdir
+        else:
+            with writer_lock(path):
+                yield path
     except BaseException:
         if out is None and path.is_dir() and not any(path.iterdir()):
             path.rmdir()
         raise
+
+
+#: A lock file without a process id yet is held for this long by its creator [s].
+_LOCK_CREATION_S = 10.0
+
+
+@contextmanager
+def writer_lock(out: Path) -> Iterator[None]:
+    """Hold ``.<name>.lock`` beside ``out`` for the block: one writer of ``out`` at a time.
+
+    The lock file holds the writer's process id; one whose process is gone (killed)
+    is taken over.
+
+    Raises:
+        RunFolderError: Another live process holds the lock, or it cannot be created.
+    """
+    lock = out.parent / f".{out.name}.lock"
+    try:
+        lock.parent.mkdir(parents=True, exist_ok=True)
+        while True:
+            try:
+                descriptor = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+                break
+            except FileExistsError:
+                holder = _lock_holder(lock)
+                if holder is not None:
+                    raise RunFolderError(
+                        f"'{out}' is being written by another bipedctl process ({holder}; its"
+                        f" lock is {lock})",
+                        "wait for it to finish, or give this one another --out (two writers of"
+                        " one folder would leave only one of their results)",
+                    ) from None
+                lock.unlink(missing_ok=True)  # its writer is gone
+        with os.fdopen(descriptor, "w") as stream:
+            stream.write(f"{os.getpid()}\n")
+    except OSError as exc:
+        raise RunFolderError(f"cannot create the lock '{lock}': {exc}", _WRITE_FIX) from exc
+    try:
+        yield
+    finally:
+        lock.unlink(missing_ok=True)
+
+
+def _lock_holder(lock: Path) -> str | None:
+    """Who holds ``lock`` ("pid N", alive); None if it is stale or was just removed."""
+    try:
+        text = lock.read_text().strip()
+        age_s = time.time() - lock.stat().st_mtime
+    except FileNotFoundError:
+        return None
+    if text.isdigit():
+        return f"pid {text}" if _alive(int(text)) else None
+    return "being created" if age_s < _LOCK_CREATION_S else None
 
 
 def claim_run_folder(
@@ -130,7 +189,7 @@ def atomic_folder(out: Path, *, overwrite: bool = False) -> Iterator[Path]:
         raise RunFolderError(f"cannot create '{partial}': {exc}", _WRITE_FIX) from exc
     try:
         yield partial
-        _move_into_place(partial, out)
+        _move_into_place(partial, out, overwrite)
     except OSError as exc:
         shutil.rmtree(partial, ignore_errors=True)
         raise RunFolderError(f"writing output folder '{out}' failed: {exc}", _WRITE_FIX) from exc
@@ -142,8 +201,21 @@ def atomic_folder(out: Path, *, overwrite: bool = False) -> Iterator[Path]:
 _WRITE_FIX = "check the disk has space and the folder is writable, then run again"
 
 
-def _move_into_place(partial: Path, out: Path) -> None:
-    """Rename the complete ``partial`` onto ``out``, replacing what was there."""
+def _move_into_place(partial: Path, out: Path, overwrite: bool) -> None:
+    """Rename the complete ``partial`` onto ``out``, replacing what was there if ``overwrite``.
+
+    Raises:
+        RunFolderError: ``out`` was filled meanwhile (by a writer that took no lock)
+            and ``overwrite`` is not set: this run is kept under another name.
+    """
+    if out.is_dir() and any(out.iterdir()) and not overwrite:
+        kept = _claim_default(out.parent, out.name)
+        os.replace(partial, kept)
+        raise RunFolderError(
+            f"'{out}' was written by another process while this run computed: this run is"
+            f" kept in '{kept}' instead",
+            "compare the two folders; give each concurrent run its own --out",
+        )
     if out.is_dir() and any(out.iterdir()):
         old = out.parent / f".{out.name}.old-{os.getpid()}"
         out.rename(old)

@@ -127,6 +127,55 @@ def test_two_processes_started_together_write_two_complete_folders(tmp_path):
         }
 
 
+def test_a_second_writer_of_one_out_fails_at_once_naming_the_first(tmp_path, capsys):
+    out = tmp_path / "out"
+    with run_folder.writer_lock(out):  # a run of this process is writing out
+        assert main(["run", "paper", "--out", str(out), *FAST]) == 2
+        err = capsys.readouterr().err
+        assert f"'{out}' is being written by another bipedctl process (pid {os.getpid()}" in err
+        assert "Traceback" not in err and not out.exists()
+        with pytest.raises(run_folder.RunFolderError, match="another bipedctl process"):
+            bc.sweep("paper-robustness", out, samples=1)
+    assert not (tmp_path / ".out.lock").exists()  # released
+
+
+def test_a_killed_writer_s_lock_is_taken_over(tmp_path, capsys):
+    dead = subprocess.Popen([sys.executable, "-c", "pass"])
+    dead.wait()
+    (tmp_path / ".out.lock").write_text(f"{dead.pid}\n")
+    assert main(["run", "paper", "--controller", "ctc", "--out", str(tmp_path / "out"),
+                 *FAST]) == 0  # fmt: skip
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out"]
+
+
+def test_a_folder_filled_meanwhile_is_not_replaced_the_run_is_kept_beside_it(tmp_path):
+    """A writer that took no lock fills out while the run computes: both results are kept."""
+    out = tmp_path / "out"
+    with pytest.raises(run_folder.RunFolderError, match="kept in") as info:
+        with run_folder.atomic_folder(out) as partial:
+            (partial / "mine.txt").write_text("this run")
+            out.mkdir()
+            (out / "theirs.txt").write_text("another run")
+    assert (out / "theirs.txt").read_text() == "another run"
+    kept = [p for p in tmp_path.iterdir() if p.name.startswith("out-")]
+    assert len(kept) == 1 and (kept[0] / "mine.txt").read_text() == "this run"
+    assert str(kept[0]) in str(info.value)
+
+
+def test_two_runs_into_one_out_started_together_cannot_both_succeed(tmp_path):
+    out = tmp_path / "out"
+    command = [sys.executable, "-m", "bipedctl.cli", "run", "paper", "--controller", "ctc",
+               "--out", str(out), *FAST]  # fmt: skip
+    processes = [subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
+                                  text=True) for _ in range(2)]  # fmt: skip
+    codes = [p.wait(timeout=300) for p in processes]
+    errors = [p.stderr.read() for p in processes]  # type: ignore[union-attr]
+    assert sorted(codes) == [0, 2], errors
+    loser = errors[codes.index(2)]
+    assert "is being written by another bipedctl process" in loser or "not empty" in loser
+    assert _strict((out / "metrics.json").read_text())["controller"] == "ctc"  # type: ignore[index]
+
+
 def test_a_run_is_reproduced_bit_for_bit_from_its_scenario_toml(tmp_path, capsys):
     first, second = tmp_path / "first", tmp_path / "second"
     overrides = ["--controller", "nftsm", "--steps", "2"]

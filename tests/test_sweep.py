@@ -6,6 +6,7 @@ each test takes seconds; the 1000-sample study is ``benchmarks/bench_sweep.py``.
 
 from __future__ import annotations
 
+import errno
 import json
 import os
 import signal
@@ -403,3 +404,51 @@ def test_runs_that_end_in_an_error_are_reported_apart_and_the_exit_code_says_so(
     with pytest.warns(bc.sweeps.SweepWarning, match="1 of 2 runs ended in an error"):
         table = bc.sweep(path, out, workers=1)  # retried: still an error, still apart
     assert table.column("outcome").to_pylist() == ["walked", "error"]
+
+
+def test_a_resume_with_nothing_left_says_so_without_starting_a_cluster(
+    tmp_path, capsys, monkeypatch
+):
+    path = _sweep_file(tmp_path, samples=1, controllers=["pd"],
+                       trajectories={"falls": False, "outliers": 0})  # fmt: skip
+    out = tmp_path / "out"
+    sweep_runner.execute_serial(load_sweep(path), out)
+
+    def no_cluster(*args, **kwargs):
+        raise AssertionError("a cluster was started with nothing to run")
+
+    monkeypatch.setattr(sweep_runner, "execute", no_cluster)
+    assert main(["sweep", str(path), "--out", str(out)]) == 0
+    first = capsys.readouterr().out.splitlines()[0]
+    assert first == f"bipedctl sweep: 'small': all 1 runs are stored in {out}; nothing left to run"
+
+
+def test_a_full_disk_names_the_part_and_leaves_no_half_written_file(tmp_path, monkeypatch):
+    from bipedctl.sweeps import store as sweep_store
+
+    def full(*args, **kwargs):
+        raise OSError(errno.ENOSPC, "Error writing bytes to file. No space left on device")
+
+    spec = load_sweep(_sweep_file(tmp_path))
+    monkeypatch.setattr(sweep_store.pq, "write_table", full)
+    with pytest.raises(OSError) as info:
+        ResultStore(tmp_path / "out", spec).append([{"run_id": 0}])
+    assert info.value.errno == errno.ENOSPC
+    assert Path(info.value.filename).parent == tmp_path / "out" / "runs"
+    assert list((tmp_path / "out" / "runs").iterdir()) == []  # no .partial left
+
+
+def test_a_full_disk_at_the_command_line_is_a_clean_message(tmp_path, capsys, monkeypatch):
+    path = _sweep_file(tmp_path, samples=1, controllers=["pd"],
+                       trajectories={"falls": False, "outliers": 0})  # fmt: skip
+    out = tmp_path / "out"
+    sweep_runner.execute_serial(load_sweep(path), out)
+
+    def full(self, *args, **kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device", str(self))
+
+    monkeypatch.setattr(Path, "write_text", full)
+    assert main(["sweep", "--report", str(out)]) == 74
+    err = capsys.readouterr().err
+    assert f"the disk is full: writing '{out / 'summary.md'}' failed" in err
+    assert "Traceback" not in err and "fix: free space" in err

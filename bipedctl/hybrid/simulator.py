@@ -49,6 +49,7 @@ from bipedctl.hybrid import events
 from bipedctl.hybrid.closed_loop import ClosedLoop, CommandError
 from bipedctl.hybrid.phase import GuardKind, Outcome, Phase, Transition, transitions_from
 from bipedctl.hybrid.trajectory import PHASE_CODES, SIDE_CODES, Trajectory
+from bipedctl.interrupts import interruption
 from bipedctl.plant import BaumgarteGains, FrictionalPlant, FrictionalSettings, IdealPlant, Plant
 from bipedctl.plant.actuation import (
     FootServo,
@@ -475,7 +476,7 @@ class _Run:
         except KeyboardInterrupt:
             self.outcome = Outcome.INTERRUPTED
             self.end_time_s = self.t_now_s
-            reason = f"interrupted (Ctrl-C) at t = {self.t_now_s:.4f} s"
+            reason = f"interrupted ({interruption()}) at t = {self.t_now_s:.4f} s"
             self.events.append(events.Interrupted(self.t_now_s, reason))
             raise RunInterrupted(
                 f"scenario '{self.sim.scenario.name}': {reason} ({self.phase.value}, step"

@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from bipedctl.errors import BipedctlError
+from bipedctl.run_folder import writer_lock
 from bipedctl.scenario import ControllerConfig, Scenario
 from bipedctl.sweeps.shipping import ShippedFiles, ship_controller, ship_robot, worker_report
 from bipedctl.sweeps.spec import (
@@ -304,14 +305,30 @@ def execute(
     if not plan.tasks:
         return ResultStore(out, spec)
     try:
-        from dask.distributed import Client, LocalCluster
+        import dask.distributed  # noqa: F401
     except ImportError as exc:
         raise SweepError(
             f"sweeps run on Dask distributed, which is not installed ({exc})",
             "pip install 'bipedctl[sweep]'",
         ) from exc
+    with writer_lock(out):
+        _run_plan(spec, plan, scheduler, workers, progress, on_client)
+    return ResultStore(out, spec)
+
+
+def _run_plan(
+    spec: SweepSpec,
+    plan: SweepPlan,
+    scheduler: str | None,
+    workers: int | None,
+    progress: bool,
+    on_client: Callable[[Any], None] | None,
+) -> None:
+    """:func:`execute`'s work once the folder is locked: start or join the cluster, run."""
+    from dask.distributed import Client, LocalCluster, as_completed
 
     store = _claim_folder(spec, plan)
+    out = plan.out
     cluster = None
     try:
         if scheduler is None:
@@ -321,6 +338,7 @@ def execute(
                 processes=True,
                 dashboard_address=None,
                 silence_logs=logging.CRITICAL,  # a worker's heartbeat at shutdown is no error
+                preload=[__name__],  # dask_setup: the workers leave Ctrl-C to the client
             )
             client = Client(cluster)
         else:
@@ -336,8 +354,6 @@ def execute(
             on_client(client)
         keys = [f"bipedctl-run-{spec.fingerprint}-{task.run.run_id}" for task in plan.tasks]
         futures = client.map(run_one, plan.tasks, spec=spec, key=keys, pure=False, retries=2)
-        from dask.distributed import as_completed
-
         _collect(as_completed(futures, with_results=True), len(futures), store, out, progress)
         _store_outliers(spec, store, out, client)
     finally:
@@ -345,7 +361,22 @@ def execute(
             client.close()
             if cluster is not None:
                 cluster.close()
-    return store
+
+
+def dask_setup(worker: Any) -> None:
+    """Dask preload of the LocalCluster's workers: Ctrl-C and SIGTERM are the client's.
+
+    A terminal's Ctrl-C reaches every process of its group: the workers would die
+    mid-task printing tracebacks while the client is storing the finished rows and
+    closing the cluster, which ends them in order. A worker whose client dies is
+    ended by its nanny's pipe closing, so it needs no signal of its own.
+    """
+    import signal
+    import threading
+
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        signal.signal(signal.SIGTERM, signal.SIG_IGN)
 
 
 def _check_workers(client: Any, tasks: list[Task]) -> None:
@@ -399,10 +430,11 @@ def _quiet(logger_name: str) -> Iterator[None]:
 def execute_serial(spec: SweepSpec, out: Path, *, progress: bool = False) -> ResultStore:
     """:func:`execute` in this process, one run after another (the benchmark's reference)."""
     plan = plan_sweep(spec, out)
-    store = _claim_folder(spec, plan)
-    results = ((None, run_one(task, spec)) for task in plan.tasks)
-    _collect(results, len(plan.tasks), store, out, progress)
-    _store_outliers(spec, store, out, None)
+    with writer_lock(out):
+        store = _claim_folder(spec, plan)
+        results = ((None, run_one(task, spec)) for task in plan.tasks)
+        _collect(results, len(plan.tasks), store, out, progress)
+        _store_outliers(spec, store, out, None)
     return store
 
 
@@ -525,5 +557,9 @@ def _store_outliers(spec: SweepSpec, store: ResultStore, out: Path, client: Any)
 def _atomic_write(path: Path, data: bytes) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     partial = path.with_name(f".{path.name}.partial-{os.getpid()}")
-    partial.write_bytes(data)
-    os.replace(partial, path)
+    try:
+        partial.write_bytes(data)
+        os.replace(partial, path)
+    except BaseException:  # a full disk, Ctrl-C: no half-written file left behind
+        partial.unlink(missing_ok=True)
+        raise

@@ -80,8 +80,15 @@ class ResultStore:
         path = self.parts / name
         partial = self.parts / f".{name}.partial"
         columns = {field.name: [row.get(field.name) for row in rows] for field in self.schema}
-        pq.write_table(pa.table(columns, schema=self.schema), partial)
-        os.replace(partial, path)
+        try:
+            pq.write_table(pa.table(columns, schema=self.schema), partial)
+            os.replace(partial, path)
+        except OSError as exc:  # pyarrow's names no file: name the part
+            partial.unlink(missing_ok=True)
+            raise OSError(exc.errno, exc.strerror or str(exc), str(path)) from exc
+        except BaseException:  # Ctrl-C: no half-written part left behind
+            partial.unlink(missing_ok=True)
+            raise
         return path
 
     def check_storable(self, values: list[dict[str, Any]]) -> None:

@@ -54,6 +54,7 @@ def _printed_warnings() -> Iterator[None]:
 
 
 def _sweep(args: argparse.Namespace) -> int:
+    from bipedctl.interrupts import exit_code, interruption
     from bipedctl.sweeps import SweepError, load_sweep, report_sweep, shipped_sweeps
     from bipedctl.sweeps.report import (
         check_map,
@@ -96,9 +97,10 @@ def _sweep(args: argparse.Namespace) -> int:
             execute(spec, out, scheduler=args.scheduler, workers=args.workers,
                     progress=sys.stderr.isatty(), plan=plan)  # fmt: skip
         except KeyboardInterrupt:
-            print(f"\nbipedctl sweep: interrupted; the finished runs are stored in {out}. Run"
-                  " the same command again to resume.", file=sys.stderr)  # fmt: skip
-            return 130
+            print(f"\nbipedctl sweep: interrupted ({interruption()}); the finished runs are"
+                  f" stored in {out}. Run the same command again to resume.",
+                  file=sys.stderr)  # fmt: skip
+            return exit_code()
     table = ResultStore(out, spec).table()
     write_report(table, spec, out, map_over)
     for row in success_rates(table, spec):
