@@ -452,3 +452,18 @@ def test_a_full_disk_at_the_command_line_is_a_clean_message(tmp_path, capsys, mo
     err = capsys.readouterr().err
     assert f"the disk is full: writing '{out / 'summary.md'}' failed" in err
     assert "Traceback" not in err and "fix: free space" in err
+
+
+@pytest.mark.slow
+def test_a_script_without_the_main_guard_is_told_to_add_it(tmp_path):
+    """A worker process imports the script that starts it: an unguarded bc.sweep runs again."""
+    path = _sweep_file(tmp_path, samples=1, controllers=["pd"])
+    script = tmp_path / "study.py"
+    script.write_text(f"import bipedctl as bc\nbc.sweep({str(path)!r}, 'out', workers=1)\n")
+    done = subprocess.run([sys.executable, str(script)], cwd=tmp_path, capture_output=True,
+                          text=True, timeout=300)  # fmt: skip
+    assert done.returncode != 0
+    last = done.stderr.strip().splitlines()[-2:]
+    assert last[0] == "bipedctl.sweeps.spec.SweepError: the local cluster's workers did not start" \
+        " (Nanny failed to start.)"  # fmt: skip
+    assert 'put the sweep under `if __name__ == "__main__":`' in last[1]

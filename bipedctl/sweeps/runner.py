@@ -18,6 +18,7 @@ import dataclasses
 import io
 import logging
 import os
+import sys
 import time
 from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
@@ -301,6 +302,14 @@ def execute(
             check of :func:`plan_sweep` fails, or the scheduler cannot be reached.
         KeyboardInterrupt: After storing every row finished so far (resume later).
     """
+    import multiprocessing
+
+    if multiprocessing.current_process().name != "MainProcess" and "__mp_main__" in sys.modules:
+        raise SweepError(
+            "a sweep was started while a Dask worker process imported the script that starts"
+            " the sweep (a worker process imports its parent's main script)",
+            _GUARD_FIX,
+        )
     plan = plan or plan_sweep(spec, out, overwrite=overwrite)
     if not plan.tasks:
         return ResultStore(out, spec)
@@ -325,21 +334,14 @@ def _run_plan(
     on_client: Callable[[Any], None] | None,
 ) -> None:
     """:func:`execute`'s work once the folder is locked: start or join the cluster, run."""
-    from dask.distributed import Client, LocalCluster, as_completed
+    from dask.distributed import Client, as_completed
 
     store = _claim_folder(spec, plan)
     out = plan.out
     cluster = None
     try:
         if scheduler is None:
-            cluster = LocalCluster(
-                n_workers=workers or os.cpu_count() or 1,
-                threads_per_worker=1,
-                processes=True,
-                dashboard_address=None,
-                silence_logs=logging.CRITICAL,  # a worker's heartbeat at shutdown is no error
-                preload=[__name__],  # dask_setup: the workers leave Ctrl-C to the client
-            )
+            cluster = _local_cluster(workers)
             client = Client(cluster)
         else:
             client = Client(scheduler, timeout="20s")
@@ -361,6 +363,33 @@ def _run_plan(
             client.close()
             if cluster is not None:
                 cluster.close()
+
+
+_GUARD_FIX = (
+    'in a script, put the sweep under `if __name__ == "__main__":` (docs/sweeps.md): the'
+    " local cluster's worker processes import the script that starts them"
+)
+
+
+def _local_cluster(workers: int | None) -> Any:
+    """A LocalCluster of ``workers`` processes (default one per core), one thread each.
+
+    Raises:
+        SweepError: Its workers fail to start (a script without the ``__main__`` guard).
+    """
+    from dask.distributed import LocalCluster
+
+    try:
+        return LocalCluster(
+            n_workers=workers or os.cpu_count() or 1,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            silence_logs=logging.CRITICAL,  # a worker's heartbeat at shutdown is no error
+            preload=[__name__],  # dask_setup: the workers leave Ctrl-C to the client
+        )
+    except RuntimeError as exc:  # "Nanny failed to start.": the reason is in the worker
+        raise SweepError(f"the local cluster's workers did not start ({exc})", _GUARD_FIX) from exc
 
 
 def dask_setup(worker: Any) -> None:
