@@ -11,6 +11,7 @@ and ``bipedctl run FILE`` exits 2 naming the key. Command-line cases give argv.
 from __future__ import annotations
 
 import dataclasses
+import re
 import subprocess
 import sys
 import tomllib
@@ -191,6 +192,33 @@ def _spec_with_unknown_key(tmp_path: Path) -> str:
     return str(tmp_path / "robot.toml")
 
 
+def _erd_robots() -> Path:
+    from bipedctl.robot.packages import package_robots_dir
+
+    return package_robots_dir("example-robot-data")[0]
+
+
+def _talos_knee_about_x(tmp_path: Path) -> str:
+    """Talos with its left knee turning about x: the ankle pitch is the next ±y hinge."""
+    robots = _erd_robots()
+    folder = tmp_path / "example-robot-data" / "robots" / "talos_data"
+    (folder / "robots").mkdir(parents=True)
+    (folder / "meshes").symlink_to(robots / "talos_data" / "meshes")
+    urdf = (robots / "talos_data" / "robots" / "talos_reduced.urdf").read_text()
+    knee = urdf.index('<joint name="leg_left_4_joint"')
+    axis = urdf.index('<axis xyz="0 1 0"/>', knee)
+    urdf = urdf[:axis] + '<axis xyz="1 0 0"/>' + urdf[axis + len('<axis xyz="0 1 0"/>') :]
+    (folder / "robots" / "talos.urdf").write_text(urdf)
+    return str(folder / "robots" / "talos.urdf")
+
+
+def _truncated_urdf(tmp_path: Path) -> str:
+    folder = Path(bc.load_robot("five_link").spec.source).parent
+    path = tmp_path / "truncated.urdf"
+    path.write_text((folder / "five_link_biped.urdf").read_text()[:3000])
+    return str(path)
+
+
 #: (id, argv builder, text the message must contain).
 CLI_CASES = [
     ("controller-colon", lambda p: ["run", "--controller", ":"], "':'"),
@@ -246,6 +274,16 @@ CLI_CASES = [
                                      "--out", str(p / "t.toml")], "lotus"),
     ("import-missing-urdf", lambda p: ["robots", "import", str(p / "none.urdf"), "--out",
                                        str(p / "n.toml")], "none.urdf"),
+    ("import-out-folder-missing", lambda p: ["robots", "import", "g1", "--out", "nodir/g1.toml"],
+     "the folder 'nodir' does not exist"),
+    ("import-knee-not-lateral", lambda p: ["robots", "import", _talos_knee_about_x(p), "--out",
+                                           str(p / "t.toml")],
+     "'leg_left_4_joint' lies between them"),
+    ("import-y-up", lambda p: ["robots", "import", str(_erd_robots() / "human_description"
+                                                       / "robots" / "human.urdf"),
+                               "--out", str(p / "h.toml")], "(a Y-up URDF)"),
+    ("import-malformed", lambda p: ["robots", "import", _truncated_urdf(p), "--out",
+                                    str(p / "m.toml")], "the URDF parser says: Error="),
 ]  # fmt: skip
 
 
@@ -257,6 +295,44 @@ def test_bad_command_line_exits_2_naming_the_problem(tmp_path, capsys, monkeypat
     assert err.startswith("bipedctl: error:") and needle in err and "fix:" in err
     runs = tmp_path / "runs"
     assert not runs.exists() or not any(runs.iterdir())  # no empty folder left behind
+
+
+def test_the_urdf_parsers_console_output_stays_off_the_terminal(tmp_path, capfd):
+    """The URDF parser (urdfdom, C++) writes to file descriptor 2 with source locations."""
+    code = main(["robots", "import", _truncated_urdf(tmp_path), "--out", str(tmp_path / "m.toml")])
+    err = capfd.readouterr().err
+    assert code == 2 and err.startswith("bipedctl: error: Pinocchio cannot parse")
+    assert ".cpp" not in err and "XML_ERROR_PARSING" in err  # its words, not its locations
+
+
+def test_a_y_up_urdf_is_told_the_rotation_that_stands_it_up(tmp_path, capsys):
+    urdf = (_erd_robots() / "human_description" / "robots" / "human.urdf").read_text()
+    assert (
+        main(
+            [
+                "robots",
+                "import",
+                str(_erd_robots() / "human_description" / "robots" / "human.urdf"),
+                "--out",
+                str(tmp_path / "h.toml"),
+            ]
+        )
+        == 2
+    )
+    err = capsys.readouterr().err
+    assert 'fixed joint with <origin rpy="1.5708 0 0"/>' in err and "'middle_pelvis'" in err
+    # The fix, applied, imports: a new root turned by +90° about x, meshes left out.
+    urdf = re.sub(r"<(visual|collision)>.*?</\1>", "", urdf, flags=re.S)
+    urdf = urdf.replace('<link name="middle_pelvis"', '<link name="z_up"/><joint name="z_up_'
+                        'joint" type="fixed"><parent link="z_up"/><child link="middle_pelvis"/>'
+                        '<origin rpy="1.5708 0 0" xyz="0 0 0"/></joint><link name="middle_pelvis"',
+                        1)  # fmt: skip
+    (tmp_path / "human_zup.urdf").write_text(urdf)
+    assert main(["robots", "import", str(tmp_path / "human_zup.urdf"), "--out",
+                 str(tmp_path / "h.toml")]) == 0  # fmt: skip
+    robot = bc.load_robot(tmp_path / "h.toml")
+    assert robot.spec.legs["left"].knee_joint == "left_knee_Z"
+    assert 0.4 < robot.leg("left").thigh_length_m < 0.5
 
 
 @pytest.mark.parametrize("argv", [["view", "paper", "--rate", "0"], ["run", "--plant", "x"]])

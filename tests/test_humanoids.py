@@ -9,6 +9,7 @@ specs; the shipped walks against the physical-validity rules.
 from __future__ import annotations
 
 import dataclasses
+import sys
 import tomllib
 from dataclasses import replace
 from pathlib import Path
@@ -263,6 +264,33 @@ def test_a_urdf_path_imports_with_its_mesh_packages(tmp_path):
     for key in ("legs", "sole", "locked_joints", "locked_positions_rad", "torso_link"):
         assert getattr(by_path.spec, key) == getattr(by_name.spec, key), key
     assert by_path.visual_model().ngeoms == by_name.visual_model().ngeoms > 40
+    # Portable: the package's file is named by the package, no path of this machine is written
+    text = out.read_text()
+    assert by_path.spec.urdf_package == "example-robot-data"
+    assert by_path.spec.urdf == "talos_data/robots/talos_reduced.urdf"
+    assert sys.prefix not in text and str(robots) not in text and str(tmp_path) not in text
+    assert '"$EXAMPLE_ROBOT_DATA_MODEL_DIR/talos_data/robots/talos_reduced.urdf"' in text
+    moved = tmp_path / "elsewhere" / "talos.toml"
+    moved.parent.mkdir()
+    out.rename(moved)
+    assert bc.load_robot(moved).model.nv == by_path.model.nv  # still loads, moved
+
+
+def test_a_urdf_outside_packages_is_named_from_the_spec_and_moves_with_it(tmp_path):
+    """A URDF beside its meshes' package tree: relative paths, valid wherever both go."""
+    robots = bc.load_robot("talos").urdf_path.parents[2]
+    tree = tmp_path / "mine" / "example-robot-data" / "robots" / "talos_data"
+    (tree / "robots").mkdir(parents=True)
+    (tree / "meshes").symlink_to(robots / "talos_data" / "meshes")
+    urdf = tree / "robots" / "talos.urdf"
+    urdf.write_text((robots / "talos_data" / "robots" / "talos_reduced.urdf").read_text())
+    out = tmp_path / "mine" / "talos.toml"
+    assert main(["robots", "import", str(urdf), "--out", str(out)]) == 0
+    text = out.read_text()
+    assert str(tmp_path) not in text and sys.prefix not in text
+    assert 'urdf = "example-robot-data/robots/talos_data/robots/talos.urdf"' in text
+    (tmp_path / "mine").rename(tmp_path / "moved")
+    assert bc.load_robot(tmp_path / "moved" / "talos.toml").visual_model().ngeoms > 40
 
 
 def test_cassie_fails_naming_its_closed_chain():

@@ -46,11 +46,18 @@ def add_import_parser(
     parser.set_defaults(func=robots_import_command)
 
 
+def _shell_word(word: str) -> str:
+    """``word`` quoted for a shell; a ``$VARIABLE/...`` path in double quotes, so it expands."""
+    if word.startswith("$") and '"' not in word and "`" not in word:
+        return f'"{word}"'
+    return shlex.quote(word)
+
+
 def robots_import_command(args: argparse.Namespace) -> int:
     """Write the spec, load it, print the guesses."""
     from bipedctl.errors import BipedctlError
     from bipedctl.robot import load_robot
-    from bipedctl.robot.importer import import_robot
+    from bipedctl.robot.importer import EXAMPLE_ROBOTS, import_robot, portable_path
     from bipedctl.run_folder import RunFolderError, check_output_file
 
     out: Path = args.out
@@ -59,15 +66,26 @@ def robots_import_command(args: argparse.Namespace) -> int:
     if out.exists() and not args.overwrite:
         raise RunFolderError(f"--out '{out}' exists", "pass --overwrite to replace it")
     check_output_file(out, "--out")
+    if not out.parent.is_dir():
+        raise RunFolderError(
+            f"--out '{out}': the folder '{out.parent}' does not exist",
+            f"create it first (mkdir -p {shlex.quote(str(out.parent))}), or give another --out",
+        )
     imported = import_robot(
         args.robot, srdf=args.srdf, posture=args.posture, name=args.name, spec_folder=out.parent
     )
-    words = ["bipedctl", "robots", "import", args.robot, "--out", out.name]
-    for flag in ("srdf", "posture", "name"):
+    # The header's command is run from the spec's folder: paths from there, or the package's.
+    robot = (
+        args.robot if args.robot in EXAMPLE_ROBOTS else portable_path(Path(args.robot), out.parent)
+    )
+    words = ["bipedctl", "robots", "import", robot, "--out", out.name]
+    if args.srdf is not None:
+        words += ["--srdf", portable_path(args.srdf, out.parent)]
+    for flag in ("posture", "name"):
         if getattr(args, flag) is not None:
             words += [f"--{flag}", str(getattr(args, flag))]
     partial = out.with_name(f".{out.stem}.partial.toml")
-    partial.write_text(imported.toml(" ".join(shlex.quote(word) for word in words)))
+    partial.write_text(imported.toml(" ".join(map(_shell_word, words))))
     try:
         robot = load_robot(partial)
     except BipedctlError as exc:

@@ -49,10 +49,10 @@ import numpy as np
 import pinocchio as pin
 
 from bipedctl.config import mapping_toml
-from bipedctl.errors import RobotNotFoundError, URDFError
+from bipedctl.errors import RobotNotFoundError, SpecError, URDFError
 from bipedctl.robot.collada import up_axis_rotation
 from bipedctl.robot.packages import package_robots_dir
-from bipedctl.robot.robot import turn_root_body
+from bipedctl.robot.robot import _world_axis, model_from_xml, native_stderr, turn_root_body
 from bipedctl.robot.rounding import snapped_urdf
 from bipedctl.robot.spec import SIDES
 from bipedctl.robot.validation import read_urdf_tree
@@ -64,6 +64,13 @@ _SOLE_DECIMALS = 4  # 0.1 mm
 _PLANAR_RAD = 1e-12
 _SNAP_RAD = 1e-5
 _SOLE_BAND_M = 5e-3
+
+#: The six ways a robot may stand: (axis, sign) of "down".
+_DOWN_DIRECTIONS = {"-z": (2, -1.0), "+z": (2, 1.0), "-y": (1, -1.0), "+y": (1, 1.0),
+                    "-x": (0, -1.0), "+x": (0, 1.0)}  # fmt: skip
+#: The rotation of a new root link that turns each "down" into −z (roll pitch yaw) [rad].
+_UPRIGHT_RPY = {"+z": "3.14159 0 0", "-y": "1.5708 0 0", "+y": "-1.5708 0 0",
+                "-x": "0 -1.5708 0", "+x": "0 1.5708 0"}  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -168,7 +175,8 @@ def import_robot(
     robot_name = name or (name_or_path if name_or_path in EXAMPLE_ROBOTS else source.path.stem)
     guesses: list[str] = []
     if "packages" in source.spec_keys:
-        guesses.append(f"package:// meshes: looked up below {source.package_dirs[0]}")
+        below = source.spec_keys["packages"][0]  # type: ignore[index]
+        guesses.append(f"package:// meshes: looked up below {below} (from the spec's folder)")
     yaw = 0.0
     try:
         planarizer = _Planarizer(source, robot_name)
@@ -253,6 +261,16 @@ def _source(
         )
     folder = (spec_folder or Path.cwd()).resolve()
     urdf = path.resolve()
+    srdf_path = Path(srdf) if srdf is not None else None
+    inside = _in_example_robot_data(urdf)
+    if inside is not None:  # a package's file: named by the package, found on any machine
+        return _Source(
+            path=urdf,
+            spec_keys={"urdf_package": _PACKAGE, "urdf": inside.as_posix()},
+            package_dirs=(str(package_robots_dir(_PACKAGE)[1]),),
+            srdf=srdf_path,
+            posture=posture or "",
+        )
     packages = _package_folders(urdf)
     keys: dict[str, object] = {"urdf": os.path.relpath(urdf, folder)}
     if packages:
@@ -261,9 +279,32 @@ def _source(
         path=urdf,
         spec_keys=keys,
         package_dirs=(str(packages),) if packages else (),
-        srdf=Path(srdf) if srdf is not None else None,
+        srdf=srdf_path,
         posture=posture or "",
     )
+
+
+def _in_example_robot_data(path: Path) -> Path | None:
+    """``path`` relative to example-robot-data's robots folder, if it lies there."""
+    try:
+        robots = package_robots_dir(_PACKAGE)[0].resolve()
+    except (RobotNotFoundError, SpecError):
+        return None
+    return path.relative_to(robots) if path.is_relative_to(robots) else None
+
+
+def portable_path(path: Path, spec_folder: Path) -> str:
+    """``path`` as a spec's header names it: in example-robot-data, or from the spec's folder.
+
+    A file of the package is written ``$EXAMPLE_ROBOT_DATA_MODEL_DIR/...`` (the
+    variable :func:`~bipedctl.robot.packages.package_robots_dir` honours); any other
+    relative to the spec's folder: no absolute path of the importing machine.
+    """
+    resolved = path.resolve()
+    inside = _in_example_robot_data(resolved)
+    if inside is not None:
+        return f"$EXAMPLE_ROBOT_DATA_MODEL_DIR/{inside.as_posix()}"
+    return os.path.relpath(resolved, spec_folder.resolve())
 
 
 def _package_folders(urdf: Path) -> Path | None:
@@ -324,10 +365,7 @@ class _Planarizer:
         self.snapped = 0
         if snap_angles_rad:
             self.xml, self.snapped = snapped_urdf(self.xml, snap_angles_rad)
-        try:
-            self.model = pin.buildModelFromXML(self.xml)
-        except (RuntimeError, ValueError) as exc:
-            raise URDFError(f"Pinocchio cannot parse '{source.path}': {exc}") from exc
+        self.model = model_from_xml(self.xml, source.path)
         if base_yaw_rad:
             turn_root_body(self.model, 0, base_yaw_rad)
         self.data = self.model.createData()
@@ -349,6 +387,7 @@ class _Planarizer:
         links = [f.name for f in model.frames if f.type == pin.FrameType.BODY]
         roots = [link for link in links if link not in self.child_of]
         torso = roots[0]
+        self._check_up_axis(torso, links)
         self.guesses.append(f"torso: '{torso}', the URDF's root link")
         posture = self._posture()
         legs = self._legs(torso, links, posture)
@@ -473,9 +512,94 @@ class _Planarizer:
                 leg["foot_frame"] = leaf
                 roles = f"hip, knee; point foot '{leaf}' (z = {z:.4g} m)"
             self.guesses.append(f"{side} leg: {', '.join(pitch)} ({roles})")
+            self._check_segments(side, moving, pitch, leaf)
             self._check_forward(pitch[1], posture)
             legs[side] = (pitch, moving, leg)
         return legs
+
+    def _check_up_axis(self, torso: str, links: list[str]) -> None:
+        """Refuse a URDF that does not stand along +z (a Y-up export), with the rotation to fix it.
+
+        The legs are the two branches from the torso reaching farthest the way the robot
+        stands. Along each of the six axis directions d, each branch's reach is the
+        largest d·p over its leaf links p (from the torso, zero posture); the second
+        largest reach over branches is a foot's along the way down, and short along
+        any other (an arm or the head alone reaches far along one direction).
+        """
+        model, data = self.model, self.data
+        parents = {parent for _, parent, _ in self.child_of.values()}
+        origin = data.oMf[model.getFrameId(torso, pin.FrameType.BODY)].translation
+        branches: dict[str, list[np.ndarray]] = {}
+        for link in links:
+            moving = self._moving(self._chain(link))
+            if link in parents or link == torso or not moving:
+                continue
+            point = data.oMf[model.getFrameId(link, pin.FrameType.BODY)].translation - origin
+            branches.setdefault(moving[0], []).append(point)
+        if len(branches) < 2:
+            return  # _legs names a robot without two legs
+        reach = {}
+        for name, (axis, sign) in _DOWN_DIRECTIONS.items():
+            farthest = sorted(max(sign * p[axis] for p in points) for points in branches.values())
+            reach[name] = farthest[-2]
+        down = max(reach, key=lambda name: reach[name])
+        if down != "-z" and reach[down] > 1.5 * max(reach["-z"], 0.0):
+            raise URDFError(
+                f"'{self.source.path.name}' stands along {down[1]}: two of its branches reach"
+                f" {reach[down]:.3g} m along {down} from '{torso}', and"
+                f" {max(reach['-z'], 0.0):.3g} m along -z (a {down[1].upper()}-up URDF); bipedctl"
+                " reads URDFs Z-up (x forward, y left, z up: ROS REP 103)",
+                f"turn the robot Z-up: make a new root link, joined to '{torso}' by a fixed"
+                f' joint with <origin rpy="{_UPRIGHT_RPY[down]}"/>, or export the URDF Z-up',
+            )
+
+    def _check_segments(self, side: str, moving: list[str], pitch: list[str], leaf: str) -> None:
+        """Refuse a thigh or shank of (nearly) zero or implausible length, naming the joints.
+
+        Thigh: hip pitch to knee; shank: knee to the ankle pitch (or the point foot), in
+        the x-z plane at the zero posture. A segment under 1 cm or under a fifth of the
+        other is not a leg: most often the knee turns about another axis, so the next
+        pitch hinge (the ankle) was taken for it; such a hinge is named.
+        """
+        model, data = self.model, self.data
+
+        def at(joint: str) -> np.ndarray:
+            return np.asarray(data.oMi[model.getJointId(joint)].translation)
+
+        foot = at(pitch[2]) if len(pitch) == 3 else np.asarray(
+            data.oMf[model.getFrameId(leaf, pin.FrameType.BODY)].translation
+        )  # fmt: skip
+        end = f"ankle '{pitch[2]}'" if len(pitch) == 3 else f"foot '{leaf}'"
+        hip, knee = at(pitch[0]), at(pitch[1])
+        thigh, shank = (float(np.hypot(*(b - a)[[0, 2]])) for a, b in ((hip, knee), (knee, foot)))
+        if min(thigh, shank) >= max(0.01, 0.2 * max(thigh, shank)):
+            return
+        problem = (
+            f"the {side} leg is not a leg bipedctl can walk: thigh (hip '{pitch[0]}' to knee"
+            f" '{pitch[1]}') {thigh:.3g} m, shank (knee to {end}) {shank:.3g} m in the x-z plane"
+        )
+        first, last = moving.index(pitch[0]), moving.index(pitch[-1])
+        tilted = [
+            joint
+            for joint in moving[first + 1 : last + 1]
+            if joint not in pitch
+            and model.joints[model.getJointId(joint)].nv == 1
+            and min(np.linalg.norm(at(joint) - at(other)) for other in pitch) > 0.05
+        ]
+        if tilted:
+            axis = _world_axis(model, data, model.getJointId(tilted[0]))
+            raise URDFError(
+                f"{problem}; '{tilted[0]}' lies between them"
+                f" {np.linalg.norm(at(tilted[0]) - hip):.3g} m from the hip and turns about"
+                f" {np.round(axis, 3).tolist()}, not the lateral axis ±y",
+                f"if '{tilted[0]}' is the knee, give it the axis ±y at the zero posture"
+                ' (<axis xyz="0 1 0"/>, its origin without roll or yaw)',
+            )
+        raise URDFError(
+            problem,
+            "check the URDF's joint origins, and that the hip pitch and the knee turn about ±y"
+            " at the zero posture",
+        )
 
     def _check_forward(self, knee: str, posture: np.ndarray) -> None:
         """Refuse a robot whose knee bends backwards in x, i.e. that faces −x.
@@ -662,9 +786,10 @@ class _Planarizer:
     def _geometry(self, geometry_type: pin.GeometryType) -> pin.GeometryModel:
         """The URDF's collision or visual geometry on the full model."""
         try:
-            return pin.buildGeomFromUrdfString(
-                self.model, self.xml, geometry_type, package_dirs=list(self.source.package_dirs)
-            )
+            with native_stderr():  # the mesh loaders' warnings: the error below says what failed
+                return pin.buildGeomFromUrdfString(
+                    self.model, self.xml, geometry_type, package_dirs=list(self.source.package_dirs)
+                )
         except ValueError as exc:
             raise URDFError(
                 f"cannot load the geometry of '{self.source.path}': {exc}",

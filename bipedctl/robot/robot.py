@@ -12,7 +12,11 @@ controller never share one.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import os
+import sys
+import tempfile
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -657,13 +661,58 @@ def urdf_xml(spec: RobotSpec) -> str:
 
 def _full_model(spec: RobotSpec) -> pin.Model:
     """The URDF's model on the planar root, its torso turned by ``base_yaw_rad``."""
-    try:
-        model = pin.buildModelFromXML(urdf_xml(spec), planar_root_joint(), "root_joint")
-    except (RuntimeError, ValueError) as exc:
-        raise URDFError(f"Pinocchio cannot parse '{spec.urdf_path}': {exc}") from exc
+    model = model_from_xml(urdf_xml(spec), spec.urdf_path, planar_root_joint(), "root_joint")
     if spec.base_yaw_rad:
         turn_root_body(model, 1, spec.base_yaw_rad)
     return model
+
+
+def model_from_xml(xml: str, source: Path, *root: Any) -> pin.Model:
+    """``pin.buildModelFromXML(xml, *root)``, the URDF parser's console output kept.
+
+    The parser (urdfdom, C++) prints its complaints about a malformed file to the
+    process's stderr, with its own source locations, before Pinocchio raises: they
+    are caught here and the complaint goes into the error instead.
+
+    Raises:
+        URDFError: The XML is not a URDF model (naming ``source`` and the complaint).
+    """
+    with native_stderr() as said:
+        try:
+            return pin.buildModelFromXML(xml, *root)
+        except (RuntimeError, ValueError) as exc:
+            failure = exc
+    complaint = "; ".join(
+        " ".join(line.replace("Error:", "").split())
+        for line in said[0].splitlines()
+        if line.strip() and not line.strip().startswith("at line ")
+    )
+    raise URDFError(
+        f"Pinocchio cannot parse '{source}': {failure}"
+        + (f" (the URDF parser says: {complaint})" if complaint else ""),
+        "check that the file is well-formed URDF XML with one root link",
+    ) from failure
+
+
+@contextmanager
+def native_stderr() -> Iterator[list[str]]:
+    """Capture what C++ code writes to file descriptor 2 in the block; yields [text].
+
+    Python's ``sys.stderr`` is flushed first and left alone; the text is available
+    in the yielded list once the block ends.
+    """
+    said = [""]
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile() as capture:
+        os.dup2(capture.fileno(), 2)
+        try:
+            yield said
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            capture.seek(0)
+            said[0] = capture.read().decode(errors="replace")
 
 
 def turn_root_body(model: pin.Model, joint_id: int, yaw_rad: float) -> None:
