@@ -284,15 +284,26 @@ CLI_CASES = [
                                "--out", str(p / "h.toml")], "(a Y-up URDF)"),
     ("import-malformed", lambda p: ["robots", "import", _truncated_urdf(p), "--out",
                                     str(p / "m.toml")], "the URDF parser says: Error="),
+    ("new-controller-shadows-numpy", lambda p: ["new-controller", "numpy", "--dir", str(p)],
+     "'numpy' is the name of an importable module"),
+    ("hzd-ankle-motors", lambda p: ["hzd", "design", "five_link", "--speed", "0.5", "--out",
+                                    str(p / "g.toml")], "'five_link' has ankle motors"),
+    ("hzd-speed-unreachable", lambda p: ["hzd", "design", "rabbit", "--speed", "10", "--out",
+                                         str(p / "g.toml")], "--speed 10 m/s is beyond walking"),
+    ("hzd-step-unreachable", lambda p: ["hzd", "design", "rabbit", "--speed", "0.5",
+                                        "--step-length", "3", "--out", str(p / "g.toml")],
+     "beyond the reach of two legs"),
 ]  # fmt: skip
 
 
 @pytest.mark.parametrize("build, needle", [c[1:] for c in CLI_CASES], ids=[c[0] for c in CLI_CASES])
 def test_bad_command_line_exits_2_naming_the_problem(tmp_path, capsys, monkeypatch, build, needle):
     monkeypatch.chdir(tmp_path)  # default run folders land here
-    code, err = _cli(build(tmp_path), capsys)
+    code = main(build(tmp_path))
+    out, err = capsys.readouterr()
     assert code == 2, err
     assert err.startswith("bipedctl: error:") and needle in err and "fix:" in err
+    assert "Traceback" not in err and "iteration" not in out  # refused before any computing
     runs = tmp_path / "runs"
     assert not runs.exists() or not any(runs.iterdir())  # no empty folder left behind
 

@@ -10,6 +10,7 @@ it is listed by ``bipedctl controllers --entry-points`` and runs as
 
 from __future__ import annotations
 
+import importlib.util
 import keyword
 from pathlib import Path
 
@@ -121,7 +122,8 @@ def write_plugin(name: str, folder: Path) -> list[Path]:
 
     Raises:
         ControllerError: ``name`` is not a lowercase Python identifier, is taken by a
-            registered controller, or ``folder/name`` exists.
+            registered controller or by an importable module (the package would
+            shadow it), or ``folder/name`` exists.
     """
     from bipedctl.controllers.registry import available_controllers
 
@@ -133,6 +135,14 @@ def write_plugin(name: str, folder: Path) -> list[Path]:
     if name in available_controllers():
         raise ControllerError(f"controller name '{name}' is taken by a shipped controller",
                               "choose another name")  # fmt: skip
+    found = importlib.util.find_spec(name)
+    if found is not None:
+        where = found.origin or ", ".join(found.submodule_search_locations or ()) or "built in"
+        raise ControllerError(
+            f"controller name '{name}' is the name of an importable module ({where}):"
+            " once installed, the plug-in's package of that name would shadow it",
+            f"choose a name no module has, e.g. {name}_law",
+        )
     root = folder / name
     if root.exists():
         raise ControllerError(f"'{root}' exists", "choose another name or --dir")

@@ -58,6 +58,9 @@ def add_hzd_parser(
     design.add_argument("--start", metavar="GAIT", help="start from this gait (name or file)")
     design.add_argument("--max-iterations", type=int, default=150, metavar="N",
                         help="SLSQP iterations (default: %(default)s)")  # fmt: skip
+    design.add_argument("--passive-ankles", action="store_true",
+                        help="design for a robot with ankle motors as if its ankles were"
+                        " passive (an HZD gait uses no ankle torque)")  # fmt: skip
     design.set_defaults(func=design_command)
     check = nested.add_parser(
         "check",
@@ -93,6 +96,7 @@ def design_command(args: argparse.Namespace) -> int:
         raise ConfigurationError(f"--speed {args.speed} is not a positive speed",
                                  "give the walking speed in m/s, e.g. --speed 0.5")  # fmt: skip
     robot = load_robot(args.robot)
+    check_design_request(robot, args.speed, args.step_length, passive_ankles=args.passive_ankles)
     start = None
     if args.start:
         start_gait = load_gait(args.start)
@@ -115,6 +119,54 @@ def design_command(args: argparse.Namespace) -> int:
     print(f"  wrote {args.out}")
     _print_orbit(robot, gait)
     return 0
+
+
+def check_design_request(
+    robot: Robot,
+    speed_mps: float,
+    step_length_m: float | None = None,
+    *,
+    passive_ankles: bool = False,
+) -> None:
+    r"""Refuse, before any iteration, a design the robot cannot have.
+
+    * **Ankle motors**: an HZD gait walks on passive point-foot ankles; a robot with
+      ankle motors is designed for only when told to treat them as passive.
+    * **Speed**: walking vaults the body over the stance leg. For a mass on a rigid
+      leg of length l the leg can only push, so m v²/l ≤ m g cos φ < m g at every
+      instant of the stance: v < √(g l) (Froude number v²/(g l) < 1), and so is the
+      average speed. l is the longest leg the robot has, thigh + shank.
+    * **Step length**: the feet of a step are at most 2 l apart.
+
+    Raises:
+        ConfigurationError: Naming the motors or the bound, with the robot's numbers.
+    """
+    from bipedctl.errors import ConfigurationError
+
+    if robot.spec.ankle_actuated and not passive_ankles:
+        raise ConfigurationError(
+            f"robot '{robot.name}' has ankle motors (ankle_actuated = true): an HZD gait is"
+            " designed for passive point-foot ankles and uses no ankle torque",
+            "add --passive-ankles to design for it with its ankles treated as passive, or"
+            " use a robot without ankle motors (rabbit, bolt)",
+        )
+    leg = robot.leg("left")
+    length_m = leg.thigh_length_m + leg.shank_length_m
+    limit_mps = float(np.sqrt(robot.gravity_mps2 * length_m))
+    if speed_mps >= limit_mps:
+        raise ConfigurationError(
+            f"--speed {speed_mps:g} m/s is beyond walking for '{robot.name}': at √(g l) ="
+            f" {limit_mps:.3g} m/s (leg l = {length_m:.3g} m, Froude number 1) the stance leg"
+            " would have to pull the body down",
+            f"give a speed well below {limit_mps:.3g} m/s (people walk below Froude 0.5:"
+            f" {limit_mps * np.sqrt(0.5):.2f} m/s here)",
+        )
+    if step_length_m is not None and step_length_m >= 2 * length_m:
+        raise ConfigurationError(
+            f"--step-length {step_length_m:g} m is beyond the reach of two legs of"
+            f" {length_m:.3g} m ({2 * length_m:.3g} m apart at most)",
+            f"give a step shorter than {2 * length_m:.3g} m (or none: the optimiser picks it)",
+        )
 
 
 def check_command(args: argparse.Namespace) -> int:
