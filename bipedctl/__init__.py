@@ -48,7 +48,10 @@ from bipedctl.metrics import summarize
 from bipedctl.robot import Robot, load_robot, shipped_robot_specs
 from bipedctl.scenario import Scenario, ScenarioError, load_scenario, shipped_scenarios
 
-__version__ = "0.1.0"
+try:  # written by setuptools-scm when bipedctl is built or installed (pyproject.toml)
+    from bipedctl._version import __version__
+except ImportError:  # a source tree imported without installing it
+    __version__ = "0+unknown"
 
 
 def sweep(*args: Any, **kwargs: Any) -> Any:

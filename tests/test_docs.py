@@ -97,3 +97,13 @@ def test_the_license_is_the_one_pyproject_declares():
     assert tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["license"] == (
         "BSD-3-Clause"
     )
+
+
+def test_the_citation_file_names_the_license_and_version_of_pyproject():
+    text = (ROOT / "CITATION.cff").read_text()
+    pyproject = tomllib.loads((ROOT / "pyproject.toml").read_text())
+    assert re.search(r"^cff-version: 1\.2\.0$", text, re.M)
+    assert re.search(rf"^license: {pyproject['project']['license']}$", text, re.M)
+    fallback = pyproject["tool"]["setuptools_scm"]["fallback_version"]
+    assert re.search(rf"^version: {re.escape(fallback)}$", text, re.M)
+    assert f"## {fallback} " in (ROOT / "CHANGELOG.md").read_text()
