@@ -260,6 +260,8 @@ CLI_CASES = [
     ("sweep-report-not-a-sweep", lambda p: ["sweep", "--report", _empty_dir(p)], "sweep.toml"),
     ("sweep-samples-zero", lambda p: ["sweep", "paper-robustness", "--samples", "0"],
      "--samples 0"),
+    ("sweep-samples-huge", lambda p: ["sweep", "paper-robustness", "--samples", "10000000000"],
+     "more than a sweep's maximum of 100,000"),
     ("table-missing", lambda p: ["urdf", "from-table", str(p / "none.toml"), "-o",
                                  str(p / "r.urdf")], "none.toml"),
     ("import-unknown", lambda p: ["robots", "import", "asimo", "--out", str(p / "a.toml")],

@@ -14,6 +14,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import pyarrow.parquet as pq
@@ -27,16 +28,35 @@ from bipedctl.sweeps.spec import runs
 COMMAND = [sys.executable, "-m", "bipedctl.cli"]
 
 
-def _terminated(argv: list[str], cwd: Path, after_s: float) -> tuple[int, str, str]:
-    """Start ``bipedctl argv``, SIGTERM it ``after_s`` after its first line; (code, out, err)."""
+def _terminated(
+    argv: list[str],
+    cwd: Path,
+    after_s: float,
+    signum: int = signal.SIGTERM,
+    group: bool = False,
+    ready: Callable[[], bool] = lambda: True,
+) -> tuple[int, str, str]:
+    """Start ``bipedctl argv``; once ``ready()``, signal it ``after_s`` later; (code, out, err).
+
+    With ``group`` the signal goes to the command's whole process group, as a
+    terminal's Ctrl-C and a batch queue's stop do: its worker processes get it too.
+    """
     process = subprocess.Popen(
-        [*COMMAND, *argv], cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
-    )
+        [*COMMAND, *argv], cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        start_new_session=group,
+    )  # fmt: skip
     assert process.stdout is not None
     first = process.stdout.readline()  # the command has parsed its input and started
+    deadline = time.monotonic() + 120
+    while not ready() and process.poll() is None:
+        assert time.monotonic() < deadline, "never ready"
+        time.sleep(0.05)
     time.sleep(after_s)
     assert process.poll() is None, f"it ended before the signal: {first}"
-    os.kill(process.pid, signal.SIGTERM)
+    if group:
+        os.killpg(process.pid, signum)
+    else:
+        os.kill(process.pid, signum)
     out, err = process.communicate(timeout=120)
     return process.returncode, first + out, err
 
@@ -71,23 +91,57 @@ def test_sigterm_mid_compare_keeps_the_finished_controllers(tmp_path):
             assert complete is (index < stopped), name  # the stopped one: partial, marked
 
 
+#: Runs of the signalled sweeps: half of them fall (a 3000 N·m push), early, and keep
+#: their trajectory at once, which shows that runs are finishing.
+SAMPLES = 60
+
+
+def _sweep_folder(tmp_path: Path) -> Path:
+    sweep = {"name": "terminated", "seed": 3, "base": "paper", "controllers": ["pd"],
+             "samples": SAMPLES, "trajectories": {"falls": True, "outliers": 0},
+             "parameters": [{"name": "push_Nm", "keys": ["events.torques.0.torque_Nm"],
+                             "kind": "choice", "values": [0.0, 3000.0]}]}  # fmt: skip
+    (tmp_path / "sweep.toml").write_text(mapping_toml(sweep))
+    return tmp_path / "sweep.toml"
+
+
+def _stored_ids(out: Path) -> list[int]:
+    return [i for part in (out / "runs").glob("part-*.parquet")
+            for i in pq.read_table(part)["run_id"].to_pylist()]  # fmt: skip
+
+
+def _a_run_finished(out: Path) -> Callable[[], bool]:
+    return lambda: any((out / "trajectories").glob("run-*.npz"))
+
+
 @pytest.mark.slow
 def test_sigterm_mid_sweep_stores_the_finished_rows_and_a_resume_runs_each_run_once(tmp_path):
-    sweep = {"name": "terminated", "seed": 3, "base": "paper", "controllers": ["pd"],
-             "samples": 150, "trajectories": {"falls": False, "outliers": 0},
-             "parameters": [{"name": "scale", "keys": ["plant.mass_scale"], "kind": "uniform",
-                             "low": 0.9, "high": 1.1}]}  # fmt: skip
-    (tmp_path / "sweep.toml").write_text(mapping_toml(sweep))
-    code, out, err = _terminated(["sweep", "sweep.toml", "--out", "out", "--workers", "1"],
-                                 tmp_path, after_s=9.0)  # fmt: skip
+    """SIGTERM to the client alone, as `kill PID` sends it."""
+    path, out = _sweep_folder(tmp_path), tmp_path / "out"
+    code, printed, err = _terminated(["sweep", "sweep.toml", "--out", "out", "--workers", "1"],
+                                     tmp_path, 0.3, ready=_a_run_finished(out))  # fmt: skip
     assert code == 143, err
     assert "Traceback" not in err and "leaked" not in err and "interrupted (SIGTERM)" in err
-    parts = sorted((tmp_path / "out" / "runs").glob("part-*.parquet"))
-    stored = [i for part in parts for i in pq.read_table(part)["run_id"].to_pylist()]
-    assert 0 < len(stored) < 150, "the signal did not land mid-sweep"
-    spec = load_sweep(tmp_path / "sweep.toml")
-    table = execute_serial(spec, tmp_path / "out").table()
-    every = [i for part in (tmp_path / "out" / "runs").glob("part-*.parquet")
-             for i in pq.read_table(part)["run_id"].to_pylist()]  # fmt: skip
-    assert sorted(every) == [run.run_id for run in runs(spec)]  # each run once, none lost
-    assert table.column("error").to_pylist() == [None] * 150
+    stored = _stored_ids(out)
+    assert 0 < len(stored) < SAMPLES, "the signal did not land mid-sweep"
+    spec = load_sweep(path)
+    table = execute_serial(spec, out).table()
+    assert sorted(_stored_ids(out)) == [run.run_id for run in runs(spec)]  # each once, none lost
+    assert table.column("error").to_pylist() == [None] * SAMPLES
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_a_signal_to_the_whole_group_stops_the_sweep_without_worker_tracebacks(
+    tmp_path, signum, code
+):
+    """Ctrl-C in a terminal, or a batch queue's stop, reaches the workers too: they leave it."""
+    _sweep_folder(tmp_path)
+    argv = ["sweep", "sweep.toml", "--out", "out", "--workers", "2"]
+    returned, printed, err = _terminated(argv, tmp_path, 0.3, signum=signum, group=True,
+                                         ready=_a_run_finished(tmp_path / "out"))  # fmt: skip
+    assert returned == code, err
+    assert "Traceback" not in err and "leaked" not in err and "KeyboardInterrupt" not in err
+    assert err.strip().splitlines()[-1].startswith("bipedctl sweep: interrupted")
+    stored = _stored_ids(tmp_path / "out")
+    assert 0 < len(stored) < SAMPLES and len(set(stored)) == len(stored)
