@@ -467,22 +467,12 @@ def execute_serial(spec: SweepSpec, out: Path, *, progress: bool = False) -> Res
     return store
 
 
-def prepare_folder(spec: SweepSpec, out: Path, *, overwrite: bool = False) -> ResultStore:
-    """The results folder for ``spec``: new, or the same sweep's to resume.
-
-    Raises:
-        SweepError: ``out`` is a file, or holds another sweep (a different
-            fingerprint) and ``overwrite`` is not set.
-    """
-    replace = _check_folder(spec, out, overwrite=overwrite)
-    return _claim_folder(spec, SweepPlan(out, 0, [], replace))
-
-
 def _check_folder(spec: SweepSpec, out: Path, *, overwrite: bool = False) -> bool:
     """Whether ``out`` holds another sweep's results, to delete; raise if it may not.
 
     Raises:
-        SweepError: As :func:`prepare_folder`.
+        SweepError: ``out`` is a file, or holds another sweep (a different
+            fingerprint) or other files, and ``overwrite`` is not set.
     """
     from bipedctl.sweeps.spec import read_spec_toml
 
