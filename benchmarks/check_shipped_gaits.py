@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bipedctl.cli import main as bipedctl_main
+from bipedctl.cli.main import main as bipedctl_main
 from bipedctl.hzd.hzd_gait import load_gait, shipped_gaits
 
 

@@ -31,11 +31,11 @@ import time
 from collections.abc import Callable
 
 import numpy as np
-from bipedctl.robot.robot import ROOT_Z
 
 import bipedctl as bc
 from bipedctl.hybrid.events import Touchdown
 from bipedctl.hybrid.trajectory import PHASE_CODES
+from bipedctl.model.robot import ROOT_Z
 from bipedctl.plant import FrictionalPlant, FrictionalSettings, Plant
 from bipedctl.plant.mujoco import MujocoPlant, MujocoSettings
 

@@ -49,9 +49,8 @@ from bipedctl.hybrid import ClosedLoop, Simulator, Trajectory, closed_loop, simu
 from bipedctl.model import Robot, load_robot, shipped_robot_specs
 from bipedctl.model.coordinates import StanceCoordinates
 from bipedctl.outputs.metrics import summarize
+from bipedctl.provenance import __version__
 from bipedctl.scenarios.scenario import Scenario, ScenarioError, load_scenario, shipped_scenarios
-
-__version__ = "0.1.0"
 
 
 def sweep(*args: Any, **kwargs: Any) -> Any:

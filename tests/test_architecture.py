@@ -18,7 +18,13 @@ PACKAGE = Path(__file__).resolve().parents[1] / "bipedctl"
 #: Layers from the top: a module may import modules of its own layer or of layers
 #: above it (earlier in this list), never below. Mirrors docs/architecture.md.
 LAYERS: tuple[tuple[str, ...], ...] = (
-    ("bipedctl.errors", "bipedctl.config", "bipedctl.provenance"),
+    (
+        "bipedctl.errors",
+        "bipedctl.config",
+        "bipedctl.provenance",
+        "bipedctl._version",
+        "bipedctl.interrupts",
+    ),
     ("bipedctl.robot",),
     ("bipedctl.model",),
     ("bipedctl.actuation",),

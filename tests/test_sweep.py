@@ -6,6 +6,7 @@ each test takes seconds; the 1000-sample study is ``benchmarks/bench_sweep.py``.
 
 from __future__ import annotations
 
+import errno
 import json
 import os
 import signal
@@ -13,6 +14,7 @@ import subprocess
 import sys
 import threading
 import time
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -100,11 +102,11 @@ def test_an_interrupted_sweep_resumes_running_only_the_missing_runs(tmp_path, mo
     calls = []
     real_run_one = sweep_runner.run_one
 
-    def interrupted(run, spec, keep_trajectory=False):
+    def interrupted(task, spec, keep_trajectory=False):
         if len(calls) == 4:
             raise KeyboardInterrupt
-        calls.append(run.run_id)
-        return real_run_one(run, spec, keep_trajectory)
+        calls.append(task.run.run_id)
+        return real_run_one(task, spec, keep_trajectory)
 
     monkeypatch.setattr(sweep_runner, "run_one", interrupted)
     with pytest.raises(KeyboardInterrupt):
@@ -162,14 +164,43 @@ def test_killing_a_worker_mid_sweep_still_gives_every_run_once(tmp_path):
     assert _without_timings(table) == _without_timings(reference)
 
 
-def test_an_existing_scheduler_gives_the_same_table_as_a_local_cluster(tmp_path):
-    spec = load_sweep(_sweep_file(tmp_path, samples=2))
+def _client_folder(tmp_path: Path) -> Path:
+    """A client's folder: a sweep on a scenario and a robot given by relative paths.
+
+    The scenario is the shipped ``paper`` on a copy of the seed robot, and the second
+    controller is a loose module of the tests' folder: a worker elsewhere has none of
+    these files.
+    """
+    client = tmp_path / "client"
+    (client / "robots").mkdir(parents=True)
+    shipped = Path(bc.load_robot("five_link").spec.source)
+    for name in (shipped.name, "five_link_biped.urdf"):
+        (client / "robots" / name).write_text((shipped.parent / name).read_text())
+    scenario = tomllib.loads(bc.shipped_scenarios()["paper"].read_text())
+    scenario["robot"] = f"robots/{shipped.name}"
+    (client / "scenarios").mkdir()
+    (client / "scenarios" / "mine.toml").write_text(mapping_toml(scenario))
+    sweep = {**SMALL, "samples": 2, "base": "scenarios/mine.toml",
+             "controllers": ["pd", "plugin_controller:MyController"]}  # fmt: skip
+    (client / "sweep.toml").write_text(mapping_toml(sweep))
+    return client
+
+
+@pytest.mark.slow
+def test_a_worker_in_another_folder_gives_the_same_table_as_a_local_cluster(tmp_path, monkeypatch):
+    """An external scheduler whose only worker runs elsewhere: the tasks carry every file."""
+    client = _client_folder(tmp_path)
+    monkeypatch.chdir(client)
+    spec = load_sweep("sweep.toml")
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
     scheduler_file = tmp_path / "scheduler.json"
     dask = [sys.executable, "-m", "dask"]  # the `dask` command of this environment
+    environment = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     scheduler = subprocess.Popen(
         [*dask, "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
          "--scheduler-file", str(scheduler_file)],
-        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=elsewhere, env=environment,
     )  # fmt: skip
     worker = None
     try:
@@ -181,16 +212,18 @@ def test_an_existing_scheduler_gives_the_same_table_as_a_local_cluster(tmp_path)
         assert address.startswith("tcp://127.0.0.1:")
         worker = subprocess.Popen(
             [*dask, "worker", address, "--nthreads", "1", "--no-dashboard"],
-            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=elsewhere, env=environment,
         )  # fmt: skip
-        remote = sweep_runner.execute(spec, tmp_path / "remote", scheduler=address,
+        remote = sweep_runner.execute(spec, client / "remote", scheduler=address,
                                       progress=False).table()  # fmt: skip
     finally:
         for process in (worker, scheduler):
             if process is not None:
                 process.terminate()
                 process.wait(timeout=30)
-    local = sweep_runner.execute(spec, tmp_path / "local", workers=1, progress=False).table()
+    local = sweep_runner.execute(spec, client / "local", workers=1, progress=False).table()
+    assert remote.column("error").to_pylist() == [None] * 4
+    assert remote.column("outcome").to_pylist() == local.column("outcome").to_pylist()
     assert _without_timings(remote) == _without_timings(local)
 
 
@@ -253,6 +286,28 @@ BAD_SWEEPS = [
     ({"parameters": [{"name": "steps", "keys": ["simulation.steps"], "kind": "grid",
                       "values": [1, 2]}]}, "the name is taken"),
     ({"trajectories": {"outliers": 2, "outlier_metric": "beauty"}}, "outlier_metric"),
+    ({"parameters": [{"name": "outcome", "keys": ["plant.mass_scale"], "kind": "uniform",
+                      "low": 1.0, "high": 2.0}]}, "taken by a result column"),
+    ({"parameters": [{"name": "run_s", "keys": ["plant.mass_scale"], "kind": "uniform",
+                      "low": 1.0, "high": 2.0}]}, "taken by a result column"),
+    ({"parameters": [{"name": "floor", "keys": ["physical_floor"], "kind": "choice",
+                      "values": [False, "yes"]}]}, "mix booleans and strings"),
+    ({"parameters": [{"name": "floor", "keys": ["physical_floor"], "kind": "grid",
+                      "values": [False, 3]}]}, "mix booleans and numbers"),
+    ({"parameters": [{"name": "floor", "keys": ["physical_floor"], "kind": "choice",
+                      "values": [0, 1]}]}, "holds a boolean, but the parameter draws numbers"),
+    ({"parameters": [{"name": "floor", "keys": ["physical_floor"], "kind": "uniform",
+                      "low": 0.0, "high": 1.0}]}, "holds a boolean"),
+    ({"parameters": [{"name": "kp", "keys": ["controller.params.kp_per_s2"], "kind": "grid",
+                      "values": [100.0, "high"]}]}, "mix numbers and strings"),
+    ({"parameters": [{"name": "kp", "keys": ["controller.params.kp_per_s2"], "kind": "uniform",
+                      "low": 100.0, "high": 200.0}]}, "sets every run's controller"),
+    ({"parameters": [{"name": "offsets", "keys": ["simulation.initial_offset_rad"],
+                      "kind": "uniform", "low": 0.0, "high": 0.1}]}, "is an array"),
+    ({"parameters": [{"name": "", "keys": ["plant.mass_scale"], "kind": "uniform",
+                      "low": 1.0, "high": 2.0}]}, "the name is empty"),
+    ({"samples": 10_000_000_000}, "more than a sweep's maximum of 100,000"),
+    ({"samples": 50_001}, "100,002 runs"),
 ]  # fmt: skip
 
 
@@ -269,9 +324,149 @@ def test_bad_sweep_files_fail_naming_the_key(tmp_path, capsys, change, needle):
     assert isinstance(info.value, SweepError | bc.ScenarioError | bc.ControllerError)
 
 
+def test_a_draw_the_scenario_refuses_fails_before_any_run_naming_the_sample(tmp_path, capsys):
+    """A normal distribution whose mean is valid but whose tail is not: refused at once."""
+    path = _sweep_file(tmp_path, samples=4, parameters=[
+        {"name": "scale", "keys": ["plant.mass_scale"], "kind": "normal", "mean": 0.05,
+         "std": 1.0}])  # fmt: skip
+    spec = load_sweep(path)  # the mean is a valid mass scale
+    negative = [r.sample for r in runs(spec) if r.values["scale"] <= 0]
+    assert negative, "the seed draws no negative scale: the case tests nothing"
+    out = tmp_path / "out"
+    assert main(["sweep", str(path), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert f"sample {negative[0]} (scale = " in err and "plant.mass_scale" in err
+    assert "Traceback" not in err and not out.exists()  # nothing written, nothing run
+
+
+def test_a_sweep_larger_than_the_memory_is_refused_before_any_run(tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr(sweep_runner, "available_memory_bytes", lambda: 100_000)
+    path, out = _sweep_file(tmp_path), tmp_path / "out"
+    assert main(["sweep", str(path), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "plans 6 runs, about 120 kB" in err and "100 kB are available" in err
+    assert "give at most 1 sample here" in err
+    assert not out.exists()
+
+
 def test_bc_sweep_returns_the_table_for_notebooks(tmp_path):
     path = _sweep_file(tmp_path, samples=1, controllers=["pd"])
     table = bc.sweep(path, tmp_path / "out", workers=1)
     assert isinstance(table, pa.Table) and table.num_rows == 1
     assert table.column("controller").to_pylist() == ["pd"]
     assert (tmp_path / "out" / "summary.md").is_file()
+
+
+def test_a_damaged_part_is_moved_aside_and_its_runs_are_run_again(tmp_path, capsys):
+    spec = load_sweep(_sweep_file(tmp_path, samples=1, controllers=["pd"],
+                                  trajectories={"falls": False, "outliers": 0}))  # fmt: skip
+    out = tmp_path / "out"
+    sweep_runner.execute_serial(spec, out)
+    sweep_runner.execute_serial(spec.with_samples(2), out)  # a second part: run 1
+    first, second = sorted((out / "runs").glob("part-*.parquet"))
+    truncated = first.read_bytes()[:100]  # as a full disk or a broken copy leaves it
+    first.write_bytes(truncated)
+    assert main(["sweep", "--report", str(out)]) == 0
+    err = capsys.readouterr().err
+    damaged = out / "runs" / "damaged" / first.name
+    assert f"bipedctl: warning: results part {first} cannot be read" in err
+    assert f"moved to {damaged}" in err and "Traceback" not in err
+    assert damaged.read_bytes() == truncated and not first.exists()  # moved, never deleted
+    assert "| pd | 1 |" in (out / "summary.md").read_text()  # the report goes on with run 1
+    table = sweep_runner.execute_serial(spec.with_samples(2), out).table()
+    assert table.column("run_id").to_pylist() == [0, 1]  # run 0 ran again, stored once
+    assert damaged.read_bytes() == truncated
+
+
+def test_a_damaged_sweep_toml_is_named(tmp_path, capsys):
+    out = tmp_path / "out"
+    out.mkdir()
+    (out / "sweep.toml").write_bytes(b"name = \x00\xff")
+    assert main(["sweep", "--report", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "sweep.toml: not valid TOML" in err and "Traceback" not in err
+
+
+@pytest.mark.slow
+def test_runs_that_end_in_an_error_are_reported_apart_and_the_exit_code_says_so(tmp_path, capsys):
+    """A plug-in a worker cannot build: its runs are errors, not failures of the law."""
+    path = _sweep_file(tmp_path, samples=1, controllers=["pd", "failing_controller:Unbuildable"],
+                       trajectories={"falls": True, "outliers": 0})  # fmt: skip
+    out = tmp_path / "out"
+    assert main(["sweep", str(path), "--out", str(out), "--workers", "1"]) == 1
+    captured = capsys.readouterr()
+    assert "1 of 2 runs ended in an error" in captured.err and "Traceback" not in captured.err
+    assert "mode 'explode'" in captured.err  # the first error, named
+    line = next(x for x in captured.out.splitlines() if "Unbuildable" in x)
+    assert "success     0/0" in line and "—" in line and "errors 1" in line
+    summary = (out / "summary.md").read_text()
+    assert "| failing_controller:Unbuildable | 1 | 0 | 0 | — | 1 |" in summary
+    assert "1 runs ended in an error" in summary
+    with pytest.warns(bc.sweeps.SweepWarning, match="1 of 2 runs ended in an error"):
+        table = bc.sweep(path, out, workers=1)  # retried: still an error, still apart
+    assert table.column("outcome").to_pylist() == ["walked", "error"]
+
+
+def test_a_resume_with_nothing_left_says_so_without_starting_a_cluster(
+    tmp_path, capsys, monkeypatch
+):
+    path = _sweep_file(tmp_path, samples=1, controllers=["pd"],
+                       trajectories={"falls": False, "outliers": 0})  # fmt: skip
+    out = tmp_path / "out"
+    sweep_runner.execute_serial(load_sweep(path), out)
+
+    def no_cluster(*args, **kwargs):
+        raise AssertionError("a cluster was started with nothing to run")
+
+    monkeypatch.setattr(sweep_runner, "execute", no_cluster)
+    assert main(["sweep", str(path), "--out", str(out)]) == 0
+    first = capsys.readouterr().out.splitlines()[0]
+    assert first == f"bipedctl sweep: 'small': all 1 runs are stored in {out}; nothing left to run"
+
+
+def test_a_full_disk_names_the_part_and_leaves_no_half_written_file(tmp_path, monkeypatch):
+    from bipedctl.sweeps import store as sweep_store
+
+    def full(*args, **kwargs):
+        raise OSError(errno.ENOSPC, "Error writing bytes to file. No space left on device")
+
+    spec = load_sweep(_sweep_file(tmp_path))
+    monkeypatch.setattr(sweep_store.pq, "write_table", full)
+    with pytest.raises(OSError) as info:
+        ResultStore(tmp_path / "out", spec).append([{"run_id": 0}])
+    assert info.value.errno == errno.ENOSPC
+    assert Path(info.value.filename).parent == tmp_path / "out" / "runs"
+    assert list((tmp_path / "out" / "runs").iterdir()) == []  # no .partial left
+
+
+def test_a_full_disk_at_the_command_line_is_a_clean_message(tmp_path, capsys, monkeypatch):
+    path = _sweep_file(tmp_path, samples=1, controllers=["pd"],
+                       trajectories={"falls": False, "outliers": 0})  # fmt: skip
+    out = tmp_path / "out"
+    sweep_runner.execute_serial(load_sweep(path), out)
+
+    def full(self, *args, **kwargs):
+        raise OSError(errno.ENOSPC, "No space left on device", str(self))
+
+    monkeypatch.setattr(Path, "write_text", full)
+    assert main(["sweep", "--report", str(out)]) == 74
+    err = capsys.readouterr().err
+    assert f"the disk is full: writing '{out / 'summary.md'}' failed" in err
+    assert "Traceback" not in err and "fix: free space" in err
+
+
+@pytest.mark.slow
+def test_a_script_without_the_main_guard_is_told_to_add_it(tmp_path):
+    """A worker process imports the script that starts it: an unguarded bc.sweep runs again."""
+    path = _sweep_file(tmp_path, samples=1, controllers=["pd"])
+    script = tmp_path / "study.py"
+    script.write_text(f"import bipedctl as bc\nbc.sweep({str(path)!r}, 'out', workers=1)\n")
+    done = subprocess.run([sys.executable, str(script)], cwd=tmp_path, capture_output=True,
+                          text=True, timeout=300)  # fmt: skip
+    assert done.returncode != 0
+    last = done.stderr.strip().splitlines()[-2:]
+    assert last[0] == (
+        "bipedctl.sweeps.sweep_spec.SweepError: the local cluster's workers did not start"
+        " (Nanny failed to start.)"
+    )
+    assert 'put the sweep under `if __name__ == "__main__":`' in last[1]

@@ -38,6 +38,7 @@ from bipedctl.hybrid.record import (
 from bipedctl.hybrid.setup import RunSetup
 from bipedctl.hybrid.stages import CommandError
 from bipedctl.hybrid.trajectory import Trajectory
+from bipedctl.interrupts import interruption
 from bipedctl.model import Robot
 from bipedctl.scenarios import Scenario, load_scenario, scenario_toml
 from bipedctl.scenarios.scenario import ActuationConfig, PlantConfig, SimulationConfig
@@ -118,7 +119,7 @@ class Simulator:
             raise self._controller_failed(exc, time.perf_counter() - wall_start_s) from exc.cause
         except KeyboardInterrupt:
             t = loop.t_s
-            reason = f"interrupted (Ctrl-C) at t = {t:.4f} s"
+            reason = f"interrupted ({interruption()}) at t = {t:.4f} s"
             machine = loop.machine
             machine.stop(t, Outcome.INTERRUPTED, events.Interrupted(t, reason))
             raise RunInterrupted(

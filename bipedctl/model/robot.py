@@ -26,9 +26,10 @@ import pinocchio as pin
 
 from bipedctl.errors import ConfigurationError, RobotNotFoundError, SpecError, URDFError
 from bipedctl.robot.collada import up_axis_rotation
-from bipedctl.robot.frames import turn_root_body
+from bipedctl.robot.frames import turn_root_body, world_axis
 from bipedctl.robot.rounding import snapped_urdf
 from bipedctl.robot.spec import SIDES, FootSpec, RobotSpec, load_spec
+from bipedctl.robot.urdf_parser import model_from_xml
 from bipedctl.robot.validation import UrdfTree, validate_urdf
 
 #: Velocity indices of the planar root: world x, world z, pitch about +y.
@@ -657,10 +658,7 @@ def urdf_xml(spec: RobotSpec) -> str:
 
 def _full_model(spec: RobotSpec) -> pin.Model:
     """The URDF's model on the planar root, its torso turned by ``base_yaw_rad``."""
-    try:
-        model = pin.buildModelFromXML(urdf_xml(spec), planar_root_joint(), "root_joint")
-    except (RuntimeError, ValueError) as exc:
-        raise URDFError(f"Pinocchio cannot parse '{spec.urdf_path}': {exc}") from exc
+    model = model_from_xml(urdf_xml(spec), spec.urdf_path, planar_root_joint(), "root_joint")
     if spec.base_yaw_rad:
         turn_root_body(model, 1, spec.base_yaw_rad)
     return model
@@ -802,15 +800,8 @@ def _resolve_leg(model: pin.Model, spec: RobotSpec, side: str) -> Leg:
     )
 
 
-def _world_axis(model: pin.Model, data: pin.Data, joint_id: int) -> np.ndarray:
-    """World rotation axis of a revolute joint at the neutral configuration."""
-    jdata = data.joints[joint_id]
-    motion = np.asarray(jdata.S).reshape(6, -1)
-    return np.asarray(data.oMi[joint_id].rotation @ motion[3:, 0])
-
-
 def _axis_sign(model: pin.Model, data: pin.Data, joint_id: int) -> float:
-    return float(np.sign(_world_axis(model, data, joint_id)[1]))
+    return float(np.sign(world_axis(model, data, joint_id)[1]))
 
 
 def _check_model(model: pin.Model, spec: RobotSpec, tree: UrdfTree) -> None:
@@ -839,7 +830,7 @@ def _check_model(model: pin.Model, spec: RobotSpec, tree: UrdfTree) -> None:
     by_name = {joint.name: joint for joint in tree.joints}
     for name in hinges:
         joint_id = model.getJointId(name)
-        axis = _world_axis(model, data, joint_id)
+        axis = world_axis(model, data, joint_id)
         if abs(abs(axis[1]) - 1.0) > _AXIS_TOLERANCE:
             above, link = [], by_name[name].parent
             while link in parent_joint:

@@ -149,7 +149,7 @@ def claims(summary: Summary, traj: Trajectory) -> list[tuple[str, str, str]]:
                 f"max |S_i| at the end of each phase: {at_ends} (criterion < 0.01)",
             )
         )
-    paper_excess = summary.get("paper_limit_violation_rad")
+    paper_excess = summary.paper_limit_violation_rad
     if paper_excess is not None:
         rows.append(
             (

@@ -240,7 +240,7 @@ def _dofs(joint: pin.JointModel) -> list[tuple[str, tuple[float, ...]]]:
         if any(not placement.isIdentity() for placement in composite.jointPlacements):
             raise URDFError(
                 "a composite joint with offsets between its parts has no MuJoCo body",
-                "use the planar root (bipedctl.robot.robot.planar_root_joint)",
+                "use the planar root (bipedctl.model.robot.planar_root_joint)",
             )
         return [dof for part in composite.joints for dof in _dofs(part)]
     kinds = {"R": "hinge", "P": "slide"}

@@ -22,3 +22,10 @@ def turn_root_body(model: pin.Model, joint_id: int, yaw_rad: float) -> None:
     for frame in model.frames:
         if frame.parentJoint == joint_id and frame.name not in ("universe", "root_joint"):
             frame.placement = turn * frame.placement
+
+
+def world_axis(model: pin.Model, data: pin.Data, joint_id: int) -> np.ndarray:
+    """World rotation axis of a revolute joint at the neutral configuration."""
+    jdata = data.joints[joint_id]
+    motion = np.asarray(jdata.S).reshape(6, -1)
+    return np.asarray(data.oMi[joint_id].rotation @ motion[3:, 0])

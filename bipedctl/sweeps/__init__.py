@@ -17,12 +17,26 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from bipedctl.sweeps.sweep_spec import SweepError, SweepSpec, load_sweep, shipped_sweeps
+from bipedctl.sweeps.sweep_spec import (
+    SweepError,
+    SweepSpec,
+    SweepWarning,
+    load_sweep,
+    shipped_sweeps,
+)
 
 if TYPE_CHECKING:
     import pyarrow as pa
 
-__all__ = ["SweepError", "SweepSpec", "load_sweep", "report_sweep", "shipped_sweeps", "sweep"]
+__all__ = [
+    "SweepError",
+    "SweepSpec",
+    "SweepWarning",
+    "load_sweep",
+    "report_sweep",
+    "shipped_sweeps",
+    "sweep",
+]
 
 
 def sweep(
@@ -49,10 +63,17 @@ def sweep(
         report: Also write ``summary.md`` and ``figures/``.
 
     Returns:
-        One row per run (``pyarrow.Table``; ``.to_pandas()`` for a DataFrame).
+        One row per run (``pyarrow.Table``; ``.to_pandas()`` for a DataFrame). A run
+        that ended in an error has outcome "error" and its ``error``; a
+        :class:`SweepWarning` says how many did (calling again retries them).
+
+    Raises:
+        SweepError: A check before the first run failed (the message names it).
     """
+    import warnings
+
     from bipedctl.sweeps.runner import execute
-    from bipedctl.sweeps.sweep_report import write_report
+    from bipedctl.sweeps.sweep_report import error_summary, write_report
 
     resolved = spec if isinstance(spec, SweepSpec) else load_sweep(spec)
     if samples is not None:
@@ -62,6 +83,9 @@ def sweep(
     table = store.table()
     if report:
         write_report(table, resolved, Path(out))
+    errors = error_summary(table)
+    if errors is not None:
+        warnings.warn(errors, SweepWarning, stacklevel=2)
     return table
 
 
@@ -82,5 +106,5 @@ def report_sweep(out: str | Path, map_over: tuple[str, str] | None = None) -> Pa
             f"'{folder}' holds no sweep.toml: not a sweep's results folder",
             "give the --out folder of a `bipedctl sweep` run",
         )
-    spec = read_spec_toml(marker.read_text(), str(marker))
+    spec = read_spec_toml(marker.read_text(errors="replace"), str(marker))
     return write_report(ResultStore(folder, spec).table(), spec, folder, map_over)

@@ -4,7 +4,11 @@ A results folder holds ``sweep.toml`` (the sweep as run), ``runs/part-*.parquet`
 (each written to a temporary name and renamed, so a killed sweep leaves only
 complete parts), ``trajectories/run-<id>.npz`` for falls and outliers,
 ``summary.md`` and ``figures/``. Reading the store keeps the first row of every
-run id, so a run a lost worker's retry repeated is counted once.
+run id (its first result: a row of a run that ended in an error gives way to a later
+result), so a run a lost worker's retry repeated is counted once. A part that
+cannot be read (truncated by a full disk, damaged by a copy) is moved to
+``runs/damaged/``, never deleted, with a :class:`~bipedctl.sweeps.sweep_spec.SweepWarning`
+naming it: the store goes on with the other parts, and a resume runs its runs again.
 """
 
 from __future__ import annotations
@@ -12,28 +16,22 @@ from __future__ import annotations
 import os
 import time
 import uuid
+import warnings
 from pathlib import Path
 from typing import Any
 
 import pyarrow as pa
 import pyarrow.parquet as pq
 
-from bipedctl.sweeps.sweep_spec import SweepSpec
+from bipedctl.sweeps.sweep_spec import RUN_COLUMNS, SweepError, SweepSpec, SweepWarning
 
-#: Columns every row has besides the parameters and the kept metrics.
+_RUN_TYPES = {"run_id": pa.int64(), "sample": pa.int64(), "run_s": pa.float64(),
+              "simulate_s": pa.float64(), "walked": pa.bool_(), "fell": pa.bool_(),
+              "physically_valid": pa.bool_(), "success": pa.bool_()}  # fmt: skip
+
+#: Columns every row has besides the parameters and the kept metrics (strings unless typed).
 BASE_COLUMNS: list[tuple[str, pa.DataType]] = [
-    ("run_id", pa.int64()),
-    ("sample", pa.int64()),
-    ("controller", pa.string()),
-    ("outcome", pa.string()),
-    ("walked", pa.bool_()),
-    ("fell", pa.bool_()),
-    ("physically_valid", pa.bool_()),
-    ("success", pa.bool_()),
-    ("cause", pa.string()),
-    ("error", pa.string()),
-    ("run_s", pa.float64()),
-    ("simulate_s", pa.float64()),
+    (name, _RUN_TYPES.get(name, pa.string())) for name in RUN_COLUMNS
 ]
 
 
@@ -82,24 +80,66 @@ class ResultStore:
         path = self.parts / name
         partial = self.parts / f".{name}.partial"
         columns = {field.name: [row.get(field.name) for row in rows] for field in self.schema}
-        pq.write_table(pa.table(columns, schema=self.schema), partial)
-        os.replace(partial, path)
+        try:
+            pq.write_table(pa.table(columns, schema=self.schema), partial)
+            os.replace(partial, path)
+        except OSError as exc:  # pyarrow's names no file: name the part
+            partial.unlink(missing_ok=True)
+            raise OSError(exc.errno, exc.strerror or str(exc), str(path)) from exc
+        except BaseException:  # Ctrl-C: no half-written part left behind
+            partial.unlink(missing_ok=True)
+            raise
         return path
+
+    def check_storable(self, values: list[dict[str, Any]]) -> None:
+        """Raise SweepError unless every draw's parameter ``values`` fit their columns.
+
+        Called before the first run, so that no run is lost to a row the store refuses.
+        """
+        drawn = {name for row in values for name in row}
+        for name in (field.name for field in self.schema if field.name in drawn):
+            try:
+                pa.array([row.get(name) for row in values], type=self.schema.field(name).type)
+            except (pa.ArrowInvalid, pa.ArrowTypeError, TypeError, ValueError) as exc:
+                raise SweepError(
+                    f"the draws of parameter '{name}' do not fit its results column of type"
+                    f" {self.schema.field(name).type} ({exc})",
+                    "give the parameter values of one type, the type of the key it sets",
+                ) from exc
 
     def table(self) -> pa.Table:
         """Every stored run, one row per run id (the first written), sorted by run id."""
         files = sorted(self.parts.glob("part-*.parquet")) if self.parts.is_dir() else []
-        if not files:
+        parts = [part for part in map(self._read, files) if part is not None]
+        if not parts:
             return self.schema.empty_table()
-        table = pa.concat_tables(
-            [pq.read_table(f).select(self.schema.names).cast(self.schema) for f in files]
-        )
+        table = pa.concat_tables(parts)
         ids = table.column("run_id").to_pylist()
         first: dict[int, int] = {}
         for row, run_id in enumerate(ids):
             first.setdefault(run_id, row)
         table = table.take(sorted(first.values()))
         return table.sort_by("run_id")
+
+    def _read(self, path: Path) -> pa.Table | None:
+        """One part in the store's schema; None (and the part moved aside) if unreadable."""
+        try:
+            return pq.read_table(path).select(self.schema.names).cast(self.schema)
+        except (pa.ArrowException, OSError, KeyError, ValueError) as exc:
+            damaged = self.parts / "damaged" / path.name
+            try:
+                damaged.parent.mkdir(exist_ok=True)
+                os.replace(path, damaged)
+                where = f"moved to {damaged}"
+            except OSError as move:
+                where = f"left in place (moving it failed: {move.strerror or move})"
+            warnings.warn(
+                f"results part {path} cannot be read ({exc}); {where}. The other parts are"
+                " used; resuming the sweep runs its runs again",
+                SweepWarning,
+                stacklevel=3,
+            )
+            return None
 
     def done_ids(self) -> set[int]:
         """Run ids with a stored row."""
