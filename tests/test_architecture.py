@@ -160,3 +160,20 @@ def test_the_graph_has_the_edges_it_should(module):
         "bipedctl.hybrid.simulator": "bipedctl.scenarios.scenario",
     }[module]
     assert expected in imports()[module]
+
+
+def test_modules_with_lazy_imports_say_why_once():
+    """Function-level imports are for import time only, and the module's docstring says so."""
+    silent = []
+    for name, path in modules().items():
+        tree = ast.parse(path.read_text())
+        lazy = any(
+            isinstance(sub, ast.Import | ast.ImportFrom)
+            for node in ast.walk(tree)
+            if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef)
+            for sub in ast.walk(node)
+        )
+        docstring = ast.get_docstring(tree) or ""
+        if lazy and "on first use" not in " ".join(docstring.split()):
+            silent.append(name)
+    assert silent == []

@@ -165,7 +165,7 @@ def test_a_folder_filled_meanwhile_is_not_replaced_the_run_is_kept_beside_it(tmp
 
 def test_two_runs_into_one_out_started_together_cannot_both_succeed(tmp_path):
     out = tmp_path / "out"
-    command = [sys.executable, "-m", "bipedctl.cli.main", "run", "paper", "--controller", "ctc",
+    command = [sys.executable, "-m", "bipedctl", "run", "paper", "--controller", "ctc",
                "--out", str(out), *FAST]  # fmt: skip
     processes = [subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
                                   text=True) for _ in range(2)]  # fmt: skip

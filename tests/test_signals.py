@@ -25,7 +25,7 @@ from bipedctl.sweeps import load_sweep
 from bipedctl.sweeps.runner import execute_serial
 from bipedctl.sweeps.sweep_spec import runs
 
-COMMAND = [sys.executable, "-m", "bipedctl.cli.main"]
+COMMAND = [sys.executable, "-m", "bipedctl"]
 
 
 def _terminated(

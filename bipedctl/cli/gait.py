@@ -11,16 +11,21 @@ to ``main``.
 Example::
 
     bipedctl gait --step-length 0.6 --plot gait.png
+
+The library is imported on first use, inside each command, so that ``bipedctl --help``
+and the other subcommands start without it.
 """
 
 from __future__ import annotations
 
 import argparse
+from dataclasses import asdict
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
 
+from bipedctl.errors import GaitInfeasible
 from bipedctl.model.phase import Phase
 
 if TYPE_CHECKING:
@@ -75,7 +80,6 @@ def add_gait_parser(
 
 def gait_command(args: argparse.Namespace) -> int:
     """Run ``bipedctl gait``: print feasibility, speed, ZMP, margins, forces; 1 if infeasible."""
-    from bipedctl.errors import GaitInfeasible
     from bipedctl.gait.paper_gait import PaperGait
     from bipedctl.gait.reference_analysis import analyze_reference
     from bipedctl.model import load_robot
@@ -83,8 +87,6 @@ def gait_command(args: argparse.Namespace) -> int:
     robot = load_robot(args.robot)
     given: dict[str, object] = {}
     if getattr(args, "leg_length_rule", False):
-        from dataclasses import asdict
-
         from bipedctl.gait.scaling import gait_parameters_for
 
         given = {k: v for k, v in asdict(gait_parameters_for(robot)).items() if v is not None}

@@ -8,6 +8,9 @@ Example::
 
     bipedctl hzd design rabbit --speed 0.6 --out rabbit-gait.toml
     bipedctl hzd check rabbit-gait.toml
+
+The library is imported on first use, inside each command, so that ``bipedctl --help``
+and the other subcommands start without it.
 """
 
 from __future__ import annotations
@@ -19,6 +22,8 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
+
+from bipedctl.errors import ConfigurationError
 
 if TYPE_CHECKING:
     from bipedctl.hzd.design import DesignSettings
@@ -90,7 +95,6 @@ def _print_help(parser: argparse.ArgumentParser) -> int:
 
 def design_command(args: argparse.Namespace) -> int:
     """``bipedctl hzd design``: solve the NLP, write the gait, print its summary."""
-    from bipedctl.errors import ConfigurationError
     from bipedctl.hzd.design import design_gait
     from bipedctl.hzd.hzd_gait import load_gait
     from bipedctl.model import load_robot
@@ -171,8 +175,6 @@ def check_design_request(
     Raises:
         ConfigurationError: Naming the motors or the bound, with the robot's numbers.
     """
-    from bipedctl.errors import ConfigurationError
-
     if robot.spec.ankle_actuated and not passive_ankles:
         raise ConfigurationError(
             f"robot '{robot.name}' has ankle motors (ankle_actuated = true): an HZD gait is"

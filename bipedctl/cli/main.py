@@ -3,6 +3,9 @@
 Each subcommand is a plain function ``(args) -> exit code``; :func:`main` parses
 and dispatches. Errors bipedctl raises on purpose (bad scenario, unknown
 controller, infeasible gait ...) print their message and return 2.
+
+The library is imported on first use, inside each command, so that ``bipedctl --help``
+and the other subcommands start without it.
 """
 
 from __future__ import annotations
@@ -15,10 +18,13 @@ import sys
 import time
 import traceback
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from bipedctl.errors import BipedctlError, ControllerFailure, RunAborted, RunInterrupted
+from bipedctl.interrupts import deferred, exit_code, interruption, sigterm_as_interrupt
+from bipedctl.provenance import __version__
 
 if TYPE_CHECKING:
     from bipedctl.hybrid.trajectory import Trajectory
@@ -34,8 +40,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     internal error (a bug: the traceback is printed for the report), 74 the disk
     is full, 130 Ctrl-C, 143 SIGTERM (handled as Ctrl-C: :mod:`bipedctl.interrupts`).
     """
-    from bipedctl.interrupts import exit_code, interruption, sigterm_as_interrupt
-
     parser = _parser()
     args = parser.parse_args(argv)
     if not hasattr(args, "func"):
@@ -86,7 +90,6 @@ def _positive_float(text: str) -> float:
 
 
 def _parser() -> argparse.ArgumentParser:
-    from bipedctl.provenance import __version__
 
     parser = argparse.ArgumentParser(
         prog="bipedctl",
@@ -177,7 +180,6 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _load_with_overrides(args: argparse.Namespace) -> Scenario:
-    from dataclasses import replace
 
     from bipedctl.controllers import controller_class
     from bipedctl.scenarios.scenario import ControllerConfig, check_scenario, load_scenario
@@ -198,8 +200,6 @@ def _load_with_overrides(args: argparse.Namespace) -> Scenario:
 
 def _on_robot(scenario: Scenario, robot_name: str) -> Scenario:
     """The scenario on another robot: its gait from the robot's legs, its ankles as needed."""
-    from dataclasses import replace
-
     from bipedctl.gait import GaitParameters
     from bipedctl.model import load_robot
 
@@ -244,7 +244,6 @@ def run_command(args: argparse.Namespace) -> int:
 
 def _run_into(scenario: Scenario, out: Path, args: argparse.Namespace) -> int:
     from bipedctl.hybrid import simulate
-    from bipedctl.interrupts import deferred, interruption
     from bipedctl.outputs.artifacts import write_run
     from bipedctl.outputs.summary import load_summary
 
@@ -359,11 +358,8 @@ def compare_command(args: argparse.Namespace) -> int:
     A controller that fails mid-run (raises, returns NaN) gets its row and its
     reason; the others still run.
     """
-    from dataclasses import replace
-
     from bipedctl.controllers import controller_class
     from bipedctl.hybrid import simulate
-    from bipedctl.interrupts import deferred, interruption
     from bipedctl.outputs.artifacts import write_comparison
     from bipedctl.outputs.run_folder import claimed_run_folder
     from bipedctl.scenarios.scenario import ControllerConfig, load_scenario
@@ -487,6 +483,3 @@ def view_command(args: argparse.Namespace) -> int:
         ghost=not args.no_ghost,
     )
 
-
-if __name__ == "__main__":  # pragma: no cover
-    raise SystemExit(main())

@@ -9,6 +9,9 @@ Example::
     bipedctl robots import talos --out talos.toml
     bipedctl robots import path/to/robot.urdf --srdf robot.srdf --posture half_sitting \
         --out robot.toml
+
+The library is imported on first use, inside each command, so that ``bipedctl --help``
+and the other subcommands start without it.
 """
 
 from __future__ import annotations
@@ -16,6 +19,8 @@ from __future__ import annotations
 import argparse
 import shlex
 from pathlib import Path
+
+from bipedctl.errors import BipedctlError
 
 
 def add_import_parser(
@@ -55,7 +60,6 @@ def _shell_word(word: str) -> str:
 
 def robots_import_command(args: argparse.Namespace) -> int:
     """Write the spec, load it, print the guesses."""
-    from bipedctl.errors import BipedctlError
     from bipedctl.model import load_robot
     from bipedctl.outputs.run_folder import RunFolderError, check_output_file
     from bipedctl.robot.importer import EXAMPLE_ROBOTS, import_robot, portable_path

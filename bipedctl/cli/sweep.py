@@ -1,4 +1,8 @@
-"""``bipedctl sweep``: run, resume or report a robustness study."""
+"""``bipedctl sweep``: run, resume or report a robustness study.
+
+The library is imported on first use, inside each command, so that ``bipedctl --help``
+and the other subcommands start without it.
+"""
 
 from __future__ import annotations
 
@@ -9,6 +13,8 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
+
+from bipedctl.interrupts import exit_code, interruption
 
 
 def add_sweep_parser(sub: Any) -> None:
@@ -54,7 +60,6 @@ def _printed_warnings() -> Iterator[None]:
 
 
 def _sweep(args: argparse.Namespace) -> int:
-    from bipedctl.interrupts import exit_code, interruption
     from bipedctl.sweeps import SweepError, load_sweep, report_sweep, shipped_sweeps
     from bipedctl.sweeps.runner import execute, plan_sweep
     from bipedctl.sweeps.store import ResultStore

@@ -9,6 +9,9 @@ table raises :class:`~bipedctl.robot.urdf_table.TableError`, which ``main`` prin
 Example::
 
     bipedctl urdf from-table urdf/tables/rabbit.table.toml -o urdf/rabbit.urdf
+
+The library is imported on first use, inside each command, so that ``bipedctl --help``
+and the other subcommands start without it.
 """
 
 from __future__ import annotations

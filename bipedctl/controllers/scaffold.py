@@ -6,6 +6,9 @@ template to replace), ``pyproject.toml`` declaring it in the
 ``check_controller`` and walks the paper's scenario. After ``pip install -e .``
 it is listed by ``bipedctl controllers --entry-points`` and runs as
 ``bipedctl run --controller NAME`` or ``bipedctl compare --controllers anftsm,NAME``.
+
+The registry is imported on first use (to check the name): ``bipedctl --help`` does
+not load the controllers.
 """
 
 from __future__ import annotations

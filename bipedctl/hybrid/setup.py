@@ -115,50 +115,14 @@ class RunSetup:
         events = scenario.events
         for link in [e.link for e in events.payloads] + [e.link for e in events.torques]:
             nominal.resolve_link(link)  # an unknown link fails now, not mid-run
-        gait = None
-        if plan_gait:
-            gait = PaperGait(nominal, **given_gait_parameters(scenario, nominal))
-            gait.check(nominal)
+        gait = _checked_gait(scenario, nominal) if plan_gait else None
         if initial_state is None and sim.initial_theta_rad is not None:
             initial_state = (sim.initial_theta_rad, sim.initial_dtheta_rad_s)
         control_period_s = scenario.control_period_s
         substeps = round(control_period_s / sim.plant_dt_s)
-        if gait is None:
-            t_end_s, max_log_samples = math.inf, 0
-        else:
-            t_end_s = sim.max_time_s or sim.steps * gait.step_duration_s + 1.0
-            max_log_samples = int(math.ceil(t_end_s / control_period_s)) + 1
-        if gait is not None and max_log_samples > sim.max_samples:
-            raise ScenarioError(
-                f"scenario '{scenario.name}': {sim.steps} steps of {gait.step_duration_s:g} s"
-                f" at {sim.control_rate_hz:g} Hz need {max_log_samples:,} control samples,"
-                f" more than simulation.max_samples = {sim.max_samples:,} (the log is"
-                " allocated before the run starts)",
-                "walk fewer steps or lower the control rate; for a longer run raise"
-                " simulation.max_samples (about 1.2 kB of memory per sample)",
-            )
-        if gait is not None and sim.reference_blend_s > gait.parameters.resolved().ssp_duration_s:
-            raise ScenarioError(
-                f"scenario '{scenario.name}': simulation.reference_blend_s ="
-                f" {sim.reference_blend_s} s is longer than the first single support",
-                "blend over at most the SSP duration (e.g. 0.1 s)",
-            )
+        t_end_s, max_log_samples = _duration(scenario, gait)
         torque_limits_Nm = nominal.torque_limits_Nm()
         act = scenario.actuation
-        feasibility = (
-            FeasibilityLayer(
-                nominal,
-                torque_limits_Nm if plant.torque_limits else np.full(6, np.inf),
-                plant.friction_coefficient,
-                FeasibilitySettings(
-                    min_normal_force_fraction=act.min_normal_force_fraction,
-                    friction_fraction=act.friction_fraction,
-                    cop_margin_m=act.cop_margin_m,
-                ),
-            )
-            if act.feasibility
-            else None
-        )
         leg = nominal.leg("left")
         fall_hip_height_m = (
             0.5 * (leg.thigh_length_m + leg.shank_length_m)
@@ -183,7 +147,7 @@ class RunSetup:
             touchdown_force_N=sim.touchdown_force_fraction
             * nominal.total_mass_kg
             * nominal.gravity_mps2,
-            feasibility=feasibility,
+            feasibility=_feasibility_layer(scenario, nominal) if act.feasibility else None,
             foot_servo=FootServo(nominal, act.foot_servo_hz) if nominal.has_soles else None,
             initial_state=_checked_state(initial_state),
             fall_hip_height_m=fall_hip_height_m,
@@ -254,6 +218,60 @@ def nominal_robot(scenario: Scenario) -> Robot:
             " soles, or use plant.contact = 'ideal'",
         )
     return robot.with_feet() if soles else robot
+
+
+def _checked_gait(scenario: Scenario, nominal: Robot) -> PaperGait:
+    """The scenario's gait on the nominal robot, checked; its first blend fits its SSP.
+
+    Raises:
+        GaitInfeasible: The robot cannot follow the gait.
+        ScenarioError: ``simulation.reference_blend_s`` outlasts the first SSP.
+    """
+    gait = PaperGait(nominal, **given_gait_parameters(scenario, nominal))
+    gait.check(nominal)
+    blend_s = scenario.simulation.reference_blend_s
+    if blend_s > gait.parameters.resolved().ssp_duration_s:
+        raise ScenarioError(
+            f"scenario '{scenario.name}': simulation.reference_blend_s = {blend_s} s is"
+            " longer than the first single support",
+            "blend over at most the SSP duration (e.g. 0.1 s)",
+        )
+    return gait
+
+
+def _duration(scenario: Scenario, gait: PaperGait | None) -> tuple[float, int]:
+    """(time limit [s], control samples the log holds); (inf, 0) without a gait.
+
+    Raises:
+        ScenarioError: The log would outgrow ``simulation.max_samples``.
+    """
+    if gait is None:
+        return math.inf, 0
+    sim = scenario.simulation
+    t_end_s = sim.max_time_s or sim.steps * gait.step_duration_s + 1.0
+    samples = int(math.ceil(t_end_s / scenario.control_period_s)) + 1
+    if samples > sim.max_samples:
+        raise ScenarioError(
+            f"scenario '{scenario.name}': {sim.steps} steps of {gait.step_duration_s:g} s"
+            f" at {sim.control_rate_hz:g} Hz need {samples:,} control samples, more than"
+            f" simulation.max_samples = {sim.max_samples:,} (the log is allocated before the"
+            " run starts)",
+            "walk fewer steps or lower the control rate; for a longer run raise"
+            " simulation.max_samples (about 1.2 kB of memory per sample)",
+        )
+    return t_end_s, samples
+
+
+def _feasibility_layer(scenario: Scenario, nominal: Robot) -> FeasibilityLayer:
+    """The feasibility layer of ``[actuation]`` on the nominal robot and the floor's μ."""
+    act, plant = scenario.actuation, scenario.plant
+    limits = nominal.torque_limits_Nm() if plant.torque_limits else np.full(6, np.inf)
+    settings = FeasibilitySettings(
+        min_normal_force_fraction=act.min_normal_force_fraction,
+        friction_fraction=act.friction_fraction,
+        cop_margin_m=act.cop_margin_m,
+    )
+    return FeasibilityLayer(nominal, limits, plant.friction_coefficient, settings)
 
 
 def given_gait_parameters(scenario: Scenario, robot: Robot) -> dict[str, Any]:

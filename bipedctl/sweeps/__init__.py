@@ -10,10 +10,14 @@ Modules: :mod:`~bipedctl.sweeps.sweep_spec` (sweep files and their draws),
 :mod:`~bipedctl.sweeps.runner` (Dask execution, resume, failures),
 :mod:`~bipedctl.sweeps.store` (the Parquet results), :mod:`~bipedctl.sweeps.sweep_report`
 (success rates, quantiles, figures). ``docs/sweeps.md`` has the details.
+
+The runner (Dask), the store (pyarrow) and the report (matplotlib) are imported on
+first use: loading a sweep file needs none of them.
 """
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -22,6 +26,7 @@ from bipedctl.sweeps.sweep_spec import (
     SweepSpec,
     SweepWarning,
     load_sweep,
+    read_spec_toml,
     shipped_sweeps,
 )
 
@@ -70,8 +75,6 @@ def sweep(
     Raises:
         SweepError: A check before the first run failed (the message names it).
     """
-    import warnings
-
     from bipedctl.sweeps.runner import execute
     from bipedctl.sweeps.sweep_report import error_summary, write_report
 
@@ -97,7 +100,6 @@ def report_sweep(out: str | Path, map_over: tuple[str, str] | None = None) -> Pa
     """
     from bipedctl.sweeps.store import ResultStore
     from bipedctl.sweeps.sweep_report import write_report
-    from bipedctl.sweeps.sweep_spec import read_spec_toml
 
     folder = Path(out)
     marker = folder / "sweep.toml"

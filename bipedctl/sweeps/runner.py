@@ -10,6 +10,9 @@ it carries and returns its metrics row; a run that raises is a row with its
 error. Rows reach the store in part files as they complete. A worker lost
 mid-run has its tasks rescheduled by Dask on another worker; a re-run of the
 same results folder skips the run ids already stored.
+
+Dask, tqdm and the simulator are imported on first use: planning a sweep and reading
+its store need none of them.
 """
 
 from __future__ import annotations
@@ -17,9 +20,14 @@ from __future__ import annotations
 import dataclasses
 import io
 import logging
+import multiprocessing
 import os
+import shutil
+import signal
 import sys
+import threading
 import time
+import warnings
 from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, replace
@@ -28,8 +36,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from bipedctl.errors import BipedctlError
+from bipedctl.errors import BipedctlError, RunAborted
 from bipedctl.outputs.run_folder import writer_lock
+from bipedctl.provenance import __version__
 from bipedctl.scenarios.scenario import ControllerConfig, Scenario
 from bipedctl.sweeps.shipping import ShippedFiles, ship_controller, ship_robot, worker_report
 from bipedctl.sweeps.store import ResultStore
@@ -37,8 +46,10 @@ from bipedctl.sweeps.sweep_spec import (
     Run,
     SweepError,
     SweepSpec,
+    SweepWarning,
     apply_values,
     load_base,
+    read_spec_toml,
     runs,
     spec_toml,
 )
@@ -182,7 +193,6 @@ def run_one(
         (row, npz bytes or None). Never raises for a failing run: its ``error``
         column says why (a controller that fails, a plug-in missing, or a bug).
     """
-    from bipedctl.errors import RunAborted
     from bipedctl.hybrid import simulate
     from bipedctl.outputs.metrics import headline_figures, summarize
 
@@ -307,8 +317,6 @@ def execute(
             check of :func:`plan_sweep` fails, or the scheduler cannot be reached.
         KeyboardInterrupt: After storing every row finished so far (resume later).
     """
-    import multiprocessing
-
     if multiprocessing.current_process().name != "MainProcess" and "__mp_main__" in sys.modules:
         raise SweepError(
             "a sweep was started while a Dask worker process imported the script that starts"
@@ -405,9 +413,6 @@ def dask_setup(worker: Any) -> None:
     closing the cluster, which ends them in order. A worker whose client dies is
     ended by its nanny's pipe closing, so it needs no signal of its own.
     """
-    import signal
-    import threading
-
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         signal.signal(signal.SIGTERM, signal.SIG_IGN)
@@ -419,11 +424,6 @@ def _check_workers(client: Any, tasks: list[Task]) -> None:
     Raises:
         SweepError: A worker without bipedctl, or without a controller's package.
     """
-    import warnings
-
-    from bipedctl.provenance import __version__
-    from bipedctl.sweeps.sweep_spec import SweepWarning
-
     by_name = sorted({task.run.controller for task in tasks if task.controller is None})
     try:
         reports = client.run(worker_report, by_name)
@@ -479,8 +479,6 @@ def _check_folder(spec: SweepSpec, out: Path, *, overwrite: bool = False) -> boo
         SweepError: ``out`` is a file, or holds another sweep (a different
             fingerprint) or other files, and ``overwrite`` is not set.
     """
-    from bipedctl.sweeps.sweep_spec import read_spec_toml
-
     if out.exists() and not out.is_dir():
         raise SweepError(f"results folder '{out}' is a file", "give a folder with --out")
     marker = out / "sweep.toml"
@@ -507,8 +505,6 @@ def _check_folder(spec: SweepSpec, out: Path, *, overwrite: bool = False) -> boo
 
 def _claim_folder(spec: SweepSpec, plan: SweepPlan) -> ResultStore:
     """Make the plan's folder the sweep's: delete what it replaces, write ``sweep.toml``."""
-    import shutil
-
     out = plan.out
     if plan.replace:
         shutil.rmtree(out)

@@ -21,6 +21,9 @@ On the worker :meth:`ShippedFiles.unpack` writes the files into a folder of the
 temporary directory named by their hash (once per worker), and the task's
 scenario is pointed at it; :meth:`ShippedFiles.restore` turns the worker's paths
 in messages back into the names the client gave.
+
+The robot model and the controllers are imported on first use, when a robot or a
+controller is shipped.
 """
 
 from __future__ import annotations
@@ -34,7 +37,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from bipedctl.config import mapping_toml, read_toml
-from bipedctl.errors import SpecError
+from bipedctl.errors import ControllerError, SpecError
+from bipedctl.provenance import __version__
 
 #: The file name of a shipped robot's spec on the worker.
 ROBOT_SPEC = "robot.toml"
@@ -159,8 +163,6 @@ def worker_report(controllers: list[str]) -> tuple[str, list[str]]:
         (version, one line per controller that does not load, naming it).
     """
     from bipedctl.controllers import controller_class
-    from bipedctl.errors import ControllerError
-    from bipedctl.provenance import __version__
 
     problems = []
     for name in controllers:

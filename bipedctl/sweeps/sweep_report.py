@@ -13,18 +13,21 @@ controller. Rates carry Wilson score intervals at
     half-width = z √(p̂(1 − p̂)/n + z²/4n²) / (1 + z²/n),
 
 which stays inside [0, 1] and is honest at 0 and n successes (unlike p̂ ± z√(p̂(1−p̂)/n)).
+
+matplotlib is imported on first use, when figures are drawn.
 """
 
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pyarrow as pa
 
-from bipedctl.sweeps.sweep_spec import SweepSpec
+from bipedctl.sweeps.sweep_spec import SweepError, SweepSpec
 
 #: z of a two-sided 95 % interval.
 Z_95 = 1.959963984540054
@@ -170,8 +173,6 @@ def rate_text(row: dict[str, Any]) -> str:
 
 def _top_causes(table: pa.Table, rows: np.ndarray, count: int = 8) -> list[tuple[str, int]]:
     """The most frequent causes among ``rows``, numbers stripped so that like causes group."""
-    import re
-
     columns = table.to_pydict()
     tally: dict[str, int] = {}
     for success, cause, error, chosen in zip(columns["success"], columns["cause"],
@@ -193,8 +194,6 @@ def numeric_parameters(spec: SweepSpec) -> list[str]:
 
 def check_map(spec: SweepSpec, map_over: tuple[str, str] | None) -> None:
     """Raise SweepError unless both names of ``map_over`` are numeric swept parameters."""
-    from bipedctl.sweeps.sweep_spec import SweepError
-
     numeric = numeric_parameters(spec)
     for name in map_over or ():
         if name not in numeric:

@@ -12,6 +12,9 @@ points of any ``grid`` parameters. Draws depend only on ``seed`` and the sample
 index: a resumed or re-run sweep meets the same perturbations.
 
 Every key and its meaning: ``docs/sweeps.md``.
+
+The controllers and the scenarios are imported on first use, when a sweep's draws
+are checked: reading a results folder's sweep.toml needs neither.
 """
 
 from __future__ import annotations
