@@ -482,4 +482,3 @@ def view_command(args: argparse.Namespace) -> int:
         rate_hz=args.rate,
         ghost=not args.no_ghost,
     )
-
