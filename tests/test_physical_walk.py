@@ -8,8 +8,7 @@ import numpy as np
 import pytest
 
 import bipedctl as bc
-from bipedctl.actuation.feasibility_layer import FeasibilityStatus
-from bipedctl.hybrid.events import ActuationInfeasible, Touchdown
+from bipedctl.hybrid.events import Swap, Touchdown
 from bipedctl.plant import FrictionalPlant
 from bipedctl.plant import registry as plant_registry
 
@@ -97,24 +96,22 @@ def test_a_brush_and_a_bounce_do_not_land_twice(monkeypatch):
     assert np.all(traj.phase[traj.t_s > touchdowns[0].t_s] != 0)  # DSP until the end
 
 
-def test_without_debounce_the_brush_lands_and_the_layer_survives_the_impossible(monkeypatch):
-    """A touchdown sensed in the air: the layer is asked the impossible and goes on.
+def test_without_debounce_the_brush_lands_in_the_air_and_the_verdict_says_so(monkeypatch):
+    """A touchdown sensed in the air: the run goes on, and its plan is not held.
 
-    The front foot cannot press from the air; the least-violation answer is applied
-    and counted.
-
-    (Its first version weighed the slacks at 1e6 in one QP; quadprog called that
-    problem inconsistent and the run crashed at the brush.)
+    The brush is taken for a landing: double support asks the front foot, in the air,
+    to take the load; the rear foot unloads, the phase machine hands over to single
+    support on the front foot, which is not on the ground: an unplanned lift-off.
     """
     monkeypatch.setitem(plant_registry._PLANTS, "frictional", _ScriptedForces)
     scenario = bc.load_scenario("paper-physical")
     scenario = replace(scenario, simulation=replace(scenario.simulation, touchdown_debounce_s=0.0))
     traj = bc.simulate(scenario)
     assert [round(e.t_s, 9) for e in traj.events_of(Touchdown)] == [0.3]
-    infeasible = traj.actuation_status == FeasibilityStatus.INFEASIBLE
-    assert infeasible.any()  # the front foot cannot press: it is in the air
-    assert len(traj.events_of(ActuationInfeasible)) >= 1
-    limits = np.array(traj.record.robot.limits_Nm)
-    assert np.all(np.abs(traj.u_command[infeasible]) <= limits + 1e-9)
+    (swap,) = traj.events_of(Swap)
+    assert swap.cause == "lift-off" and swap.new_stance == "right"
     summary = bc.summarize(traj)
-    assert summary["actuation"]["infeasible_fraction"] == pytest.approx(infeasible.mean())
+    assert summary.physics_respected and not summary.plan_held
+    (lift,) = [c for c in summary.checks if c.name == "unplanned lift-off"]
+    right_off = traj.in_contact[:, 1] & (traj.contact_point_status[:, 2:] == 0).all(axis=1)
+    assert not lift.passed and lift.value == pytest.approx(right_off.sum() * 1e-3)

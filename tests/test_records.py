@@ -51,8 +51,24 @@ def test_a_trajectory_round_trips_with_its_record(tmp_path, short_run):
         assert int(data["format_version"]) == FORMAT_VERSION
 
 
+#: Format-1 fields whose definition changed with the verdict of the plant's contact truth.
+REDEFINED = {
+    "min_normal_force",
+    "max_friction_ratio",
+    "tensile_contact_fraction",
+    "handover_samples",
+    "max_slip_distance_m",
+    "physically_valid",
+    "validity_reasons",
+}
+
+
 def test_a_run_folder_of_format_1_still_loads_and_summarizes_to_its_metrics():
-    """The typed pipeline recomputes the old file's metrics.json from its trajectory."""
+    """The typed pipeline recomputes the old file's metrics.json from its trajectory.
+
+    Every field whose definition is unchanged comes out equal; the contact fields of
+    :data:`REDEFINED` now read the plant's truth.
+    """
     traj = bc.Trajectory.load(FORMAT1 / "trajectory.npz")
     assert traj.record.scenario == "format1-sample" and traj.outcome == "truncated"
     assert traj.record.plant.contact_model == "frictional" and not traj.record.plant.holds_feet
@@ -61,7 +77,9 @@ def test_a_run_folder_of_format_1_still_loads_and_summarizes_to_its_metrics():
     new = bc.summarize(traj).to_json()
     assert new.pop("format_version") == 2 and "format_version" not in old
     assert old.pop("versions") and new.pop("versions") is None
-    assert new == old
+    assert {k: v for k, v in new.items() if k in old and k not in REDEFINED} == {
+        k: v for k, v in old.items() if k not in REDEFINED
+    }
     stored = load_summary(FORMAT1 / "metrics.json")
     assert stored.format_version == 1 and stored.outcome == "truncated"
 

@@ -66,6 +66,9 @@ class Swap(Event):
         new_stance: The new stance side.
         theta_before, dtheta_before: θ, θ̇ in the old stance's coordinates.
         theta_after, dtheta_after: The same state in the new stance's coordinates.
+        cause: "timed" (the DSP reference ended), "lift-off" (the rear foot's sensed
+            load stayed below the threshold: an early handover) or "touchdown" (no
+            double support: the legs swap at the landing).
     """
 
     kind: ClassVar[str] = "swap"
@@ -75,6 +78,7 @@ class Swap(Event):
     dtheta_before: list[float]
     theta_after: list[float]
     dtheta_after: list[float]
+    cause: str = "timed"
 
 
 @dataclass(frozen=True)

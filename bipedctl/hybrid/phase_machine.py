@@ -10,7 +10,10 @@ its reset by name:
   the legs swap at once); double support begins from where the foot is;
 * ``swap``: double support ends, the front foot is the new stance foot (held
   contacts: the rear foot is let go), single support begins; after the last
-  requested step the run has walked;
+  requested step the run has walked. On a sensed plant the rear foot may unload
+  before the DSP reference ends (its load stays below the touchdown threshold for
+  the sensing time): the legs swap then, as a robot's state machine would, and the
+  new SSP reference blends from the measured state (``handover_blend_s``);
 * ``fall``: the run fell, with the reason.
 
 Its discrete state is the phase, the stance side, the step index and the
@@ -111,6 +114,7 @@ class PhaseMachine:
             "swing_foot_height_m": self._swing_height,
             "swing_foot_force_margin_N": self._swing_force_margin,
             "late_foot_height_margin_m": self._late_height_margin,
+            "rear_foot_force_margin_N": self._rear_force_margin,
             "dsp_time_remaining_s": self._dsp_time_remaining,
             "touchdown_overrun_margin_s": self._touchdown_overrun_margin,
             "fall_margin": self._fall_margin,
@@ -202,8 +206,8 @@ class PhaseMachine:
         self, t: float, plant: Plant, q: np.ndarray, v: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
         """The sampled guards at a control sample (after the sensors' reading of it)."""
-        if self.senses_forces:  # the swing foot's force sensor, one reading per sample
-            self.sensors.push(_SIDE_ROW[self.swing])
+        if self.senses_forces:  # one force reading per sample: SSP's swing foot, DSP's rear foot
+            self.sensors.push(_SIDE_ROW[self.swing if self.phase is Phase.SSP else self.stance])
         for transition in self.machine[(self.phase, "sampled")]:
             if self.guards[transition.guard](t, q, v) <= 0.0:
                 return self.apply(transition, t, plant, q, v)
@@ -258,7 +262,8 @@ class PhaseMachine:
             return self._touchdown(t, plant, q, v, "fallback" if fallback else None,
                                    transition.guard)  # fmt: skip
         if transition.reset == "swap":
-            self._swap(t, plant, q, v)
+            lift_off = transition.guard == "rear_foot_force_margin_N"
+            self._swap(t, plant, q, v, "lift-off" if lift_off else "timed")
             return q, v
         if transition.reset == "fall":
             self._fall(t, self._fall_reason(t, q, v, transition.guard))
@@ -305,8 +310,9 @@ class PhaseMachine:
         self.touchdown_time_in_ssp_s = time_in_phase
         if no_dsp:
             self.phase = Phase.SSP
-            self._swap(t, plant, q, v_plus)
+            self._swap(t, plant, q, v_plus, "touchdown")
             return q, v_plus
+        self.sensors.window_N[:] = np.inf  # the rear foot's load: not yet seen to drop
         # The first sample at or after the touchdown: the next one for a crossing inside
         # a step, this one for a sampled guard (which fires at a sample instant).
         self.phase_start_s = t
@@ -317,7 +323,7 @@ class PhaseMachine:
         )
         return q, v_plus
 
-    def _swap(self, t: float, plant: Plant, q: np.ndarray, v: np.ndarray) -> None:
+    def _swap(self, t: float, plant: Plant, q: np.ndarray, v: np.ndarray, cause: str) -> None:
         new_stance = other_side(self.stance)
         plant.lift(self.stance)
         self.feet_down = _feet_mask((new_stance,))
@@ -326,7 +332,7 @@ class PhaseMachine:
         self.events.append(events.Swap(
             t, step=self.step_index, new_stance=new_stance, theta_before=theta_before.tolist(),
             dtheta_before=dtheta_before.tolist(), theta_after=theta_after.tolist(),
-            dtheta_after=dtheta_after.tolist(),
+            dtheta_after=dtheta_after.tolist(), cause=cause,
         ))  # fmt: skip
         self.step_index += 1
         self.stance, self.swing = new_stance, self.stance
@@ -341,9 +347,18 @@ class PhaseMachine:
         self.sensors.window_N[:] = 0.0
         self.phase_start_s = t
         assert self.references is not None
-        self.reference = self.references.single_support(
-            t, self._first_sample_at(t), self.stance_anchor
-        )
+        if cause == "lift-off":  # early: from where the robot is, into the planned step
+            self.reference = self.references.single_support(
+                t,
+                self._first_sample_at(t),
+                self.stance_anchor,
+                (theta_after, dtheta_after),
+                self.cfg.handover_blend_s,
+            )
+        else:
+            self.reference = self.references.single_support(
+                t, self._first_sample_at(t), self.stance_anchor
+            )
 
     def _fall(self, t: float, reason: str) -> None:
         self.fall_reason = reason
@@ -396,6 +411,14 @@ class PhaseMachine:
             return math.inf
         ended = self.ssp_duration_s - _EVENT_EPS_S - (t - self.phase_start_s)
         return max(ended, self.swing_height_now() - self.cfg.touchdown_tolerance_m)
+
+    def _rear_force_margin(self, t: float, q: np.ndarray, v: np.ndarray) -> float:
+        """The rear foot's largest sensed normal force over the window minus the threshold [N].
+
+        ≤ 0 once its load has stayed below the touchdown threshold for the sensing
+        time: the rear foot has lifted (+inf at the start of DSP, until read).
+        """
+        return float(self.sensors.window_N.max()) - self.touchdown_force_N
 
     def _dsp_time_remaining(self, t: float) -> float:
         """DSP reference time left at t [s]."""

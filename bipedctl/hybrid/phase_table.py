@@ -10,7 +10,8 @@
      ┌─────┐   reset: touchdown (held: plastic double impact)    ┌─────┐
      │ SSP │ ──────────────────────────────────────────────────► │ DSP │
      └─────┘ ◄────────────────────────────────────────────────── └─────┘
-        │        DSP time remaining ↓ 0 (timed, exact)              │
+        │        DSP time remaining ↓ 0 (timed, exact), or          │
+        │        sensed: the rear foot's load ↓ threshold (lift-off) │
         │        reset: swap legs (held: the rear foot is let go)   │
         └──────────────────────┬────────────────────────────────────┘
                                │ hip height or torso pitch out of bounds, non-finite
@@ -116,6 +117,12 @@ TRANSITIONS: tuple[Transition, ...] = (
         Phase.DSP, Phase.SSP, "dsp_time_remaining_s", "timed", "swap", BOTH,
         "end of the DSP reference: the legs swap roles (ideal: the rear foot is let go; "
         "frictional: it lifts when the contact model lets it)",
+    ),
+    Transition(
+        Phase.DSP, Phase.SSP, "rear_foot_force_margin_N", "sampled", "swap", ("sensed",),
+        "early lift-off: the rear foot's sensed normal force stays below the threshold over "
+        "the sensing time (touchdown_debounce_s); reset: the legs swap, single support on the "
+        "front foot, its reference blended from the measured state over handover_blend_s",
     ),
     Transition(
         Phase.SSP, Phase.FALLEN, "touchdown_overrun_margin_s", "sampled", "fall", BOTH,

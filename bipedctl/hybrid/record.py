@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import tomllib
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -79,6 +80,8 @@ class PlantRecord:
         settings: The plant's own settings (``[plant.settings]``).
         torque_limits_applied: Whether the motors saturated at their limits.
         touchdown_force_N: The foot force sensors' touchdown threshold [N].
+        sensing_time_s: How long a sensed contact change must last to count
+            (``simulation.touchdown_debounce_s``) [s].
         control_rate_hz: Control rate [Hz].
         plant_dt_s: Plant step [s].
     """
@@ -89,6 +92,7 @@ class PlantRecord:
     settings: dict[str, Any]
     torque_limits_applied: bool
     touchdown_force_N: float
+    sensing_time_s: float
     control_rate_hz: float
     plant_dt_s: float
 
@@ -248,6 +252,7 @@ def record_from_legacy_meta(meta: dict[str, Any]) -> tuple[RunRecord, RunResult]
                 settings={},
                 torque_limits_applied=bool(meta["torque_limits_applied"]),
                 touchdown_force_N=float(meta["touchdown_force_N"]),
+                sensing_time_s=_legacy_simulation_key(meta, "touchdown_debounce_s", 0.003),
                 control_rate_hz=float(meta["control_rate_hz"]),
                 plant_dt_s=float(meta["plant_dt_s"]),
             ),
@@ -283,6 +288,12 @@ def record_from_legacy_meta(meta: dict[str, Any]) -> tuple[RunRecord, RunResult]
             "the file is not a bipedctl trajectory or is damaged: re-run the scenario",
         ) from exc
     return record, result
+
+
+def _legacy_simulation_key(meta: dict[str, Any], key: str, default: float) -> float:
+    """A ``[simulation]`` key of a format-1 run, read from its resolved scenario."""
+    table = tomllib.loads(meta["scenario_toml"]).get("simulation", {})
+    return float(table.get(key, default))
 
 
 def _plain(value: Any) -> Any:

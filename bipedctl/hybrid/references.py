@@ -134,8 +134,13 @@ class StepReferences:
         first_sample: int,
         anchor_m: np.ndarray,
         start: tuple[np.ndarray, np.ndarray] | None = None,
+        blend_s: float | None = None,
     ) -> PhaseReference:
-        """The SSP reference from t; from the initial (θ, θ̇) ``start``, blended in if set."""
+        """The SSP reference from t; from (θ, θ̇) ``start``, blended in over ``blend_s``.
+
+        ``blend_s`` defaults to ``simulation.reference_blend_s`` (the first step's);
+        0 leaves the planned reference as it is.
+        """
         duration = self.params.ssp_duration_s
         period = self.control_period_s
         span, search = duration, None
@@ -149,7 +154,7 @@ class StepReferences:
             times = times[times < duration]
         times = np.clip(times, 0.0, duration * (1 - 1e-12))
         reference = PhaseReference(self.gait.kinematics(times), first_sample, anchor_m, search)
-        blend = self.simulation.reference_blend_s
+        blend = self.simulation.reference_blend_s if blend_s is None else blend_s
         if start is not None and blend > 0.0:
             offset = start[0] - reference.theta[0], start[1] - reference.dtheta[0]
             since = (first_sample + np.arange(len(reference.theta))) * period - t

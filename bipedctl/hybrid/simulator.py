@@ -232,6 +232,7 @@ class Simulator:
                 settings=json_values(plant.settings),
                 torque_limits_applied=setup.torque_limits_applied,
                 touchdown_force_N=setup.touchdown_force_N,
+                sensing_time_s=sim.touchdown_debounce_s,
                 control_rate_hz=sim.control_rate_hz,
                 plant_dt_s=setup.plant_dt_s,
             ),

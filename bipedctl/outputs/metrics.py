@@ -5,27 +5,14 @@ each sample (its interval to the next one, the last one up to the end of the run
 :math:`\mathrm{ISE}(x) = \sum_n x_n^2 Δt_n`. :func:`summarize` gives the dict
 written to ``metrics.json``.
 
-**Physical validity** (:func:`validity_reasons`): whether the run would have
-happened on a real floor with real motors. Each reason names what failed, by how
-much and when first:
-
-* *tension*: a foot the phase has on the ground carries a normal force ≤ 0 (the
-  ideal plant's ground pulling; on the frictional plant, a foot counted on that
-  has left the ground);
-* *friction*: |F_x|/F_z of a foot beyond the floor's μ;
-* *torque over limit*: an applied joint torque beyond its limit (runs without
-  torque limits);
-* *CoP outside the sole*: the ZMP outside the support interval of the soles down
-  (ideal plant: its feet take any moment; on the frictional plant each foot's
-  CoP lies between its loaded contact points by construction);
-* *slip*: a foot the phase has down slides more than :data:`SLIP_TOLERANCE_M`
-  during one contact interval.
+**Physical validity** is :mod:`bipedctl.outputs.verdict`'s: physics respected (a
+finding on a plant that holds its feet, by construction on a floor), plan held
+(within stated tolerances) and margins, all from the plant's contact report.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -34,6 +21,7 @@ from bipedctl.actuation.feasibility_layer import FeasibilityStatus
 from bipedctl.gait.zmp import support_interval_m, zmp_margin_m, zmp_x
 from bipedctl.hybrid import events
 from bipedctl.hybrid.trajectory import PHASE_CODES, Trajectory
+from bipedctl.outputs import verdict
 from bipedctl.outputs.summary import (
     FORMAT_VERSION,
     ActuationSummary,
@@ -44,10 +32,8 @@ from bipedctl.outputs.summary import (
 from bipedctl.plant.interface import ContactStatus
 from bipedctl.robot.spec import SoleSpec
 
-#: Largest slide of a foot over one contact interval a physical run allows [m].
-SLIP_TOLERANCE_M = 0.005
 #: Slack on the force and torque comparisons (solver tolerances) [N, N·m].
-_FORCE_SLACK = 1e-6
+_FORCE_SLACK = verdict.FORCE_SLACK
 
 
 def sample_weights_s(traj: Trajectory) -> np.ndarray:
@@ -84,46 +70,6 @@ def chattering(signal: np.ndarray, duration_s: float) -> np.ndarray:
 def mechanical_work_J(traj: Trajectory, weights_s: np.ndarray) -> float:
     """Actuator work ∫ Σ_i |u_i φ̇_i| dt [J] (positive and negative work both cost)."""
     return float((np.abs(traj.u * traj.actuator_velocity).sum(axis=1) * weights_s).sum())
-
-
-def unsensed_handover(traj: Trajectory) -> np.ndarray:
-    """(N, 2): touchdowns that happened but are not sensed yet.
-
-    True where a foot the phase has down carries no load while the other foot, in
-    the air for the phase, carries the robot. On the frictional plant the landing
-    foot takes the weight inside a plant step and the rear foot may lift at once (an
-    instantaneous double support), while the phase machine learns of the touchdown
-    only at a later control sample (a force sensor).
-    Those samples are a sensing latency, not a floor that pulls: they are counted
-    (``handover_samples``) and left out of the tension check. A normal force < 0
-    (the ideal plant's bilateral feet pulling) is never one.
-    """
-    normals = traj.contact_forces_N[..., 1]
-    down = traj.in_contact
-    loaded_in_air = (normals > 0.0) & ~down
-    return down & (normals == 0.0) & loaded_in_air[:, ::-1]
-
-
-def normal_forces_in_contact(traj: Trajectory) -> np.ndarray:
-    """Normal forces of the feet on the ground (but unsensed handovers), flattened [N]."""
-    return traj.contact_forces_N[..., 1][traj.in_contact & ~unsensed_handover(traj)]
-
-
-def friction_ratios(traj: Trajectory) -> np.ndarray:
-    """|F_x| / F_z of the feet on the ground pressing on it (F_z > 0), flattened.
-
-    Where F_z ≤ 0 the ratio means nothing: such samples are counted by
-    :func:`tensile_contact_fraction` instead.
-    """
-    forces = traj.contact_forces_N[traj.in_contact]
-    pressing = forces[forces[:, 1] > 0]
-    return np.abs(pressing[:, 0]) / pressing[:, 1]
-
-
-def tensile_contact_fraction(traj: Trajectory) -> float:
-    """Fraction of foot-on-ground samples whose normal force is ≤ 0 (the ground pulls)."""
-    normals = normal_forces_in_contact(traj)
-    return float(np.mean(normals <= 0.0)) if normals.size else 0.0
 
 
 def zmp(traj: Trajectory) -> np.ndarray:
@@ -189,132 +135,44 @@ def actuation_summary(traj: Trajectory) -> ActuationSummary:
     )
 
 
-def torque_at_limit(traj: Trajectory) -> np.ndarray:
-    """(samples, actuators): the applied torque is at its limit, or beyond it.
-
-    At the limit: the motor clipped the command, or the feasibility layer held it
-    there; beyond it only in runs without torque limits (the paper's replica). A joint
-    whose limit is 0 has no motor (a point foot's ankle): it is never "at its limit".
-    """
-    limits = np.asarray(traj.record.robot.limits_Nm, dtype=float)
-    return (np.abs(traj.u) >= limits - _FORCE_SLACK) & (limits > 0.0)
-
-
 def saturation_fraction(traj: Trajectory) -> np.ndarray:
     """Per actuator, the fraction of samples with its torque at (or beyond) its limit."""
     if len(traj) == 0:
         return np.zeros(traj.u.shape[1])
-    return torque_at_limit(traj).mean(axis=0)
-
-
-def _point_columns(traj: Trajectory, side: str) -> list[int]:
-    """Columns of the contact-point arrays that belong to the foot on ``side``."""
-    points = traj.record.robot.contact_points
-    return [k for k, name in enumerate(points) if name.startswith(f"{side}_")]
-
-
-def _intervals(mask: np.ndarray) -> list[tuple[int, int]]:
-    """[start, stop) of the runs of True in a boolean vector."""
-    edges = np.diff(np.concatenate(([0], mask.astype(int), [0])))
-    return list(zip(np.flatnonzero(edges == 1), np.flatnonzero(edges == -1), strict=True))
-
-
-def slip_distances_m(traj: Trajectory) -> list[float]:
-    """Per foot (left, right): the largest slide during one interval the phase has it down [m].
-
-    The slide is the foot frame's horizontal travel over the samples where one of
-    its contact points slips (status SLIP); a held ideal foot never slips.
-    """
-    result = []
-    for side_index, side in enumerate(("left", "right")):
-        columns = _point_columns(traj, side)
-        slipping = (traj.contact_point_status[:, columns] == ContactStatus.SLIP).any(axis=1)
-        x = traj.feet_position_m[:, side_index, 0]
-        travel = np.abs(np.diff(x, append=x[-1:] if len(x) else x))
-        worst = 0.0
-        for start, stop in _intervals(traj.in_contact[:, side_index]):
-            worst = max(worst, float((travel[start:stop] * slipping[start:stop]).sum()))
-        result.append(worst)
-    return result
-
-
-def validity_reasons(traj: Trajectory, summary: Summary | None = None) -> list[str]:
-    """Why the run would not happen on a real floor with real motors (empty: it would).
-
-    Args:
-        traj: The run.
-        summary: Its :func:`summarize` dict if already computed (to reuse its numbers).
-    """
-    s = summary if summary is not None else summarize(traj)
-    reasons = []
-    t = traj.t_s
-    counted = traj.in_contact & ~unsensed_handover(traj)
-    normals = np.where(counted, traj.contact_forces_N[..., 1], np.inf)
-    if normals.size and normals.min() <= 0.0:
-        n, foot = np.unravel_index(int(np.argmin(normals)), normals.shape)
-        first = int(np.argmax((normals <= 0.0).any(axis=1)))
-        side = ("left", "right")[foot]
-        kind = "the ground would have to pull" if normals.min() < 0 else "it left the ground"
-        reasons.append(
-            f"tension: a foot the phase has down carries no load ({kind}); min normal force"
-            f" {normals.min():.1f} N ({side} foot, t = {t[n]:.3f} s), first at t = {t[first]:.3f}"
-            f" s, on {s.tensile_contact_fraction * 100:.0f} % of the foot-down samples"
-        )
-    mu = traj.record.plant.friction_coefficient
-    ratio = s.max_friction_ratio
-    if ratio is not None and ratio > mu + 1e-9:
-        reasons.append(f"friction: max |F_x|/F_z = {ratio:.3g} > μ = {mu:g}")
-    limits = np.asarray(traj.record.robot.limits_Nm, dtype=float)
-    if limits.size:
-        peaks = np.asarray(s.peak_joint_torque)
-        over = [f"{name} {peak:.0f} > {limit:.0f} N·m"
-                for name, peak, limit in zip(s.actuator_names, peaks, limits, strict=True)
-                if peak > limit + _FORCE_SLACK]  # fmt: skip
-        if over:
-            reasons.append("torque over limit: " + "; ".join(over))
-    if traj.record.plant.holds_feet and s.zmp_outside_fraction:
-        assert s.zmp_min_margin_m is not None
-        reasons.append(
-            f"CoP outside the sole: ZMP up to {-s.zmp_min_margin_m * 100:.1f} cm outside the"
-            f" support interval, on {s.zmp_outside_fraction * 100:.0f} % of the samples"
-        )
-    for side, slide in zip(("left", "right"), s.max_slip_distance_m, strict=True):
-        if slide > SLIP_TOLERANCE_M:
-            reasons.append(
-                f"slip: the {side} foot slid {slide * 100:.1f} cm while down"
-                f" (tolerance {SLIP_TOLERANCE_M * 100:g} cm)"
-            )
-    return reasons
+    return verdict.torque_at_limit(traj).mean(axis=0)
 
 
 def contact_timeline(traj: Trajectory) -> list[tuple[float, str]]:
     """(t, what) of the first contact and motor events a run had: what happened, when.
 
-    The first time a foot the phase has down rolls (some of its contact points open),
-    leaves the ground (all open), slips, and the first saturation of each actuator.
+    The first time a foot the plan relies on (:func:`bipedctl.outputs.verdict.relied_on`)
+    rolls (some of its contact points open) or leaves the ground (all open), the
+    first slip of each foot (:func:`~bipedctl.outputs.verdict.slip_events`), and the
+    first saturation of each actuator.
     """
-    events = []
+    found = []
     status = traj.contact_point_status
+    relied = verdict.relied_on(traj)
     for side_index, side in enumerate(("left", "right")):
-        columns = _point_columns(traj, side)
-        down = traj.in_contact[:, side_index]
+        columns = verdict.point_columns(traj, side)
         opened = status[:, columns] == ContactStatus.OPEN
-        checks = [("leaves the ground", opened.all(axis=1)),
-                  ("slips", (status[:, columns] == ContactStatus.SLIP).any(axis=1))]  # fmt: skip
+        checks = [("leaves the ground", opened.all(axis=1))]
         if len(columns) > 1:
             checks.insert(
                 0, ("rolls (a sole point lifts)", opened.any(axis=1) & ~opened.all(axis=1))
             )
         for what, mask in checks:
-            hits = np.flatnonzero(down & mask)
+            hits = np.flatnonzero(relied[:, side_index] & mask)
             if hits.size:
-                events.append(
-                    (float(traj.t_s[hits[0]]), f"the {side} foot, which the phase has down, {what}")
-                )
+                found.append((float(traj.t_s[hits[0]]),
+                              f"the {side} foot, which the plan relies on, {what}"))  # fmt: skip
+        slips = [event for event in verdict.slip_events(traj) if event[0] == side]
+        if slips:
+            found.append((slips[0][1], f"the {side} foot slips ({slips[0][2] * 1e3:.1f} mm)"))
     limits = np.asarray(traj.record.robot.limits_Nm, dtype=float)
     names = traj.record.robot.actuator_names
     if limits.size and traj.record.plant.torque_limits_applied:
-        at_limit = torque_at_limit(traj)
+        at_limit = verdict.torque_at_limit(traj)
         for k, name in enumerate(names):
             hits = np.flatnonzero(at_limit[:, k])
             if hits.size:
@@ -324,8 +182,8 @@ def contact_timeline(traj: Trajectory) -> list[tuple[float, str]]:
                     why = f"{asked:.0f} N·m asked, {limits[k]:.0f} N·m given"
                 else:
                     why = f"held at its {limits[k]:.0f} N·m limit by the feasibility layer"
-                events.append((float(traj.t_s[n]), f"{name} saturates: {why}"))
-    return sorted(events)
+                found.append((float(traj.t_s[n]), f"{name} saturates: {why}"))
+    return sorted(found)
 
 
 def hip_height_error_m(traj: Trajectory) -> np.ndarray:
@@ -358,14 +216,23 @@ def summarize(traj: Trajectory) -> Summary:
     record, result = traj.record, traj.result
     weights = sample_weights_s(traj)
     duration = result.sim_time_s
-    normals = normal_forces_in_contact(traj)
-    ratios = friction_ratios(traj)
     margins = zmp_margins_m(traj, record.robot.sole)
     in_dsp = traj.phase == PHASE_CODES["dsp"]
     touchdowns = traj.events_of(events.Touchdown)
     hip_error = hip_height_error_m(traj)
     finite_margins = margins[np.isfinite(margins)]
-    summary = Summary(
+    checks = verdict.physics_checks(traj) + verdict.plan_checks(traj)
+    contact = verdict.margins(traj)
+    relied = verdict.relied_on(traj)
+    relied_loads = traj.contact_forces_N[..., 1][relied]
+    slides = [0.0, 0.0]
+    for side, _, slide in verdict.slip_events(traj):
+        slides[("left", "right").index(side)] = max(slides[("left", "right").index(side)], slide)
+    transition = verdict.unsensed_landing(traj) | verdict.handover_windows(traj).any(axis=1)
+    physics = all(c.passed for c in checks if c.group == "physics")
+    plan = all(c.passed for c in checks if c.group == "plan")
+    friction = contact.friction_use
+    return Summary(
         format_version=FORMAT_VERSION,
         scenario=record.scenario,
         controller=record.controller.name,
@@ -398,11 +265,13 @@ def summarize(traj: Trajectory) -> Summary:
         torque_limits=record.robot.torque_limits_Nm,
         chattering=_floats(chattering(traj.u, duration)),
         mechanical_work_J=mechanical_work_J(traj, weights),
-        min_normal_force=float(normals.min()) if normals.size else None,
-        max_friction_ratio=float(ratios.max()) if ratios.size else None,
-        tensile_contact_fraction=tensile_contact_fraction(traj),
-        handover_samples=int(unsensed_handover(traj).any(axis=1).sum()),
-        max_slip_distance_m=tuple(slip_distances_m(traj)),
+        min_normal_force=contact.min_normal_force_N,
+        max_friction_ratio=None
+        if friction is None
+        else friction * record.plant.friction_coefficient,
+        tensile_contact_fraction=float(np.mean(relied_loads <= 0.0)) if relied_loads.size else 0.0,
+        handover_samples=int(transition.sum()),
+        max_slip_distance_m=tuple(slides),
         actuation=actuation_summary(traj),
         contact_solver=result.contact_solver,
         joint_limit_violation_rad=joint_limit_violation_rad(traj),
@@ -424,11 +293,16 @@ def summarize(traj: Trajectory) -> Summary:
         ),
         actuator_names=record.robot.actuator_names,
         versions=None,  # the software's, filled in by the writer (artifacts.write_run)
-        physically_valid=True,
-        validity_reasons=(),
+        physics_respected=physics,
+        plan_held=plan,
+        margins=contact,
+        checks=checks,
+        verdict=verdict.verdict_line(
+            result.outcome, result.steps_completed, checks, record.plant.holds_feet
+        ),  # fmt: skip
+        physically_valid=physics and plan,
+        validity_reasons=tuple(f"{c.name}: {c.detail}" for c in checks if not c.passed),
     )
-    reasons = validity_reasons(traj, summary)
-    return replace(summary, physically_valid=not reasons, validity_reasons=tuple(reasons))
 
 
 def _floats(values: np.ndarray) -> tuple[float, ...]:
@@ -464,7 +338,7 @@ def headline_figures(summary: Summary) -> dict[str, Any]:
 
 
 def validity_verdict(summary: Summary) -> str:
-    """The verdict line: yes, or no and the reasons, of a run's summary."""
+    """Physically valid: yes, or no and the reasons, of a run's summary."""
     if summary.physically_valid:
         return "yes"
     return "no: " + "; ".join(summary.validity_reasons)

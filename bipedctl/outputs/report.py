@@ -13,12 +13,12 @@ import numpy as np
 
 from bipedctl.hybrid.trajectory import PHASE_CODES, Trajectory
 from bipedctl.outputs.metrics import (
-    SLIP_TOLERANCE_M,
     contact_timeline,
     headline_figures,
     validity_verdict,
 )
 from bipedctl.outputs.summary import Summary
+from bipedctl.outputs.verdict import SLIP_TOLERANCE_M
 
 #: Table 3 of the paper. τ3's exponent is illegible in the source ("5.33 × 10^∘").
 PAPER_TABLE_3_ISE_ERROR = (0.0834, 0.0053, 6.7e-4, 2.9821, 0.375)

@@ -19,7 +19,7 @@ import math
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated, Any, NamedTuple
+from typing import Annotated, Any, Literal, NamedTuple
 
 from bipedctl.config import from_mapping
 from bipedctl.errors import BipedctlError
@@ -118,6 +118,55 @@ class TouchdownSummary(Record):
 
 
 @dataclass(frozen=True)
+class Check(Record):
+    """One check of the verdict, with the number behind it.
+
+    Attributes:
+        name: "tension", "friction", "CoP", "torque" (physics); "unplanned lift-off",
+            "slip", "saturation", "CoP margin" (plan).
+        group: "physics" or "plan".
+        passed: Whether it holds.
+        by_construction: It holds because of the plant's model (not a finding).
+        value: The number checked (None where nothing was measured).
+        limit: What it is checked against.
+        unit: The unit of value and limit.
+        first_t_s: When it first failed [s] (None if it holds).
+        detail: One line: what was found, where and when.
+    """
+
+    name: str
+    group: Literal["physics", "plan"]
+    passed: bool
+    by_construction: bool
+    value: float | None
+    limit: float | None
+    unit: str
+    first_t_s: float | None
+    detail: str
+
+
+@dataclass(frozen=True)
+class Margins(Record):
+    """How close the run came to the limits of the floor and the motors.
+
+    Attributes:
+        friction_use: max |F_t|/(μ F_n) over loaded feet, impacts included (1: a foot
+            slid; > 1 only on a plant that lets the ground exceed μ).
+        cop_margin_m: Least distance of a relied-on foot's CoP inside its sole [m]
+            (None for point contacts).
+        torque_margin_Nm: Least limit − |u| over the motors and samples [N·m] (None
+            without finite limits).
+        min_normal_force_N: Least load of a foot the phase relies on, outside sensed
+            transitions [N].
+    """
+
+    friction_use: float | None
+    cop_margin_m: float | None
+    torque_margin_Nm: float | None
+    min_normal_force_N: float | None
+
+
+@dataclass(frozen=True)
 class Summary(Record):
     """The metrics of one run (``metrics.json``).
 
@@ -158,11 +207,13 @@ class Summary(Record):
         torque_limits: Per actuator [N·m]; null for an unbounded (virtual) ankle.
         chattering: Total variation of u per second, per actuator [N·m/s].
         mechanical_work_J: ∫ Σ |u φ̇| dt [J].
-        min_normal_force: Least normal force of a foot on the ground [N].
-        max_friction_ratio: Largest |F_x|/F_z of a foot on the ground.
-        tensile_contact_fraction: Fraction of foot-down samples with F_z ≤ 0.
-        handover_samples: Samples of an unsensed handover (a landing not yet sensed).
-        max_slip_distance_m: Largest slide during one contact interval, per foot [m].
+        min_normal_force: Least load of a foot the plan relies on, outside sensed
+            transitions [N] (negative: the ground pulled).
+        max_friction_ratio: Largest |F_x|/F_z of a loaded foot, impacts included.
+        tensile_contact_fraction: Fraction of relied-on foot samples with F_z ≤ 0.
+        handover_samples: Samples of a sensed transition under way (a landing not yet
+            sensed, the sensing time before a lift-off handover).
+        max_slip_distance_m: Longest slide of one slip per foot, touchdowns included [m].
         actuation: What the feasibility layer did.
         contact_solver: The contact solver's record, for a plant that has one.
         joint_limit_violation_rad: Largest excursion beyond its limits per joint [rad].
@@ -172,8 +223,18 @@ class Summary(Record):
         touchdowns: Every touchdown.
         actuator_names: The actuators.
         versions: The software that wrote the file.
-        physically_valid: Whether the run would happen on a real floor with real motors.
-        validity_reasons: Why not (empty when valid).
+        physically_valid: Physics respected and plan held.
+        validity_reasons: Why not, one line per failed check (empty when valid).
+        physics_respected: Whether the floor and motors could have given these forces
+            and torques (by construction on a plant with unilateral Coulomb contacts);
+            None in a format-1 file (before the three-part verdict).
+        plan_held: Whether the run went as its gait and controller assumed, within the
+            stated tolerances (None in a format-1 file).
+        margins: How close it came to the floor's and the motors' limits (None in a
+            format-1 file).
+        checks: Every check of the verdict, with its number (None in a format-1 file).
+        verdict: The verdict's line: the outcome first, then physics and plan (None in
+            a format-1 file).
     """
 
     format_version: int
@@ -224,6 +285,11 @@ class Summary(Record):
     versions: dict[str, str] | None
     physically_valid: bool
     validity_reasons: tuple[str, ...]
+    physics_respected: bool | None = None
+    plan_held: bool | None = None
+    margins: Margins | None = None
+    checks: tuple[Check, ...] | None = None
+    verdict: str | None = None
 
 
 class SummaryFileError(BipedctlError):

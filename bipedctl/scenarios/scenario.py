@@ -193,6 +193,10 @@ class SimulationConfig:
             feels the ground (the hip held) [m/s].
         late_touchdown_limit_s: SSP may overrun its reference this long before the
             run is declared fallen (no touchdown) [s].
+        handover_blend_s: Sensed plants: after an early lift-off (the rear foot unloaded
+            before the DSP reference ended, and the legs swapped), the next SSP
+            reference blends from the measured state into the planned one over this
+            time [s].
         fall_hip_height_m: Hip below this height above the stance foot is a fall [m];
             default half the robot's leg length.
         fall_torso_pitch_rad: |torso pitch| beyond this is a fall [rad].
@@ -222,6 +226,7 @@ class SimulationConfig:
     touchdown_debounce_s: float = 0.003
     touchdown_search_speed_mps: float = 0.05
     late_touchdown_limit_s: float = 0.2
+    handover_blend_s: float = 0.05
     fall_hip_height_m: float | None = None
     fall_torso_pitch_rad: float = 1.2
     max_time_s: float | None = None
@@ -516,6 +521,8 @@ def _numbers(scenario: Scenario) -> list[tuple[str, Any, Any, str]]:
          "give a descent speed in m/s, e.g. 0.05"),
         ("simulation.late_touchdown_limit_s", sim.late_touchdown_limit_s, non_negative,
          "give a time in seconds >= 0, e.g. 0.2"),
+        ("simulation.handover_blend_s", sim.handover_blend_s, positive,
+         "give a blend time in seconds > 0, e.g. 0.05"),
         ("simulation.fall_torso_pitch_rad", sim.fall_torso_pitch_rad,
          lambda x: 0 < x <= math.pi, "give an angle in (0, π] rad, e.g. 1.2"),
         ("outputs.animation_rate_hz", out.animation_rate_hz, positive,
