@@ -67,8 +67,9 @@ def test_run_writes_metrics_report_and_figures(tmp_path, capsys):
     assert physical["contact_model"] == "frictional" and physical["controller"] == "ctc"
     report = (out / "report.md").read_text()
     section = report.split("## On a physical floor", 1)[1].split("\n## ", 1)[0]
-    assert "| physically valid | no: tension" in section  # the paper's ground pulls
-    assert f"| {physical['steps_completed']} |" in section
+    summary_line = summary["verdict"]
+    assert f"| verdict | {summary_line} | {physical['verdict']} |" in section
+    assert "physics NOT respected (tension" in summary_line  # the paper's ground pulls
 
 
 def test_paper_on_a_frictional_floor_ends_honestly_and_says_what_happened(tmp_path, capsys):
@@ -85,11 +86,11 @@ def test_paper_on_a_frictional_floor_ends_honestly_and_says_what_happened(tmp_pa
     notes = [line for line in printed if line.startswith("note:")]
     assert printed[len(notes)].startswith("bipedctl run:")
     assert (
-        printed[len(notes) + 1].startswith("physically valid:")
-        and "frictional" in printed[len(notes) + 1]
+        printed[len(notes) + 1].startswith("verdict: fell, 0 steps;")
+        and "(frictional plant)" in printed[len(notes) + 1]
     )
     report = (out / "report.md").read_text()
-    assert "## Physics" in report and f"fell ({summary['fall_reason']})" in report
+    assert "## Verdict" in report and f"fell ({summary['fall_reason']})" in report
     assert "What happened, in order" in report and "rolls (a sole point lifts)" in report
 
 
@@ -125,7 +126,7 @@ def test_compare_writes_one_table_for_all_controllers(tmp_path, capsys):
     rows = json.loads((out / "comparison.json").read_text())
     assert set(rows) == {"ctc", "pd"}
     assert rows["ctc"]["valid"] is False  # the ideal plant's paper step pulls on a foot
-    assert "* **ctc** not physical: tension" in table
+    assert "* **ctc** not physically valid: tension" in table
 
 
 def test_compare_on_a_physical_floor_says_why_a_controller_failed(tmp_path, capsys):

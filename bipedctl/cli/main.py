@@ -335,14 +335,18 @@ def summary_table(summary: Summary) -> str:
 
 
 def physics_verdict(summary: Summary) -> str:
-    """One line: physically valid or not on this contact model, and why not."""
-    from bipedctl.outputs.metrics import validity_verdict
-
-    verdict = validity_verdict(summary).replace("no: ", "NO: ", 1)
-    answer, _, reasons = verdict.partition(": ")
-    return f"physically valid: {answer} ({summary.contact_model} plant)" + (
-        f": {reasons}" if reasons else ""
-    )
+    """The verdict's lines: the outcome, physics and plan on this plant; why not, if not."""
+    lines = [f"verdict: {summary.verdict} ({summary.contact_model} plant)"]
+    lines += [f"  {reason}" for reason in summary.validity_reasons]
+    margins = summary.margins
+    if margins is not None:
+        cop = "—" if margins.cop_margin_m is None else f"{margins.cop_margin_m * 1e3:.1f} mm"
+        lines.append(
+            f"  margins: friction use {_number(margins.friction_use, '.3g')}, CoP {cop},"
+            f" torque {_number(margins.torque_margin_Nm, '.3g')} N·m, least load"
+            f" {_number(margins.min_normal_force_N, '.3g')} N"
+        )
+    return "\n".join(lines)
 
 
 def _number(value: float | None, spec: str) -> str:

@@ -145,6 +145,8 @@ class RunRecord:
         controller: The controller.
         scenario_toml: The scenario as run, every key resolved (``bipedctl run`` of it
             repeats the run).
+        reproduces_paper: The scenario is the seed paper's experiment
+            (``reproduces_paper``): its report compares it with the paper.
         versions: The software the run ran on (Python, bipedctl and its commit, its
             libraries), stamped when the run is written to a folder
             (:func:`bipedctl.outputs.artifacts.write_run`): looking it up costs a git
@@ -159,6 +161,7 @@ class RunRecord:
     gait: GaitRecord
     controller: ControllerRecord
     scenario_toml: str
+    reproduces_paper: bool = False
     versions: dict[str, str] = field(default_factory=dict)
 
 
@@ -269,6 +272,8 @@ def record_from_legacy_meta(meta: dict[str, Any]) -> tuple[RunRecord, RunResult]
                 actuation=meta["actuation"],
             ),
             scenario_toml=meta["scenario_toml"],
+            reproduces_paper=meta["scenario"] in ("paper", "paper-physical")
+            or meta["scenario"].startswith("paper on a physical floor"),
         )
         result = RunResult(
             outcome=meta["outcome"],

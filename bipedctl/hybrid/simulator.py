@@ -249,6 +249,7 @@ class Simulator:
                 actuation="feasibility layer" if setup.feasibility else "paper maps",
             ),
             scenario_toml=scenario_toml(scenario),
+            reproduces_paper=scenario.reproduces_paper,
         )
 
 

@@ -186,6 +186,15 @@ def contact_timeline(traj: Trajectory) -> list[tuple[float, str]]:
     return sorted(found)
 
 
+def tracks_reference(traj: Trajectory) -> bool:
+    """Whether the law tracked the gait's θ_d: a law with its own outputs logs them as y, ẏ.
+
+    Such a law (the hzd law, or a plug-in that logs internals ``y`` and ``dy``) is
+    reported and drawn against those outputs, not against θ_d.
+    """
+    return not {"y", "dy"} <= set(traj.internals)
+
+
 def hip_height_error_m(traj: Trajectory) -> np.ndarray:
     """Hip z minus its reference [m]."""
     return traj.hip_position_m[:, 1] - traj.hip_reference_m[:, 1]

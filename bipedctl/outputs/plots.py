@@ -92,23 +92,46 @@ FORKED_FIGURES = ("fig2_joint_angles.png", "fig3_tracking_errors.png",
 
 def _builders(traj: Trajectory, robot: Robot, pool: FigurePool | None
               ) -> list[tuple[str, Callable[[], Figure]]]:  # fmt: skip
-    """(file name, function drawing it) of every figure of the run."""
+    """(file name, function drawing it) of every figure of the run.
+
+    A law that tracks the gait's θ_d gets the tracking figures (θ against θ_d, the
+    errors, the hip and swing-foot targets); a law with its own outputs (internals
+    ``y`` and ``dy``: the hzd law) gets those outputs instead
+    (:func:`bipedctl.outputs.metrics.tracks_reference`).
+    """
+    tracked = metrics.tracks_reference(traj)
     builders: list[tuple[str, Callable[[], Figure]]] = [
         ("fig2_joint_angles.png", lambda: series(
-            traj, traj.theta, traj.theta_d,
-            "joint angles θ and references θ_d (paper coordinates)", "rad", pool=pool)),
-        ("fig3_tracking_errors.png", lambda: series(
-            traj, traj.error, None, "tracking errors e = θ − θ_d", "rad", pool=pool)),
+            traj, traj.theta, traj.theta_d if tracked else None,
+            "joint angles θ" + (" and references θ_d" if tracked else "")
+            + " (paper coordinates)", "rad", pool=pool)),
         ("fig4_angular_velocities.png", lambda: series(
-            traj, traj.dtheta, traj.dtheta_d, "angular velocities θ̇ and references", "rad/s",
+            traj, traj.dtheta, traj.dtheta_d if tracked else None,
+            "angular velocities θ̇" + (" and references" if tracked else ""), "rad/s",
             pool=pool)),
-        ("fig6_hip_tracking.png", lambda: hip_tracking(traj, pool)),
-        ("fig7_swing_foot_tracking.png", lambda: swing_foot_tracking(traj, pool)),
         ("fig9_torques.png", lambda: torques(traj, pool)),
         ("fig5_stick_figure.png", lambda: stick_figures(traj, robot, pool=pool)),
         ("contact_forces.png", lambda: contact_forces(traj, pool)),
         ("zmp.png", lambda: zmp(traj, pool)),
     ]  # fmt: skip
+    if tracked:
+        builders += [
+            ("fig3_tracking_errors.png", lambda: series(
+                traj, traj.error, None, "tracking errors e = θ − θ_d", "rad", pool=pool)),
+            ("fig6_hip_tracking.png", lambda: hip_tracking(traj, pool)),
+            ("fig7_swing_foot_tracking.png", lambda: swing_foot_tracking(traj, pool)),
+        ]  # fmt: skip
+    else:
+        builders += [
+            ("outputs.png", lambda: series(
+                traj, np.asarray(traj.internals["y"]), None,
+                "the law's outputs y (virtual constraints)", "rad",
+                [f"y{i}" for i in range(1, np.shape(traj.internals["y"])[1] + 1)], pool)),
+            ("output_rates.png", lambda: series(
+                traj, np.asarray(traj.internals["dy"]), None, "the law's output rates ẏ",
+                "rad/s", [f"ẏ{i}" for i in range(1, np.shape(traj.internals["dy"])[1] + 1)],
+                pool)),
+        ]  # fmt: skip
     if "S" in traj.internals:
         builders.append(("fig8_sliding_surfaces.png", lambda: series(
             traj, traj.internals["S"], None, "sliding surfaces S", "-", pool=pool)))  # fmt: skip

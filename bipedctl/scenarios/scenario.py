@@ -270,6 +270,8 @@ class Scenario:
         gait_rule: "as_given" uses ``gait``; "leg_length" derives every gait
             parameter from the robot's legs (:mod:`bipedctl.gait.scaling`) and
             requires ``[gait]`` to be absent.
+        reproduces_paper: The scenario is the seed paper's experiment (sec. 5): its
+            report sets the paper's Table 3 and claims beside the run.
         controller: Controller and parameters.
         events: Payloads, torques, noise.
         simulation: Rates and tolerances.
@@ -284,6 +286,7 @@ class Scenario:
     actuation: ActuationConfig = field(default_factory=ActuationConfig)
     gait: GaitParameters = field(default_factory=GaitParameters)
     gait_rule: Literal["as_given", "leg_length"] = "as_given"
+    reproduces_paper: bool = False
     controller: ControllerConfig = field(default_factory=ControllerConfig)
     events: EventsConfig = field(default_factory=EventsConfig)
     simulation: SimulationConfig = field(default_factory=SimulationConfig)
