@@ -13,7 +13,10 @@ the new phase with the held torque. A is the feasibility layer or the paper's
 maps, sat the motors' limits (:mod:`bipedctl.hybrid.stages`).
 
 :meth:`ClosedLoop.step` is that sample, the one step function every runner
-shares: :class:`~bipedctl.hybrid.simulator.Simulator` repeats it until the run
+shares, in two halves: :meth:`ClosedLoop.sense` (up to the observation) and
+:meth:`ClosedLoop.act` (from the law on), between which a learning environment
+hands the observation to its agent (:mod:`bipedctl.envs`).
+:class:`~bipedctl.hybrid.simulator.Simulator` repeats it until the run
 ends; :func:`~bipedctl.hybrid.simulator.closed_loop` holds the loop in one phase
 (contacts held, no transitions) so a law can be evaluated at a chosen state::
 
@@ -34,7 +37,12 @@ from bipedctl.controllers import Controller, Observation
 from bipedctl.errors import ConfigurationError
 from bipedctl.hybrid.phase_machine import PhaseMachine
 from bipedctl.hybrid.phase_table import ContactKind
-from bipedctl.hybrid.references import HeldReference, ReferenceFunction, StepReferences
+from bipedctl.hybrid.references import (
+    HeldReference,
+    ReferenceFunction,
+    ReferenceSample,
+    StepReferences,
+)
 from bipedctl.hybrid.setup import RunSetup
 from bipedctl.hybrid.stages import (
     Actuation,
@@ -49,6 +57,17 @@ from bipedctl.hybrid.stages import (
 from bipedctl.hybrid.trajectory import PHASE_CODES, SIDE_CODES
 from bipedctl.model import Phase, check_side
 from bipedctl.plant import Plant
+
+
+class _Sensed(NamedTuple):
+    """What :meth:`ClosedLoop.sense` found, for the :meth:`ClosedLoop.act` that follows."""
+
+    observation: Observation
+    q: np.ndarray
+    v: np.ndarray
+    theta: np.ndarray  # true (noise-free) paper coordinates [rad], logged
+    dtheta: np.ndarray
+    reference: ReferenceSample
 
 
 class Sample(NamedTuple):
@@ -155,6 +174,7 @@ class ClosedLoop:
         self.machine = self._new_machine(held=True)
         self.samples = 0
         self._state: tuple[np.ndarray, np.ndarray] | None = None
+        self._sensed: _Sensed | None = None
         self._t_previous_s = 0.0
 
     # -- where the loop starts ------------------------------------------------------------
@@ -173,6 +193,7 @@ class ClosedLoop:
         q, v = self._initial_state(stance)
         self.machine.start(self.plant, q, v, Phase.SSP, stance)
         self._state = (q, v)
+        self._sensed = None
         self.samples = 0
         self._t_previous_s = 0.0
 
@@ -210,6 +231,7 @@ class ClosedLoop:
         self.machine.start(self.plant, q, v, Phase(phase), stance,
                            HeldReference(reference, self.control_period_s))  # fmt: skip
         self._state = (q, v)
+        self._sensed = None
         self.samples = 0
         self._t_previous_s = 0.0
         return self.observe_now()
@@ -245,12 +267,31 @@ class ClosedLoop:
                                      t - self._t_previous_s)  # fmt: skip
 
     def step(self) -> Sample | None:
-        """One control period through every stage; None once the run has ended.
+        """One control period through every stage (:meth:`sense`, then :meth:`act`).
+
+        Returns:
+            The sample, or None once the run has ended.
 
         Raises:
             CommandError: The controller raised, returned a bad Tθ, or its internals()
                 raised; the samples before it are logged.
         """
+        if self.sense() is None:
+            return None
+        return self.act()
+
+    def sense(self) -> Observation | None:
+        """The sample's first half: disturbances, sampled guards, sensors, the observation.
+
+        The observation is the one the law is given by the next :meth:`act`; a
+        learning environment hands it to its agent in between. Calling it again
+        before :meth:`act` returns the same observation.
+
+        Returns:
+            The controller's observation, or None once the run has ended.
+        """
+        if self._sensed is not None:
+            return self._sensed.observation
         q, v = self.state
         machine = self.machine
         n = self.samples
@@ -275,6 +316,28 @@ class ClosedLoop:
             (reference.theta, reference.dtheta, reference.ddtheta), t - self._t_previous_s,
         )  # fmt: skip
         self._t_previous_s = t
+        self._sensed = _Sensed(observation, q, v, theta, dtheta, reference)
+        return observation
+
+    def act(self) -> Sample:
+        """The sample's second half: law, actuation, the plant step with guards, the log.
+
+        Raises:
+            ConfigurationError: No observation is pending (call :meth:`sense` first).
+            CommandError: The controller raised, returned a bad Tθ, or its internals()
+                raised; the samples before it are logged.
+        """
+        sensed = self._sensed
+        if sensed is None:
+            raise ConfigurationError(
+                "act() without a pending observation", "call sense() first (step() does both)"
+            )
+        self._sensed = None
+        observation, q, v, reference = sensed.observation, sensed.q, sensed.v, sensed.reference
+        machine = self.machine
+        n = self.samples
+        t = observation.t_s
+        stance = observation.stance
         T_theta = self.law.command(observation)
         actuated = self.actuation.actuate(observation, T_theta, q, v)
         self.actuation.track(actuated.feasibility, t, machine.events)
@@ -285,7 +348,7 @@ class ClosedLoop:
         header = [t, PHASE_CODES[machine.phase.value], SIDE_CODES[stance], machine.step_index,
                   self.actuation.status, self.actuation.binding_code]  # fmt: skip
         row = [
-            np.array(header), q, v, theta, dtheta,
+            np.array(header), q, v, sensed.theta, sensed.dtheta,
             reference.theta, reference.dtheta, reference.ddtheta, T_theta, u, actuated.u_command,
             machine.feet_down, machine.landmarks.ravel(),  # feet, then hip
             reference.hip_m, reference.foot_m,

@@ -116,7 +116,7 @@ class Simulator:
                     self.progress(t, t_end_s)
                     next_progress_s += 0.1
         except CommandError as exc:
-            raise self._controller_failed(exc, time.perf_counter() - wall_start_s) from exc.cause
+            raise self.controller_failed(exc, time.perf_counter() - wall_start_s) from exc.cause
         except KeyboardInterrupt:
             t = loop.t_s
             reason = f"interrupted ({interruption()}) at t = {t:.4f} s"
@@ -130,8 +130,12 @@ class Simulator:
             ) from None
         return self.trajectory(time.perf_counter() - wall_start_s)
 
-    def _controller_failed(self, exc: CommandError, wall_time_s: float) -> ControllerFailure:
-        """A :class:`ControllerFailure` naming the controller, time and phase of ``exc``."""
+    def controller_failed(self, exc: CommandError, wall_time_s: float) -> ControllerFailure:
+        """The run stopped by the controller's failure ``exc``, as a :class:`ControllerFailure`.
+
+        The phase machine stops with outcome "controller failed"; the error names the
+        controller, the time and the phase, and holds the trajectory so far.
+        """
         loop, machine = self.loop, self.loop.machine
         t = loop.t_s
         name = self.controller.name or type(self.controller).__name__
