@@ -17,7 +17,7 @@ NOT_ON_THE_SIMULATE_PATH = (
     "email", "bipedctl.outputs.plots", "bipedctl.visualization", "bipedctl.gait.reference_analysis",
     "bipedctl.hzd.hzd_gait", "bipedctl.hzd.zero_dynamics", "bipedctl.hzd.design",
     "bipedctl.sweeps", "dask", "distributed", "pyarrow", "scipy.optimize",
-    "mujoco", "bipedctl.plant.mujoco",
+    "mujoco", "bipedctl.plant.mujoco", "gymnasium", "bipedctl.envs",
 )  # fmt: skip
 
 

@@ -103,7 +103,8 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--out", type=Path, help="output folder (default: runs/<scenario>-<time>)")
     run.add_argument("--overwrite", action="store_true",
                      help="replace a non-empty --out (once the new run is written)")  # fmt: skip
-    run.add_argument("--controller", help="override the scenario's controller (name or mod:Class)")
+    run.add_argument("--controller", help="override the scenario's controller: a name,"
+                     " mod:Class, or policy:FILE (a trained policy, docs/learning.md)")  # fmt: skip
     run.add_argument("--robot", help="override the scenario's robot (name or spec path)")
     run.add_argument("--steps", type=int, help="override the number of steps")
     run.add_argument("--plant", metavar="NAME",

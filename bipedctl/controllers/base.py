@@ -36,6 +36,20 @@ class Controller(ABC):
     """
 
     name: ClassVar[str] = ""
+    #: The constructor parameter that ``"name:VALUE"`` sets (the ``policy`` law's file:
+    #: ``policy:FILE``); None: the name takes no value.
+    reference_parameter: ClassVar[str | None] = None
+
+    @classmethod
+    def check_reference(cls, value: str) -> None:
+        """Refuse a ``name:VALUE`` reference that cannot work, before any run.
+
+        The default accepts every VALUE; the ``policy`` law checks its file.
+
+        Raises:
+            ControllerError: VALUE names nothing usable (the message says what to give).
+        """
+        return None
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         """Record the constructor arguments of every subclass that defines ``__init__``."""

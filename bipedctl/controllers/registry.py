@@ -3,7 +3,10 @@
 Shipped controllers register themselves with :func:`register_controller` when
 :mod:`bipedctl.controllers` is imported. Third-party controllers need no
 registration: :func:`make_controller` accepts ``"package.module:Class"`` (a
-module of the current folder is found too) and ``"path/to/file.py:Class"``, and
+module of the current folder is found too) and ``"path/to/file.py:Class"``; a
+registered controller with a ``reference_parameter`` takes ``"name:VALUE"`` (the
+``policy`` law: ``policy:FILE``, :func:`split_reference`), which comes before
+``module:Class``; and
 :func:`load_entry_point_controllers` registers every controller a distribution
 declares in the ``bipedctl.controllers`` entry-point group. Entry points are read
 only by that explicit call, never at import, so an installed but broken plug-in
@@ -88,6 +91,11 @@ def controller_class(name_or_path: str) -> type[Controller]:
             f"controller name {name_or_path!r} is empty",
             f"use one of: {', '.join(available_controllers())}; or 'package.module:Class'",
         )
+    referenced = split_reference(name_or_path)
+    if referenced is not None:
+        registered = _CONTROLLERS[referenced[0]]
+        registered.check_reference(referenced[1])
+        return registered
     if ":" not in name_or_path:
         if name_or_path not in _CONTROLLERS:  # perhaps an installed plug-in's
             load_entry_point_controllers()
@@ -120,6 +128,20 @@ def controller_class(name_or_path: str) -> type[Controller]:
         )
     _check_controller_class(cls, name_or_path)
     return cls
+
+
+def split_reference(name_or_path: str) -> tuple[str, str] | None:
+    """(name, VALUE) of ``"name:VALUE"`` where ``name`` is a registered controller taking one.
+
+    ``policy:runs/walk.json`` is ("policy", "runs/walk.json"); a name whose class has
+    no :attr:`~bipedctl.controllers.Controller.reference_parameter`, or no
+    registered name before the first ``:``, gives None (``module:Class``).
+    """
+    name, colon, value = name_or_path.partition(":")
+    cls = _CONTROLLERS.get(name)
+    if not colon or cls is None or cls.reference_parameter is None:
+        return None
+    return name, value
 
 
 def _plugin_module(module_name: str, label: str) -> ModuleType:
@@ -171,7 +193,8 @@ def make_controller(name_or_path: str, **params: Any) -> Controller:
     """Build a controller by registered name or ``"package.module:Class"``.
 
     Args:
-        name_or_path: A name of :func:`available_controllers` or a class path.
+        name_or_path: A name of :func:`available_controllers`, a class path, or
+            ``name:VALUE`` for a controller with a reference parameter (``policy:FILE``).
         **params: Keyword parameters of the controller's constructor.
 
     Raises:
@@ -179,6 +202,16 @@ def make_controller(name_or_path: str, **params: Any) -> Controller:
             unknown parameter (the message lists the valid ones).
     """
     cls = controller_class(name_or_path)
+    referenced = split_reference(name_or_path)
+    if referenced is not None:
+        parameter = cls.reference_parameter
+        assert parameter is not None  # split_reference checked
+        if parameter in params:
+            raise ControllerError(
+                f"controller '{name_or_path}' sets {parameter}, and so do its parameters",
+                f"give {parameter} once: '{referenced[0]}:VALUE' or {parameter} = VALUE",
+            )
+        params = {parameter: referenced[1], **params}
     valid = constructor_parameters(cls)
     if valid is not None:
         unknown = sorted(set(params) - set(valid))

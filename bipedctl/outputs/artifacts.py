@@ -5,7 +5,8 @@ A run directory holds ``metrics.json`` (:func:`bipedctl.outputs.metrics.summariz
 software versions: ``bipedctl run DIR/scenario.toml`` repeats the run),
 ``report.md``, ``figures/*.png`` and ``animation.html``. A comparison directory
 holds ``comparison.md``, ``comparison.json``, one ``metrics-<controller>.json``
-and ``scenario-<controller>.toml`` per controller and overlay figures. Both are
+and ``scenario-<controller>.toml`` per controller (its name as a file name:
+:func:`file_label`) and overlay figures. Both are
 written atomically (:mod:`bipedctl.outputs.run_folder`).
 
 The figures (matplotlib) and the animation (meshcat) are imported on first use:
@@ -16,6 +17,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from collections.abc import Mapping
 from dataclasses import replace
 from pathlib import Path
@@ -179,11 +181,13 @@ def _write_comparison_files(trajectories: dict[str, Trajectory], out: Path) -> s
     from bipedctl.outputs import plots
 
     rows, whys = {}, []
+    labels: set[str] = set()
     for name, traj in trajectories.items():
         traj = stamped(traj)
         summary = _summary(traj)
-        (out / f"metrics-{name}.json").write_text(strict_json(summary))
-        _write_scenario(traj, out / f"scenario-{name}.toml")
+        label = file_label(name, labels)
+        (out / f"metrics-{label}.json").write_text(strict_json(summary))
+        _write_scenario(traj, out / f"scenario-{label}.toml")
         rows[name] = metrics.headline_figures(summary)
         whys += report.failure_lines(name, summary, traj)
     header = "| controller | " + " | ".join(label for label, _ in COMPARISON_COLUMNS) + " |"
@@ -206,6 +210,25 @@ def _write_comparison_files(trajectories: dict[str, Trajectory], out: Path) -> s
     plots.overlay(drawable, out / "overlay_errors.png", "error")
     plots.overlay(drawable, out / "overlay_torques.png", "torque")
     return table
+
+
+def file_label(name: str, taken: set[str]) -> str:
+    """A controller's name as a file name part, not in ``taken`` (added to it).
+
+    ``policy:runs/a/walk.json`` → ``policy_walk``, ``path/law.py:Law`` →
+    ``path_law.py_Law``: a referenced file keeps its stem, and every character but
+    letters, digits, ``.``, ``-`` and ``_`` becomes ``_``; a label already taken gets
+    ``-2``, ``-3`` ...
+    """
+    head, colon, rest = name.partition(":")
+    text = f"{head}_{Path(rest).stem}" if colon else name
+    label = re.sub(r"[^\w.-]", "_", text)
+    unique, count = label, 1
+    while unique in taken:
+        count += 1
+        unique = f"{label}-{count}"
+    taken.add(unique)
+    return unique
 
 
 def _cell(value: Any) -> str:

@@ -354,7 +354,7 @@ def _run_plan(
     cluster = None
     try:
         if scheduler is None:
-            cluster = _local_cluster(workers)
+            cluster = local_cluster(workers)
             client = Client(cluster)
         else:
             client = Client(scheduler, timeout="20s")
@@ -384,7 +384,7 @@ _GUARD_FIX = (
 )
 
 
-def _local_cluster(workers: int | None) -> Any:
+def local_cluster(workers: int | None) -> Any:
     """A LocalCluster of ``workers`` processes (default one per core), one thread each.
 
     Raises:

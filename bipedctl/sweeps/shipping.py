@@ -16,6 +16,8 @@ task; a worker needs only bipedctl and the plug-ins' packages installed:
   installed package (a registered name, an entry point, ``package.module:Class``)
   travels as its name and must be installed on the workers too
   (:func:`worker_report` checks before the first run).
+* a controller that takes a file by reference (``policy:FILE``, a trained
+  policy): the file's text; ``policy:NAME`` of a shipped policy travels as it is.
 
 On the worker :meth:`ShippedFiles.unpack` writes the files into a folder of the
 temporary directory named by their hash (once per worker), and the task's
@@ -53,12 +55,14 @@ class ShippedFiles:
         entry: The file the scenario names (the spec, or the controller's module).
         suffix: Appended to the entry's path to name it (``":Class"`` for a controller).
         origin: What the client called it (a robot or controller reference).
+        prefix: Put before the entry's path (``"policy:"`` for a policy file).
     """
 
     files: tuple[tuple[str, str], ...]
     entry: str
     suffix: str
     origin: str
+    prefix: str = ""
 
     @property
     def digest(self) -> str:
@@ -85,11 +89,11 @@ class ShippedFiles:
             partial = folder / f".{name}.partial-{os.getpid()}"
             partial.write_text(text, encoding="utf-8")
             os.replace(partial, path)  # several worker processes may unpack at once
-        return f"{folder / self.entry}{self.suffix}"
+        return f"{self.prefix}{folder / self.entry}{self.suffix}"
 
     def restore(self, text: str) -> str:
         """``text`` with the worker's paths of these files turned back into the origin."""
-        unpacked = f"{self.folder() / self.entry}{self.suffix}"
+        unpacked = f"{self.prefix}{self.folder() / self.entry}{self.suffix}"
         return text.replace(unpacked, self.origin).replace(str(self.folder()), "<shipped>")
 
 
@@ -126,11 +130,23 @@ def ship_controller(reference: str) -> ShippedFiles | None:
 
     ``path/law.py:Class`` is shipped, and so is ``law:Class`` when ``law`` is a
     top-level module that is a single file outside the installed packages (the
-    client's folder, a ``PYTHONPATH`` entry). Call after
+    client's folder, a ``PYTHONPATH`` entry), and so is the file of ``name:FILE``
+    (:func:`~bipedctl.controllers.split_reference`: ``policy:FILE``). Call after
     :func:`~bipedctl.controllers.controller_class` has checked the reference.
     """
     if ":" not in reference:
         return None
+    from bipedctl.controllers import split_reference
+
+    referenced = split_reference(reference)
+    if referenced is not None:
+        name, value = referenced
+        referenced_file = Path(value).expanduser()
+        if not referenced_file.is_file():
+            return None  # a shipped policy's name: the worker's bipedctl has it
+        text = referenced_file.read_text(encoding="utf-8")
+        return ShippedFiles(((referenced_file.name, text),), referenced_file.name, "", reference,
+                            f"{name}:")  # fmt: skip
     module_name, _, class_name = reference.rpartition(":")
     if module_name.endswith(".py") or "/" in module_name or os.sep in module_name:
         path = Path(module_name).expanduser().resolve()

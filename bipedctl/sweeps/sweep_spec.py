@@ -376,6 +376,15 @@ def runs(spec: SweepSpec) -> list[Run]:
     return result
 
 
+def draw_values(spec: SweepSpec, rng: np.random.Generator) -> dict[str, Any]:
+    """One draw of every parameter from ``rng``, in file order; a grid is a choice here.
+
+    What a learning environment's reset draws (:mod:`bipedctl.envs`): one point of
+    the sweep's distributions, not the sweep's own sample k.
+    """
+    return {p.name: _draw(p, rng) for p in spec.parameters}
+
+
 def _draw(parameter: Parameter, rng: np.random.Generator) -> Any:
     if parameter.kind == "uniform":
         return float(rng.uniform(float(parameter.low), float(parameter.high)))  # type: ignore[arg-type]
