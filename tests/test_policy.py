@@ -120,7 +120,8 @@ def test_bipedctl_run_and_compare_take_policy_file(tmp_path, capsys):
     assert main(["compare", "paper", "--controllers", f"ctc,policy:{path}",
                  "--out", str(compared)]) == 0  # fmt: skip
     assert f"policy:{path}" in capsys.readouterr().out
-    assert {"metrics-ctc.json", "metrics-policy_p.json", "scenario-policy_p.toml"} <= {p.name for p in compared.iterdir()}
+    written = {p.name for p in compared.iterdir()}
+    assert {"metrics-ctc.json", "metrics-policy_p.json", "scenario-policy_p.toml"} <= written
 
 
 def test_a_sweep_ships_the_policy_file_as_content(tmp_path, monkeypatch):
