@@ -7,6 +7,7 @@ here and only here, so that a change of the summary's verdict fields changes
 
 from __future__ import annotations
 
+from dataclasses import asdict
 from typing import Any
 
 import numpy as np
@@ -16,19 +17,23 @@ from bipedctl.plant.interface import ContactReport, ContactStatus
 
 
 def plan_verdict(summary: Summary) -> dict[str, Any]:
-    """The run's verdict: whether it was physically valid, why not, and its margins.
+    """The run's verdict in its three parts, why not, and how close it came.
 
     Returns:
-        ``physically_valid`` (bool), ``validity_reasons`` (list of str),
-        ``min_normal_force_N``, ``max_friction_ratio``, ``zmp_min_margin_m`` (None
-        where the run had no such sample).
+        ``verdict`` (the summary's line), ``physically_valid`` (physics respected and
+        plan held), ``physics_respected``, ``plan_held``, ``validity_reasons`` (one
+        line per failed check) and ``margins``: ``friction_use``, ``cop_margin_m``,
+        ``torque_margin_Nm``, ``min_normal_force_N`` (None where the run had no such
+        sample; the whole dict None for a format-1 summary).
     """
+    margins = summary.margins
     return {
+        "verdict": summary.verdict,
         "physically_valid": summary.physically_valid,
+        "physics_respected": summary.physics_respected,
+        "plan_held": summary.plan_held,
         "validity_reasons": list(summary.validity_reasons),
-        "min_normal_force_N": summary.min_normal_force,
-        "max_friction_ratio": summary.max_friction_ratio,
-        "zmp_min_margin_m": summary.zmp_min_margin_m,
+        "margins": None if margins is None else asdict(margins),
     }
 
 
