@@ -189,3 +189,45 @@ def test_a_torque_at_its_limit_counts_whether_the_motor_or_the_layer_held_it_the
     assert "15 N·m asked, 10 N·m given" in timeline["left_knee"]
     assert set(timeline) == {"left_hip", "left_knee"}
     assert check(traj, "torque").passed  # at a limit is within it
+
+
+def _on_floor_with_mu(name: str, mu: float, steps: int):
+    import bipedctl as bc
+
+    scenario = bc.load_scenario(name).on_plant("frictional")
+    plant = dataclasses.replace(scenario.plant, friction_coefficient=mu)
+    simulation = dataclasses.replace(scenario.simulation, steps=steps)
+    return bc.simulate(scenario.with_changes(plant=plant, simulation=simulation))
+
+
+@pytest.mark.slow
+def test_rabbit_on_a_slippery_floor_slides_at_touchdowns_the_phase_has_not_sensed():
+    """μ = 0.55 is below the 0.63 the HZD gait's impacts ask for: the landing foot slides.
+
+    The phase senses a landing one sensing time after the plant's impulse, so a slide
+    counted from the phase's feet would be zero; from the plant's points it is not.
+    """
+    traj = _on_floor_with_mu("rabbit-hzd", 0.55, steps=6)
+    summary = metrics.summarize(traj)
+    landings = [e.t_s for e in traj.events if isinstance(e, events.Touchdown)]
+    slides = verdict.slip_events(traj)
+    assert slides, "the landing foot slid and the verdict must say so"
+    sensing = traj.record.plant.sensing_time_s
+    for side, start, slide in slides:
+        assert any(0.0 <= t - start <= sensing + 1e-9 for t in landings), (side, start)
+        assert 0.0 < slide < verdict.SLIP_TOLERANCE_M
+    assert summary.margins.friction_use == pytest.approx(1.0, abs=1e-9)
+    assert check(traj, "slip").value == pytest.approx(max(s for *_, s in slides))
+    assert summary.plan_held  # sub-millimetre slides are within the stated tolerance
+
+
+@pytest.mark.slow
+def test_the_paper_walk_on_a_floor_of_mu_0_4_slides_beyond_the_tolerance_and_says_so():
+    traj = _on_floor_with_mu("paper-walk-physical", 0.4, steps=8)
+    summary = metrics.summarize(traj)
+    slides = verdict.slip_events(traj)
+    longest = max(s for *_, s in slides)
+    assert longest > verdict.SLIP_TOLERANCE_M
+    assert not summary.plan_held and summary.physics_respected
+    (reason,) = [r for r in summary.validity_reasons if r.startswith("slip")]
+    assert f"longest {longest * 1e3:.1f} mm" in reason
