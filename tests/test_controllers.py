@@ -247,9 +247,22 @@ class _ReusesBuffer(_Base):
         return self.buffer
 
 
+class _UnitsOfAnUnloggedInternal(_Base):
+    internal_units = {"S": ("rad",)}
+
+
+class _OneUnitForThreeRows(_Base):
+    internal_units = {"estimate": ("rad",)}
+
+    def internals(self):
+        return {"estimate": np.zeros((3, 5))}
+
+
 @pytest.mark.parametrize(
     ("cls", "message"),
     [
+        (_UnitsOfAnUnloggedInternal, "does not log"),
+        (_OneUnitForThreeRows, "tuple of 3 unit"),
         (_WrongShape, "shape"),
         (_NonFiniteInDSP, "non-finite"),
         (_ForgetsToReset, "after reset"),

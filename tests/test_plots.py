@@ -2,13 +2,21 @@
 
 from __future__ import annotations
 
+import dataclasses
 import os
+import re
 
+import hand_built
 import numpy as np
 import pytest
+from matplotlib import colormaps
 from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.colors import Normalize
 
 import bipedctl as bc
+import bipedctl.controllers
+import bipedctl.hybrid.events
+from bipedctl.hybrid.record import ControllerRecord
 from bipedctl.hybrid.trajectory import run_robot
 from bipedctl.outputs import metrics, plots
 
@@ -28,7 +36,7 @@ def _data_lines(ax):
     return [xy for xy in _lines(ax) if len(xy[0]) > 2]
 
 
-def _assert_series(fig, traj, values, reference, ylabels):
+def _assert_series(fig, traj, values, reference, ylabels, unit):
     axes = fig.axes
     assert len(axes) == values.shape[1]
     for i, ax in enumerate(axes):
@@ -38,7 +46,7 @@ def _assert_series(fig, traj, values, reference, ylabels):
         np.testing.assert_array_equal(lines[0][1], values[:, i])
         if reference is not None:
             np.testing.assert_array_equal(lines[1][1], reference[:, i])
-        assert ax.get_ylabel().startswith(ylabels[i])
+        assert ax.get_ylabel() == f"{ylabels[i]} [{unit}]"
     _assert_dsp_bands(fig, traj)
 
 
@@ -61,46 +69,31 @@ def test_every_figure_plots_the_trajectory(paper_run):
         "fig6_hip_tracking.png", "fig7_swing_foot_tracking.png", "fig9_torques.png",
         "fig5_stick_figure.png", "contact_forces.png", "zmp.png", "fig8_sliding_surfaces.png",
         "adaptive_estimates.png"}  # fmt: skip
-    theta = plots.THETA_LABELS
-    _assert_series(figures["fig2_joint_angles.png"], traj, traj.theta, traj.theta_d, theta)
-    _assert_series(figures["fig3_tracking_errors.png"], traj, traj.error, None, theta)
+    theta, error, rate, surface = ([f"{symbol}{i}" for i in range(1, 6)]
+                                   for symbol in ("θ", "e", "θ̇", "S"))  # fmt: skip
+    _assert_series(figures["fig2_joint_angles.png"], traj, traj.theta, traj.theta_d, theta,
+                   "rad")  # fmt: skip
+    _assert_series(figures["fig3_tracking_errors.png"], traj, traj.error, None, error, "rad")
     _assert_series(figures["fig4_angular_velocities.png"], traj, traj.dtheta, traj.dtheta_d,
-                   theta)  # fmt: skip
+                   rate, "rad/s")  # fmt: skip
     _assert_series(figures["fig6_hip_tracking.png"], traj, traj.hip_position_m,
-                   traj.hip_reference_m, ["hip x", "hip z"])  # fmt: skip
+                   traj.hip_reference_m, ["hip x", "hip z"], "m")  # fmt: skip
     swing = traj.feet_position_m[np.arange(len(traj)), 1 - traj.stance.astype(int)]
     _assert_series(figures["fig7_swing_foot_tracking.png"], traj, swing,
-                   traj.swing_foot_reference_m, ["foot x", "foot z"])  # fmt: skip
-    _assert_series(figures["fig8_sliding_surfaces.png"], traj, traj.internals["S"], None, theta)
+                   traj.swing_foot_reference_m, ["foot x", "foot z"], "m")  # fmt: skip
+    # ANFTSM's S of (27) is e + w1|e|^α sign(e) + w2|ė|^β sign(ė), in radians.
+    _assert_series(figures["fig8_sliding_surfaces.png"], traj, traj.internals["S"], None,
+                   surface, "rad")  # fmt: skip
 
     torque_axes = np.array(figures["fig9_torques.png"].axes).reshape(3, 2).T.reshape(-1)
     for k, ax in enumerate(torque_axes):
         np.testing.assert_array_equal(_data_lines(ax)[0][1], traj.u[:, k])
         assert ax.get_ylabel() == f"{traj.record.robot.actuator_names[k]} [N·m]"
 
-    ax_n, ax_r = figures["contact_forces.png"].axes
-    forces = traj.contact_forces_N
-    for side in range(2):
-        on = traj.in_contact[:, side]
-        normal = np.where(on, forces[:, side, 1], np.nan)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            ratio = np.where(on, np.abs(forces[:, side, 0]) / forces[:, side, 1], np.nan)
-        np.testing.assert_array_equal(_data_lines(ax_n)[side][1], normal)
-        np.testing.assert_array_equal(_data_lines(ax_r)[side][1], ratio)
-
     (zmp_ax,) = figures["zmp.png"].axes
     np.testing.assert_array_equal(_data_lines(zmp_ax)[0][1], metrics.zmp(traj))
 
-    estimates = {k: v for k, v in traj.internals.items() if k.startswith("delta")}
-    for ax, values in zip(figures["adaptive_estimates.png"].axes, estimates.values(),
-                          strict=True):  # fmt: skip
-        flat = values.reshape(len(traj), -1)
-        lines = _data_lines(ax)
-        assert len(lines) == flat.shape[1]
-        for column, (_, y) in enumerate(lines):
-            np.testing.assert_array_equal(y, flat[:, column])
-
-    (stick_ax,) = figures["fig5_stick_figure.png"].axes
+    (stick_ax, _) = figures["fig5_stick_figure.png"].axes
     lines = _lines(stick_ax)[:-1]  # the last is the ground line
     indices = plots.stick_frame_indices(traj)
     assert len(lines) == 3 * len(indices)
@@ -109,6 +102,113 @@ def test_every_figure_plots_the_trajectory(paper_run):
         x, z = lines[3 * frame]
         np.testing.assert_array_equal(np.column_stack([x, z]),
                                       [p["hip"], p["left_knee"], p["left_foot"]])  # fmt: skip
+
+
+def test_contact_forces_show_friction_use_of_loaded_feet_against_the_plants_limits(paper_run):
+    """The paper's double support pulls on a foot (F_z < 0): no friction use is drawn there."""
+    traj, _ = paper_run
+    fig = plots.contact_forces(traj)
+    ax_n, ax_u = fig.axes
+    plant = traj.record.plant
+    forces = traj.contact_forces_N
+    assert (forces[..., 1][traj.in_contact] < 0).any()  # what made the old ratio negative
+    lines_n, lines_u = _data_lines(ax_n), _data_lines(ax_u)
+    for side in range(2):
+        on = traj.in_contact[:, side]  # the ideal plant holds these feet, loaded or not
+        np.testing.assert_array_equal(lines_n[side][1], np.where(on, forces[:, side, 1], np.nan))
+        pressing = on & (forces[:, side, 1] > 0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            use = np.abs(forces[:, side, 0]) / (plant.friction_coefficient * forces[:, side, 1])
+        np.testing.assert_array_equal(lines_u[side][1], np.where(pressing, use, np.nan))
+        assert np.nanmin(lines_u[side][1]) >= 0.0
+    assert ax_u.get_ylim()[0] == 0.0
+    assert "μ F_z" in ax_u.get_ylabel()
+
+    def level(ax, y):
+        return [line for line in ax.get_lines() if list(line.get_ydata()) == [y, y]]
+
+    (threshold,) = level(ax_n, plant.touchdown_force_N)
+    assert f"{plant.touchdown_force_N:.1f} N" in threshold.get_label()
+    assert level(ax_u, 1.0), "the friction limit"
+    (touchdown,) = traj.events_of(bc.hybrid.events.Touchdown)
+    impacts = [line for line in ax_u.get_lines() if line.get_marker() == "x"]
+    p_x, p_z = touchdown.impulses_Ns["right"]
+    np.testing.assert_allclose(
+        impacts[0].get_xydata(), [[touchdown.t_s, abs(p_x) / (plant.friction_coefficient * p_z)]]
+    )
+    title = ax_n.get_title()
+    assert plant.contact_model in title and f"μ = {plant.friction_coefficient:g}" in title
+    legend = [text.get_text() for text in ax_u.get_legend().get_texts()]
+    assert legend[:2] == ["left foot", "right foot"]
+
+
+def _decimal_power(label: str) -> int:
+    """The k of a "[10^k unit]" label, k in superscripts; 0 without a power."""
+    found = re.search(r"\[10([⁻⁰¹²³⁴⁵⁶⁷⁸⁹]+)", label)
+    digits = str.maketrans("⁻⁰¹²³⁴⁵⁶⁷⁸⁹", "-0123456789")
+    return int(found.group(1).translate(digits)) if found else 0
+
+
+def test_adaptive_estimates_have_one_panel_per_term_and_one_labelled_line_per_coordinate(
+    paper_run,
+):
+    traj, _ = paper_run
+    fig = plots.adaptive_estimates(traj, {k: traj.internals[k] for k in plots.ESTIMATES})
+    axes = np.array(fig.axes).reshape(3, 2)
+    units = bc.controllers.ANFTSM.internal_units
+    for column, (key, symbol) in enumerate((("delta_hat_ssp", "δ̂"), ("delta_hat_dsp", "μ̂"))):
+        values = traj.internals[key]
+        for k in range(3):
+            ax = axes[k, column]
+            label = ax.get_ylabel()
+            assert label.startswith(f"{symbol}{'₁₂₃'[k]} [") and label.endswith(
+                units[key][k].removeprefix("1") + "]"
+            )
+            lines = _data_lines(ax)
+            assert [line.get_label() for line in ax.get_lines()] == [f"θ{i}" for i in range(1, 6)]
+            power = _decimal_power(label)
+            largest = np.abs(values[:, k]).max()
+            assert 10.0**power <= largest < 10.0 ** (power + 1)  # ticks between 1 and 10
+            for i, (_, y) in enumerate(lines):
+                np.testing.assert_allclose(y * 10.0**power, values[:, k, i], rtol=1e-12)
+    legend = axes[0, 1].get_legend()
+    assert [text.get_text() for text in legend.get_texts()] == [f"θ{i}" for i in range(1, 6)]
+
+
+def test_sliding_surfaces_carry_the_unit_of_the_law_that_ran():
+    """SMC's S = ė + λe is a rate [rad/s]; a law that declares no unit gets '?'."""
+    s = np.outer(np.linspace(0.0, 1.0, 101), np.arange(1, 6))
+    smc = hand_built.trajectory(internals={"S": s}, record=dataclasses.replace(
+        hand_built.RECORD, controller=ControllerRecord("smc", {}, "paper maps")))  # fmt: skip
+    fig = plots.sliding_surfaces(smc)
+    assert [ax.get_ylabel() for ax in fig.axes] == [f"S{i} [rad/s]" for i in range(1, 6)]
+    unknown = dataclasses.replace(smc, record=dataclasses.replace(
+        smc.record, controller=ControllerRecord("NotImportable", {}, "paper maps")))  # fmt: skip
+    assert plots.sliding_surfaces(unknown).axes[0].get_ylabel() == "S1 [?]"
+
+
+def test_stick_figure_fills_its_panel_and_has_a_time_colour_bar(paper_run):
+    traj, robot = paper_run
+    fig = plots.stick_figures(traj, robot)
+    ax, bar = fig.axes
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    assert bar.get_ylabel() == "t [s]"
+    np.testing.assert_allclose(bar.get_ylim(), (traj.t_s[0], traj.t_s[-1]))
+    indices = plots.stick_frame_indices(traj)
+    time = Normalize(traj.t_s[0], traj.t_s[-1])
+    for frame, index in enumerate(indices):
+        assert ax.get_lines()[3 * frame].get_color() == colormaps["viridis"](time(traj.t_s[index]))
+    # Equal aspect without shrinking the panel: the box keeps the size it was given.
+    given, drawn = ax.get_position(original=True), ax.get_position(original=False)
+    assert drawn.width == pytest.approx(given.width, rel=0.01)
+    assert drawn.height == pytest.approx(given.height, rel=0.01)
+    points = np.concatenate([line.get_xydata() for line in ax.get_lines()[:-1]])
+    (x0, x1), (z0, z1) = ax.get_xlim(), ax.get_ylim()
+    assert x0 < points[:, 0].min() and points[:, 0].max() < x1
+    assert z0 < min(points[:, 1].min(), 0.0) and points[:, 1].max() < z1
+    # The walk's tall extent sets the scale: it spans the panel's height but a border.
+    assert np.ptp(np.append(points[:, 1], 0.0)) > 0.9 * (z1 - z0)
 
 
 def test_overlay_plots_each_controllers_errors(paper_run):

@@ -29,7 +29,8 @@ at sample k, δ̂ += (t_k − t_{k−1}) · rate_{k−1} for the phase of sample
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from typing import ClassVar
 
 import numpy as np
 
@@ -84,6 +85,16 @@ class ANFTSM(Controller):
         (3×5, the rate (31) at this sample, applied over the next interval);
         ``switching_gain`` (5) [rad/s²]; ``T_eq``, ``T_au`` (5) [N·m].
     """
+
+    internal_units: ClassVar[Mapping[str, tuple[str, ...]]] = {
+        "S": ("rad",),
+        "delta_hat_rate": ("rad/s³", "1/s³", "1/(rad·s)"),
+        "switching_gain": ("rad/s²",),
+        "T_eq": ("N·m",),
+        "T_au": ("N·m",),
+        "delta_hat_ssp": ("rad/s²", "1/s²", "1/rad"),
+        "delta_hat_dsp": ("rad/s²", "1/s²", "1/rad"),
+    }
 
     def __init__(
         self,

@@ -8,7 +8,8 @@ support: the 5×5 actuator map; double support: the shared minimum-norm
 allocation), so a controller never deals with actuators.
 
 Internal states that should be logged (sliding variables, adaptive estimates)
-are returned by :meth:`Controller.internals` as a dict of fixed keys and shapes.
+are returned by :meth:`Controller.internals` as a dict of fixed keys and shapes;
+:attr:`Controller.internal_units` says their units (figures label axes with them).
 :meth:`Controller.parameters` needs no code: the base class records the
 arguments every subclass's ``__init__`` was called with (defaults applied), so
 ``type(c)(**c.parameters())`` rebuilds ``c``.
@@ -20,7 +21,7 @@ import copy
 import functools
 import inspect
 from abc import ABC, abstractmethod
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from typing import Any, ClassVar
 
 import numpy as np
@@ -36,6 +37,9 @@ class Controller(ABC):
     """
 
     name: ClassVar[str] = ""
+    #: Unit of each logged internal, by key: one per row (a vector is one row), e.g.
+    #: ``{"S": ("rad",)}``; an internal not listed is drawn without a unit.
+    internal_units: ClassVar[Mapping[str, tuple[str, ...]]] = {}
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         """Record the constructor arguments of every subclass that defines ``__init__``."""

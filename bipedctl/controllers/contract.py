@@ -7,7 +7,8 @@ observations of a robot (the seed robot by default) built from the nominal
 * ``compute`` returns a fresh float array of shape (5,), finite, and leaves the
   observation (and the nominal model's arrays) untouched;
 * ``internals()`` has the same keys and shapes before the first sample, at every
-  sample and after ``reset()``, with finite values;
+  sample and after ``reset()``, with finite values, and ``internal_units`` names
+  only those keys, with one unit per row of each;
 * ``reset()`` restores it: the outputs after a reset equal those of a fresh run;
 * it is deterministic: two fresh instances give identical outputs;
 * ``parameters()`` rebuilds it: ``type(c)(**c.parameters())`` behaves like ``c``.
@@ -18,7 +19,7 @@ controllers (:func:`joint_gains`).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any, NoReturn
 
 import numpy as np
@@ -129,6 +130,7 @@ def check_controller(
     observations = contract_observations(robot, samples_per_phase=samples_per_phase, seed=seed)
     first = factory()
     spec = _internals_spec(label, first.internals(), "before the first sample")
+    _check_units(label, type(first).internal_units, spec)
     if not isinstance(first.parameters(), dict):
         _fail(label, f"parameters() returned {type(first.parameters()).__name__}, not a dict")
     reference = _run(label, first, observations, spec)
@@ -240,6 +242,20 @@ def _internals_spec(label: str, internals: object, where: str) -> dict[str, tupl
             _fail(label, f"internals()['{key}'] is not finite {where}: {value}")
         spec[key] = value.shape
     return spec
+
+
+def _check_units(
+    label: str, units: Mapping[str, tuple[str, ...]], spec: dict[str, tuple[int, ...]]
+) -> None:
+    """``internal_units`` names logged internals, one unit per row (a vector: one)."""
+    for key, unit in units.items():
+        if key not in spec:
+            _fail(label, f"internal_units names '{key}', which internals() does not log",
+                  f"name only logged keys: {sorted(spec)}")  # fmt: skip
+        rows = spec[key][0] if len(spec[key]) > 1 else 1
+        if not isinstance(unit, tuple) or len(unit) != rows:
+            _fail(label, f"internal_units['{key}'] = {unit!r} for an internal of shape"
+                  f" {spec[key]}", f"give a tuple of {rows} unit(s), one per row")  # fmt: skip
 
 
 def _same_internals(

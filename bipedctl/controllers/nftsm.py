@@ -11,7 +11,8 @@ adaptation and no state besides the logged internals.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from typing import ClassVar
 
 import numpy as np
 
@@ -54,6 +55,12 @@ class NFTSM(Controller):
     Internals (logged each sample):
         ``S`` (5) [rad]; ``T_eq``, ``T_au`` (5) [N·m].
     """
+
+    internal_units: ClassVar[Mapping[str, tuple[str, ...]]] = {
+        "S": ("rad",),
+        "T_eq": ("N·m",),
+        "T_au": ("N·m",),
+    }
 
     def __init__(
         self,

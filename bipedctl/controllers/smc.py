@@ -14,7 +14,8 @@ Per joint, with a linear surface and the nominal model,
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from typing import ClassVar
 
 import numpy as np
 
@@ -47,6 +48,8 @@ class SMC(Controller):
     Internals (logged each sample):
         ``S`` (5) [rad/s].
     """
+
+    internal_units: ClassVar[Mapping[str, tuple[str, ...]]] = {"S": ("rad/s",)}
 
     def __init__(
         self,

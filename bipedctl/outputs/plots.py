@@ -23,17 +23,29 @@ from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
-from matplotlib import colormaps
 from matplotlib.axes import Axes
+from matplotlib.cm import ScalarMappable
 from matplotlib.collections import PolyCollection
+from matplotlib.colors import Normalize
 from matplotlib.figure import Figure
 
+from bipedctl.controllers import controller_class
+from bipedctl.errors import BipedctlError
 from bipedctl.gait.zmp import support_interval_m
 from bipedctl.hybrid.trajectory import PHASE_CODES, Trajectory
 from bipedctl.model import SIDES, Robot
-from bipedctl.outputs import metrics
+from bipedctl.outputs import metrics, verdict
 
-THETA_LABELS = [f"θ{i}" for i in range(1, 6)]
+
+def coordinate_labels(symbol: str) -> list[str]:
+    """Panel labels of a quantity per paper coordinate: ``symbol`` 1..5 (e1, S1, ...)."""
+    return [f"{symbol}{i}" for i in range(1, 6)]
+
+
+THETA_LABELS = coordinate_labels("θ")
+#: The adaptive estimates ANFTSM logs, by the paper's symbol: δ̂ of (31) adapts in
+#: single support, μ̂ of (50) in double support.
+ESTIMATES = {"delta_hat_ssp": "δ̂", "delta_hat_dsp": "μ̂"}
 #: Resolution of the PNG files [dots per inch].
 DPI = 110
 #: A line keeps about this many points (:func:`decimate`): two (a minimum and a
@@ -76,7 +88,8 @@ class FigurePool:
             if ax.legend_ is not None:
                 ax.legend_.remove()
             ax.set_prop_cycle(None)
-            ax.set_title("")
+            for loc in ("left", "center", "right"):
+                ax.set_title("", loc=loc)
             ax.set_xlabel("")
             ax.set_ylabel("")
             ax.relim()
@@ -98,21 +111,21 @@ def _builders(traj: Trajectory, robot: Robot, pool: FigurePool | None
             traj, traj.theta, traj.theta_d,
             "joint angles θ and references θ_d (paper coordinates)", "rad", pool=pool)),
         ("fig3_tracking_errors.png", lambda: series(
-            traj, traj.error, None, "tracking errors e = θ − θ_d", "rad", pool=pool)),
+            traj, traj.error, None, "tracking errors e = θ − θ_d", "rad", coordinate_labels("e"),
+            pool=pool)),
         ("fig4_angular_velocities.png", lambda: series(
             traj, traj.dtheta, traj.dtheta_d, "angular velocities θ̇ and references", "rad/s",
-            pool=pool)),
+            coordinate_labels("θ̇"), pool=pool)),
         ("fig6_hip_tracking.png", lambda: hip_tracking(traj, pool)),
         ("fig7_swing_foot_tracking.png", lambda: swing_foot_tracking(traj, pool)),
         ("fig9_torques.png", lambda: torques(traj, pool)),
-        ("fig5_stick_figure.png", lambda: stick_figures(traj, robot, pool=pool)),
+        ("fig5_stick_figure.png", lambda: stick_figures(traj, robot)),
         ("contact_forces.png", lambda: contact_forces(traj, pool)),
         ("zmp.png", lambda: zmp(traj, pool)),
     ]  # fmt: skip
     if "S" in traj.internals:
-        builders.append(("fig8_sliding_surfaces.png", lambda: series(
-            traj, traj.internals["S"], None, "sliding surfaces S", "-", pool=pool)))  # fmt: skip
-    estimates = {k: v for k, v in traj.internals.items() if k.startswith("delta")}
+        builders.append(("fig8_sliding_surfaces.png", lambda: sliding_surfaces(traj, pool)))
+    estimates = {k: v for k, v in traj.internals.items() if k in ESTIMATES}
     if estimates:
         builders.append(
             ("adaptive_estimates.png", lambda: adaptive_estimates(traj, estimates, pool))
@@ -346,32 +359,45 @@ def torques(traj: Trajectory, pool: FigurePool | None = None) -> Figure:
     return fig
 
 
-def friction_ratio(traj: Trajectory) -> np.ndarray:
-    """|F_x| / F_z of each foot per sample (N, 2); NaN while the foot is off the ground."""
-    forces = traj.contact_forces_N
-    with np.errstate(divide="ignore", invalid="ignore"):
-        ratio = np.abs(forces[..., 0]) / forces[..., 1]
-    return np.where(traj.in_contact, ratio, np.nan)
-
-
 def contact_forces(traj: Trajectory, pool: FigurePool | None = None) -> Figure:
-    """Normal forces of each foot and the friction ratio |F_x|/F_z (NaN: foot off)."""
+    """The plant's ground forces: normal force with the sensing threshold, friction use.
+
+    Both panels read the plant's contact report on every sample the plant has a
+    foot on the ground (:func:`~bipedctl.outputs.verdict.feet_in_contact`: a held
+    foot on the ideal plant, a loaded one elsewhere), touchdowns included. The
+    normal force F_z [N] is drawn against the foot sensors' touchdown threshold
+    (``record.plant.touchdown_force_N``) and 0 (below it the ground would pull);
+    the friction use |F_x|/(μ F_z) of each pressing foot
+    (:func:`~bipedctl.outputs.verdict.friction_use`, NaN where a foot carries no
+    load) against its limit 1, the edge of the floor's friction cone, where a foot
+    slides; crosses mark the impulse ratio |p_x|/(μ p_z) of the ideal plant's impacts.
+    """
+    plant = traj.record.plant
     fig, axes = _take(pool, 2, 1, 8, 5)
-    ax_n, ax_r = axes[:, 0]
-    normal = np.where(traj.in_contact, traj.contact_forces_N[..., 1], np.nan)
-    ratio = friction_ratio(traj)
+    ax_n, ax_u = axes[:, 0]
+    normal = np.where(verdict.feet_in_contact(traj), traj.contact_forces_N[..., 1], np.nan)
+    use = verdict.friction_use(traj)
     for i, side in enumerate(SIDES):
-        _plot(ax_n, traj.t_s, normal[:, i], label=side)
-        _plot(ax_r, traj.t_s, ratio[:, i], label=side)
-    for ax in (ax_n, ax_r):
+        _plot(ax_n, traj.t_s, normal[:, i], label=f"{side} foot")
+        _plot(ax_u, traj.t_s, use[:, i], label=f"{side} foot")
+    impacts = verdict.impact_friction_use(traj)
+    if impacts:
+        t_s, _, values = zip(*impacts, strict=True)
+        ax_u.plot(t_s, values, "kx", ms=7, label="impact |p_x|/(μ p_z)")
+    ax_n.axhline(plant.touchdown_force_N, color="0.35", ls="--", lw=0.9,
+                 label=f"sensing threshold {plant.touchdown_force_N:.1f} N")  # fmt: skip
+    ax_n.axhline(0.0, color="r", lw=0.8, label="0 N: below, the ground pulls")
+    ax_u.axhline(1.0, color="r", ls="--", lw=0.9, label="limit |F_x| = μ F_z")
+    ax_u.set_ylim(bottom=0.0)
+    for ax in (ax_n, ax_u):
         _shade_dsp(ax, traj)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
-    ax_n.axhline(0.0, color="r", lw=0.8)
     ax_n.set_ylabel("normal force F_z [N]")
-    ax_r.set_ylabel("|F_x| / F_z")
-    ax_r.set_xlabel("t [s]")
-    ax_n.set_title("ground forces (a negative F_z would need the ground to pull)")
+    ax_u.set_ylabel("friction use |F_x|/(μ F_z) [-]")
+    ax_u.set_xlabel("t [s]")
+    ax_n.set_title(f"ground forces on the {plant.contact_model} plant, μ = "
+                   f"{plant.friction_coefficient:g} (DSP shaded)")  # fmt: skip
     return fig
 
 
@@ -395,18 +421,68 @@ def zmp(traj: Trajectory, pool: FigurePool | None = None) -> Figure:
 def adaptive_estimates(
     traj: Trajectory, estimates: dict[str, np.ndarray], pool: FigurePool | None = None
 ) -> Figure:
-    """Adaptive estimates δ̂ (one panel per internal, one line per element)."""
-    fig, axes = _take(pool, len(estimates), 1, 8, 2.2 * len(estimates) + 0.5)
-    for ax, (name, values) in zip(axes[:, 0], estimates.items(), strict=True):
-        _shade_dsp(ax, traj)
-        flat = values.reshape(len(traj), -1)
-        for column in range(flat.shape[1]):
-            _plot(ax, traj.t_s, flat[:, column], lw=0.9)
-        ax.set_ylabel(name)
-        ax.grid(alpha=0.3)
-    axes[0, 0].set_title("adaptive estimates")
-    axes[-1, 0].set_xlabel("t [s]")
+    """The adaptive estimates of (31) and (50) against time, in the law's units.
+
+    One column per phase's estimate (``estimates``: :data:`ESTIMATES` keys → (N, 3, 5)),
+    one panel per term δ̂_k of the switching gain δ̂₁ + δ̂₂|θ| + δ̂₃|θ̇|², one line
+    per coordinate θ1..θ5 (the legend, above the right column). Each panel is drawn
+    in its unit times the power of ten of its largest value (:func:`scaled`), which
+    its label states.
+    """
+    terms = next(iter(estimates.values())).shape[1]
+    fig, axes = _take(pool, terms, len(estimates), 10, 7)
+    for column, (key, values) in enumerate(estimates.items()):
+        symbol = ESTIMATES[key]
+        units = internal_units(traj, key) or ("?",) * terms
+        for k in range(terms):
+            ax = axes[k, column]
+            _shade_dsp(ax, traj)
+            drawn, unit = scaled(values[:, k], units[k])
+            for i, label in enumerate(THETA_LABELS):
+                _plot(ax, traj.t_s, drawn[:, i], lw=1.0, label=label)
+            ax.set_ylabel(f"{symbol}{'₁₂₃₄₅₆₇₈₉'[k]} [{unit}]")
+            ax.grid(alpha=0.3)
+        axes[-1, column].set_xlabel("t [s]")
+    axes[0, 0].set_title("adaptive estimates: δ̂ of (31) in single support, μ̂ of (50) in"
+                         " double support", fontsize=10, loc="left")  # fmt: skip
+    axes[0, -1].legend(fontsize=8, ncol=len(THETA_LABELS), loc="lower right",
+                       bbox_to_anchor=(1.0, 1.0), borderaxespad=0.2, frameon=False)  # fmt: skip
     return fig
+
+
+def scaled(values: np.ndarray, unit: str) -> tuple[np.ndarray, str]:
+    """``values`` in units of 10^k ``unit``, k the exponent of their largest magnitude.
+
+    (values / 10^k, "10^k unit"): tick labels stay between 1 and 10 without an offset
+    text above the panel; k = 0 leaves both unchanged.
+    """
+    largest = float(np.nanmax(np.abs(values))) if np.isfinite(values).any() else 0.0
+    exponent = int(np.floor(np.log10(largest))) if largest > 0 else 0
+    if exponent == 0:
+        return values, unit
+    power = "10" + str(exponent).translate(str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹"))
+    return values / 10.0**exponent, power + (unit[1:] if unit.startswith("1/") else " " + unit)
+
+
+def internal_units(traj: Trajectory, key: str) -> tuple[str, ...] | None:
+    """The units the run's controller declares for its internal ``key``, one per row.
+
+    From the controller class's ``internal_units``; None when it declares none for
+    ``key`` or its class cannot be found here (a plug-in not on the path).
+    """
+    try:
+        declared = controller_class(traj.record.controller.name).internal_units
+    except BipedctlError:
+        return None
+    return declared.get(key)
+
+
+def sliding_surfaces(traj: Trajectory, pool: FigurePool | None = None) -> Figure:
+    """Fig. 8: the sliding surfaces S1..S5, in the unit the law defines S in."""
+    units = internal_units(traj, "S")
+    return series(traj, traj.internals["S"], None,
+                  f"sliding surfaces S of the {traj.record.controller.name} law",
+                  units[0] if units else "?", coordinate_labels("S"), pool)  # fmt: skip
 
 
 def skeleton_points(robot: Robot, q: np.ndarray) -> dict[str, np.ndarray]:
@@ -430,31 +506,64 @@ def stick_frame_indices(traj: Trajectory, frames: int = 12) -> list[int]:
     return np.linspace(0, len(traj) - 1, frames).astype(int).tolist() if len(traj) else []
 
 
-def stick_figures(
-    traj: Trajectory, robot: Robot, frames: int = 12, pool: FigurePool | None = None
-) -> Figure:
-    """Fig. 5: the walk as a strip of stick figures at evenly spaced instants."""
-    fig, axes = _take(pool, 1, 1, 10, 3.5)
-    ax = axes[0, 0]
+#: Largest stick-figure panel [in] (width, height): the walk's extent is drawn at the
+#: largest scale that fits, the same in x and z.
+STICK_PANEL_MAX_IN = (8.5, 4.5)
+#: Narrowest stick-figure panel [in]: a short walk's x limits widen to it (the title fits).
+STICK_PANEL_MIN_WIDTH_IN = 2.8
+#: Stick-figure margins [in]: left, bottom, top (two title lines), the gap before the
+#: colour bar, its width, and right of it (tick labels and its label).
+STICK_MARGINS_IN = {"left": 0.8, "bottom": 0.55, "top": 0.6, "gap": 0.15, "bar": 0.15,
+                    "right": 0.75}  # fmt: skip
+
+
+def stick_figures(traj: Trajectory, robot: Robot, frames: int = 12) -> Figure:
+    """Fig. 5: the walk as stick figures at evenly spaced instants, coloured by time.
+
+    x and z share one scale (equal aspect) and the panel is sized to the walked
+    extent (every drawn point and the ground, a 3 % border each way), up to
+    :data:`STICK_PANEL_MAX_IN`, so the walk fills it; a colour bar gives the time
+    [s] of each colour.
+    """
     indices = stick_frame_indices(traj, frames)
-    colors = _viridis(len(indices))
-    for color, index in zip(colors, indices, strict=False):
-        p = skeleton_points(robot, traj.q[index])
+    poses = [skeleton_points(robot, traj.q[index]) for index in indices]
+    drawn = np.array([point for pose in poses for point in pose.values()])
+    low = np.minimum(drawn.min(axis=0), [np.inf, 0.0])  # the ground line is drawn too
+    high = drawn.max(axis=0)
+    border = 0.03 * (high - low)
+    low, high = low - border, high + border
+    scale_in_per_m = min(limit / size for limit, size in zip(STICK_PANEL_MAX_IN, high - low,
+                                                               strict=True))  # fmt: skip
+    width_m = max(high[0] - low[0], STICK_PANEL_MIN_WIDTH_IN / scale_in_per_m)
+    centre = 0.5 * (low[0] + high[0])
+    low[0], high[0] = centre - 0.5 * width_m, centre + 0.5 * width_m
+    panel_w, panel_h = scale_in_per_m * (high - low)
+    m = STICK_MARGINS_IN
+    width_in = m["left"] + panel_w + m["gap"] + m["bar"] + m["right"]
+    height_in = m["bottom"] + panel_h + m["top"]
+    fig = Figure(figsize=(width_in, height_in), dpi=DPI)
+    bottom, height = m["bottom"] / height_in, panel_h / height_in
+    ax = fig.add_axes((m["left"] / width_in, bottom, panel_w / width_in, height))
+    bar = fig.add_axes(((m["left"] + panel_w + m["gap"]) / width_in, bottom,
+                        m["bar"] / width_in, height))  # fmt: skip
+    time = ScalarMappable(Normalize(float(traj.t_s[0]), float(traj.t_s[-1])), "viridis")
+    for index, p in zip(indices, poses, strict=True):
+        color = time.to_rgba(traj.t_s[index])
         for side, style in (("left", "-"), ("right", ":")):
             chain = np.array([p["hip"], p[f"{side}_knee"], p[f"{side}_foot"]])
             ax.plot(chain[:, 0], chain[:, 1], style, color=color, lw=1.5)
         torso = np.array([p["hip"], p["torso"]])
         ax.plot(torso[:, 0], torso[:, 1], "-", color=color, lw=2.5)
     ax.axhline(0.0, color="k", lw=0.8)
-    ax.set_aspect("equal")
+    ax.set_xlim(low[0], high[0])
+    ax.set_ylim(low[1], high[1])
+    ax.set_aspect("equal")  # the panel already has the limits' proportions
     ax.set_xlabel("x [m]")
     ax.set_ylabel("z [m]")
-    ax.set_title("stick figures (left leg solid, right dotted; colour = time)")
+    ax.set_title(f"stick figures at {len(indices)} instants\n(left leg solid, right dotted)",
+                 fontsize=10)  # fmt: skip
+    fig.colorbar(time, cax=bar, label="t [s]")
     return fig
-
-
-def _viridis(count: int) -> np.ndarray:
-    return colormaps["viridis"](np.linspace(0, 1, max(count, 1)))
 
 
 def overlay_figure(trajectories: dict[str, Trajectory], quantity: str = "error") -> Figure:

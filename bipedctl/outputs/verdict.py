@@ -194,6 +194,14 @@ def friction_use(traj: Trajectory) -> np.ndarray:
         return np.where(pressing, np.abs(forces[..., 0]) / (mu * forces[..., 1]), np.nan)
 
 
+def impact_friction_use(traj: Trajectory) -> list[tuple[float, str, float]]:
+    """(t [s], side, |p_x|/(μ p_z)) of each pressing impulse p of an (ideal) touchdown."""
+    mu = traj.record.plant.friction_coefficient
+    return [(e.t_s, side, abs(p[0]) / (mu * p[1]))
+            for e in traj.events_of(events.Touchdown) if e.impulses_Ns is not None
+            for side in _SIDES if (p := e.impulses_Ns[side])[1] > 0]  # fmt: skip
+
+
 def torque_at_limit(traj: Trajectory) -> np.ndarray:
     """(samples, actuators): the applied torque is at its limit, or beyond it.
 
@@ -210,7 +218,6 @@ def physics_checks(traj: Trajectory) -> tuple[Check, ...]:
     """Tension, friction, CoP and torque (module docstring)."""
     record = traj.record
     held = record.plant.holds_feet
-    mu = record.plant.friction_coefficient
     t = traj.t_s
     down = feet_in_contact(traj)
     normals = np.where(down, traj.contact_forces_N[..., 1], np.inf)
@@ -231,7 +238,7 @@ def physics_checks(traj: Trajectory) -> tuple[Check, ...]:
         else "no foot on the ground",
     ))  # fmt: skip
     use = friction_use(traj)
-    impact_use = [abs(i[0]) / (mu * i[1]) for _, _, i in impulses if i[1] > 0]
+    impact_use = [use_of for _, _, use_of in impact_friction_use(traj)]
     worst = np.nanmax(use) if np.isfinite(use).any() else None
     worst_impact = max(impact_use) if impact_use else None
     highest = max([x for x in (worst, worst_impact) if x is not None], default=None)
@@ -344,10 +351,7 @@ def plan_checks(traj: Trajectory) -> tuple[Check, ...]:
 def margins(traj: Trajectory) -> Margins:
     """Friction use, CoP, torque and load margins (module docstring)."""
     use = friction_use(traj)
-    impulses = [np.asarray(e.impulses_Ns[side]) for e in traj.events_of(events.Touchdown)
-                if e.impulses_Ns is not None for side in _SIDES]  # fmt: skip
-    mu = traj.record.plant.friction_coefficient
-    impact = [abs(i[0]) / (mu * i[1]) for i in impulses if i[1] > 0]
+    impact = [use_of for _, _, use_of in impact_friction_use(traj)]
     candidates = ([float(np.nanmax(use))] if np.isfinite(use).any() else []) + impact
     relied = relied_on(traj)
     load = traj.contact_forces_N[..., 1]
