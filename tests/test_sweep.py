@@ -470,3 +470,42 @@ def test_a_script_without_the_main_guard_is_told_to_add_it(tmp_path):
         " (Nanny failed to start.)"
     )
     assert 'put the sweep under `if __name__ == "__main__":`' in last[1]
+
+
+def test_metric_distributions_keep_the_plants_apart_in_their_units(tmp_path):
+    """Ideal and physical-floor runs of one controller get a box each, never one pooled box."""
+    from bipedctl.sweeps.sweep_report import metric_distributions, plants
+    from bipedctl.sweeps.sweep_spec import METRIC_UNITS
+
+    floor = {"name": "floor", "keys": ["physical_floor"], "kind": "choice", "values": [False, True]}
+    spec = load_sweep(_sweep_file(tmp_path, parameters=[floor], metrics=["peak_u", "friction"]))
+    rng = np.random.default_rng(5)
+    rows = [(controller, on_floor) for controller in spec.controllers for on_floor in (False, True)
+            for _ in range(7)]  # fmt: skip
+    # On the floor the motors clip at 150 N·m; on the ideal plant the peaks reach 400.
+    peak = [float(rng.uniform(140, 150) if on_floor else rng.uniform(200, 400))
+            for _, on_floor in rows]  # fmt: skip
+    table = pa.table({
+        "controller": [c for c, _ in rows], "floor": [f for _, f in rows],
+        "outcome": ["walked"] * len(rows), "success": [True] * len(rows),
+        "peak_u": peak, "friction": [0.3] * len(rows),
+    })  # fmt: skip
+    assert plants(table, spec).tolist() == ["physical floor" if f else "ideal plant"
+                                            for _, f in rows]  # fmt: skip
+    figure = metric_distributions(table, spec)
+    visible = [axis for axis in figure.axes if axis.get_visible()]
+    assert [axis.get_ylabel() for axis in visible] == [
+        f"peak_u [{METRIC_UNITS['peak_u']}]",
+        f"friction [{METRIC_UNITS['friction']}]",
+    ]
+    assert METRIC_UNITS["peak_u"] == "N·m"
+    (legend,) = figure.legends
+    assert [text.get_text() for text in legend.get_texts()] == ["ideal plant", "physical floor"]
+    medians = {line.get_gid(): line.get_ydata()[0] for line in visible[0].get_lines()
+               if line.get_gid()}  # fmt: skip
+    assert len(medians) == 2 * len(spec.controllers)
+    for controller in spec.controllers:
+        for on_floor, plant in ((False, "ideal plant"), (True, "physical floor")):
+            values = [p for (c, f), p in zip(rows, peak, strict=True)
+                      if c == controller and f == on_floor]  # fmt: skip
+            assert medians[f"{controller} | {plant}"] == pytest.approx(np.median(values))

@@ -22,12 +22,23 @@ from __future__ import annotations
 import math
 import re
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import pyarrow as pa
 
-from bipedctl.sweeps.sweep_spec import SweepError, SweepSpec
+from bipedctl.errors import BipedctlError
+from bipedctl.sweeps.sweep_spec import (
+    METRIC_UNITS,
+    PHYSICAL_FLOOR,
+    PLANT_KEY,
+    SweepError,
+    SweepSpec,
+    load_base,
+)
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 #: z of a two-sided 95 % interval.
 Z_95 = 1.959963984540054
@@ -203,6 +214,78 @@ def check_map(spec: SweepSpec, map_over: tuple[str, str] | None) -> None:
             )
 
 
+def plants(table: pa.Table, spec: SweepSpec) -> np.ndarray:
+    """The plant each row ran on, named: "physical floor", or "<contact model> plant".
+
+    Read from the sweep's parameters: ``physical_floor`` true moves a run onto a
+    physical floor; ``plant.contact`` names its contact model; otherwise a run is on
+    its base scenario's plant (named when the base loads here, else "base plant").
+    """
+    columns = table.to_pydict()
+    rows = table.num_rows
+    try:
+        base = f"{load_base(spec).plant.contact} plant"
+    except BipedctlError:
+        base = "base plant"
+    names = np.full(rows, base, dtype=object)
+    for parameter in spec.parameters:
+        if PLANT_KEY in parameter.keys:
+            names = np.array([f"{value} plant" for value in columns[parameter.name]],
+                             dtype=object)  # fmt: skip
+    for parameter in spec.parameters:
+        if PHYSICAL_FLOOR in parameter.keys:
+            floor = np.array([bool(value) for value in columns[parameter.name]], dtype=bool)
+            names = np.where(floor, "physical floor", names)
+    return names
+
+
+def metric_distributions(table: pa.Table, spec: SweepSpec) -> Figure:
+    """One panel per kept metric, in its unit: a box per controller and plant (:func:`plants`).
+
+    Runs on different plants are never pooled: each plant's box (quartiles, median,
+    whiskers to 1.5 × IQR, outliers) stands beside the other plants' for the same
+    controller, a colour per plant (the legend). Runs without a value (an error, a
+    metric a run could not give) are left out.
+    """
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Patch
+
+    columns = table.to_pydict()
+    controllers = np.array(columns["controller"], dtype=object)
+    plant = plants(table, spec)
+    levels = sorted(set(plant), key=str)
+    colours = [f"C{k}" for k in range(len(levels))]
+    width = 0.8 / len(levels)
+    metrics = list(spec.metrics)
+    cols = min(4, len(metrics))
+    rows = math.ceil(len(metrics) / cols)
+    figure = Figure(figsize=(4 * cols, 2.8 * rows + 0.4), layout="constrained")
+    axes = figure.subplots(rows, cols, squeeze=False)
+    for axis, metric in zip(axes.flat, metrics, strict=False):
+        for k, (level, colour) in enumerate(zip(levels, colours, strict=True)):
+            for position, controller in enumerate(spec.controllers, start=1):
+                data = _finite(columns[metric], (controllers == controller) & (plant == level))
+                if not len(data):
+                    continue
+                axis.boxplot(
+                    [data], positions=[position + (k - (len(levels) - 1) / 2) * width],
+                    widths=0.9 * width, patch_artist=True, manage_ticks=False,
+                    boxprops={"facecolor": colour, "alpha": 0.6},
+                    medianprops={"color": "k", "gid": f"{controller} | {level}"},
+                    flierprops={"markersize": 3, "markeredgecolor": colour},
+                )  # fmt: skip
+        axis.set_xticks(range(1, len(spec.controllers) + 1), spec.controllers, fontsize=7)
+        axis.set_xlim(0.5, len(spec.controllers) + 0.5)
+        axis.set_ylabel(f"{metric} [{METRIC_UNITS[metric]}]", fontsize=9)
+        axis.grid(alpha=0.3, axis="y")
+    for axis in list(axes.flat)[len(metrics) :]:
+        axis.set_visible(False)
+    handles = [Patch(facecolor=colour, alpha=0.6, label=level)
+               for level, colour in zip(levels, colours, strict=True)]  # fmt: skip
+    figure.legend(handles=handles, loc="outside upper center", ncol=len(levels), fontsize=9)
+    return figure
+
+
 def write_figures(
     table: pa.Table, spec: SweepSpec, folder: Path, map_over: tuple[str, str] | None = None
 ) -> list[str]:
@@ -275,20 +358,8 @@ def write_figures(
         plt.close(figure)
         written.append(name)
     if table.num_rows:
-        metrics = list(spec.metrics)
-        cols = 4
-        rows = math.ceil(len(metrics) / cols)
-        figure, axes = plt.subplots(rows, cols, squeeze=False, figsize=(4 * cols, 2.8 * rows))
-        for axis, metric in zip(axes.flat, metrics, strict=False):
-            data = [_finite(columns[metric], controllers == c) for c in spec.controllers]
-            axis.boxplot([d if len(d) else [np.nan] for d in data], showfliers=True)
-            axis.set_xticks(range(1, len(spec.controllers) + 1), spec.controllers, fontsize=7)
-            axis.set_title(metric, fontsize=9)
-        for axis in list(axes.flat)[len(metrics) :]:
-            axis.set_visible(False)
-        figure.tight_layout()
+        figure = metric_distributions(table, spec)
         figure.savefig(folder / "metric_distributions.png", dpi=80)
-        plt.close(figure)
         written.append("metric_distributions.png")
     return written
 

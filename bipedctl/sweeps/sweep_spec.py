@@ -37,12 +37,19 @@ from bipedctl.scenarios.scenario import Scenario, check_scenario, load_scenario
 
 #: The pseudo-key moving a run onto a physical floor (Scenario.on_physical_floor).
 PHYSICAL_FLOOR = "physical_floor"
+#: The scenario key naming a run's plant (its contact model).
+PLANT_KEY = "plant.contact"
 
-#: Scalar metrics a sweep can keep per run (``metrics.headline_figures`` and more).
-METRICS = (
-    "ise_total", "max_error", "hip_z_error_cm", "peak_u", "rms_u", "chattering", "work",
-    "min_normal", "friction", "saturated", "changed", "steps", "mean_speed", "sim_time",
-)  # fmt: skip
+#: Scalar metrics a sweep can keep per run (``metrics.headline_figures`` and more), each
+#: with its unit: Σ ISE of e, the largest |e|, hip height error, peak and RMS joint
+#: torque, chattering, work, least normal force, max |F_x|/F_z, % of samples at a
+#: torque limit / changed by the feasibility layer, steps, mean speed, simulated time.
+METRIC_UNITS = {
+    "ise_total": "rad²·s", "max_error": "rad", "hip_z_error_cm": "cm", "peak_u": "N·m",
+    "rms_u": "N·m", "chattering": "N·m/s", "work": "J", "min_normal": "N", "friction": "-",
+    "saturated": "%", "changed": "%", "steps": "steps", "mean_speed": "m/s", "sim_time": "s",
+}  # fmt: skip
+METRICS = tuple(METRIC_UNITS)
 
 #: Columns every row has besides its parameters and metrics (typed in the store).
 RUN_COLUMNS = (
