@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import re
 from pathlib import Path
@@ -27,16 +28,36 @@ def test_readme_quick_start_is_exactly_two_commands_with_their_installs():
     assert commands[1] == 'pip install ".[test]" && pytest'
 
 
-def test_listings_name_what_is_shipped(capsys):
+def test_listings_name_what_is_shipped_in_aligned_columns(capsys):
+    """Humanoid names ("simple_humanoid-walk") are long: every column still lines up."""
     assert main(["controllers"]) == 0
     listed = capsys.readouterr().out
     for name in bc.available_controllers():
         assert re.search(rf"^{re.escape(name)}\s", listed, re.MULTILINE)
+    assert _first_column(listed) == bc.available_controllers()
     assert main(["robots"]) == 0
     robots = capsys.readouterr().out
     assert "five_link" in robots and "29.810" in robots  # 14.79 + 2·(5.28 + 2.23) kg
+    assert _first_column(robots) == list(bc.model.shipped_robot_specs())
     assert main(["scenarios"]) == 0
-    assert "paper-walk" in capsys.readouterr().out
+    scenarios = capsys.readouterr().out
+    assert _first_column(scenarios) == list(bc.scenarios.shipped_scenarios())
+    assert max(map(len, bc.scenarios.shipped_scenarios())) > 12  # the old fixed width
+
+
+def _first_column(printed: str) -> list[str]:
+    """The first column of an aligned listing, checked: every cell inside its column.
+
+    The rule of dashes under the header marks the columns; between two columns
+    every line has spaces only.
+    """
+    header, rule, *rows = printed.rstrip("\n").splitlines()
+    spans = [(m.start(), m.end()) for m in re.finditer(r"-+", rule)]
+    for line in [header, *rows]:
+        for (_, end), (start, _) in itertools.pairwise(spans):
+            assert line[end:start] == " " * (start - end), line
+        assert line[spans[-1][0] - 1] == " " and line[spans[-1][0]] != " ", line
+    return [line[: spans[0][1]].rstrip() for line in rows]
 
 
 def test_bad_input_returns_2_with_the_problem(capsys):
@@ -120,12 +141,31 @@ def test_metrics_files_are_standard_json_without_infinity():
 def test_compare_writes_one_table_for_all_controllers(tmp_path, capsys):
     out = tmp_path / "cmp"
     assert main(["compare", "paper", "--controllers", "ctc,pd", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
     table = (out / "comparison.md").read_text()
     assert "| ctc |" in table and "| pd |" in table
     rows = json.loads((out / "comparison.json").read_text())
     assert set(rows) == {"ctc", "pd"}
     assert rows["ctc"]["valid"] is False  # the ideal plant's paper step pulls on a foot
     assert "* **ctc** not physical: tension" in table
+    # The terminal gets plain text: no Markdown escapes or bold, the same verdicts.
+    assert "\\" not in printed and "**" not in printed and "| ctc |" not in printed
+    assert "* ctc not physical: friction: friction use max |F_x|/(μ F_z)" in printed
+    verdicts = {name: json.loads((out / f"metrics-{name}.json").read_text())["verdict"]
+                for name in ("ctc", "pd")}  # fmt: skip
+    assert verdicts["ctc"].startswith("walked, 1 step; physics NOT respected (tension")
+    lines = printed.split("Verdict and margins:\n", 1)[1].split("\n\n", 1)[0].splitlines()
+    header, rule, *body = lines
+    spans = [(m.start(), m.end()) for m in re.finditer(r"-+", rule)]
+    assert [header[a:b].strip() for a, b in spans][-1] == "verdict"
+    assert [line[: spans[0][1]].strip() for line in body] == ["ctc", "pd"]
+    for line in body:
+        name = line[: spans[0][1]].strip()
+        gaps = [line[b:a] for (_, b), (a, _) in itertools.pairwise(spans)]
+        assert all(gap == "  " for gap in gaps), line  # every cell inside its column
+        assert line[spans[-1][0] :] == verdicts[name]
+        for a, b in spans[1:-1]:  # numbers, right-aligned
+            assert line[a:b] == line[a:b].rjust(b - a) and line[b - 1] != " "
 
 
 def test_compare_on_a_physical_floor_says_why_a_controller_failed(tmp_path, capsys):

@@ -291,8 +291,9 @@ def test_compare_records_a_failing_controller_and_goes_on(tmp_path, capsys):
     printed = capsys.readouterr().out
     assert code == 0
     table = (out / "comparison.md").read_text()
-    assert "| failing_controller:Failing | controller failed |" in table
-    assert "| ctc | walked |" in table
+    rows = _verdicts(table)
+    assert rows["failing_controller:Failing"].startswith("controller failed, ")
+    assert rows["ctc"].startswith("walked, 1 step; ")
     assert "deliberate failure" in table  # the reason, under the table
     assert (out / "scenario-ctc.toml").is_file() and "failed:" in printed
     assert os.path.getsize(out / "overlay_errors.png") > 0
@@ -304,7 +305,14 @@ def test_ctrl_c_during_compare_keeps_the_runs_done(tmp_path, capsys):
                  "--out", str(out)])  # fmt: skip
     assert code == 130
     table = (out / "comparison.md").read_text()
-    assert (
-        "| ctc | walked |" in table and "| failing_controller:Interrupting | interrupted |" in table
-    )
-    assert "| pd |" not in table  # not started after Ctrl-C
+    rows = _verdicts(table)
+    assert rows["ctc"].startswith("walked, ")
+    assert rows["failing_controller:Interrupting"].startswith("interrupted, ")
+    assert "pd" not in rows  # not started after Ctrl-C
+
+
+def _verdicts(comparison_md: str) -> dict[str, str]:
+    """Controller → its verdict cell (the last column) in comparison.md's first table."""
+    first = comparison_md.split("## Verdict and margins", 1)[1].split("\n## ", 1)[0]
+    rows = [line.split(" | ") for line in first.splitlines()[4:] if line.startswith("| ")]
+    return {cells[0].removeprefix("| "): cells[-1].removesuffix(" |") for cells in rows}

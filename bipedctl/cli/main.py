@@ -422,12 +422,15 @@ def controllers_command(args: argparse.Namespace) -> int:
         controller_class,
         load_entry_point_controllers,
     )
+    from bipedctl.outputs.tables import text_table
 
     if args.entry_points:
         load_entry_point_controllers()
+    rows = []
     for name in available_controllers():
         doc = (controller_class(name).__doc__ or "").strip().splitlines()
-        print(f"{name:10s} {doc[0] if doc else ''}")
+        rows.append([name, doc[0] if doc else ""])
+    print(text_table(["name", "description"], rows))
     return 0
 
 
@@ -446,25 +449,27 @@ def new_controller_command(args: argparse.Namespace) -> int:
 def robots_command(args: argparse.Namespace) -> int:
     """``bipedctl robots``: shipped robots with mass, leg segment lengths and DOF."""
     from bipedctl.model import load_robot, shipped_robot_specs
+    from bipedctl.outputs.tables import text_table
 
-    print(f"{'name':12s} {'mass [kg]':>9s} {'thigh [m]':>9s} {'shank [m]':>9s} {'DOF':>4s}"
-          "  description")  # fmt: skip
+    rows = []
     for name in shipped_robot_specs():
         robot = load_robot(name)
         leg = robot.leg("left")
-        print(
-            f"{name:12s} {robot.total_mass_kg:9.3f} {leg.thigh_length_m:9.4f} "
-            f"{leg.shank_length_m:9.4f} {robot.model.nv:4d}  {robot.spec.description}"
-        )
+        rows.append([name, f"{robot.total_mass_kg:.3f}", f"{leg.thigh_length_m:.4f}",
+                     f"{leg.shank_length_m:.4f}", str(robot.model.nv),
+                     robot.spec.description])  # fmt: skip
+    header = ["name", "mass [kg]", "thigh [m]", "shank [m]", "DOF", "description"]
+    print(text_table(header, rows, right=(1, 2, 3, 4)))
     return 0
 
 
 def scenarios_command(args: argparse.Namespace) -> int:
     """``bipedctl scenarios``: shipped scenarios with their descriptions."""
+    from bipedctl.outputs.tables import text_table
     from bipedctl.scenarios.scenario import load_scenario, shipped_scenarios
 
-    for name in shipped_scenarios():
-        print(f"{name:12s} {load_scenario(name).description}")
+    rows = [[name, load_scenario(name).description] for name in shipped_scenarios()]
+    print(text_table(["name", "description"], rows))
     return 0
 
 

@@ -22,9 +22,9 @@ from pathlib import Path
 from typing import Any
 
 from bipedctl.hybrid.trajectory import Trajectory, run_robot
-from bipedctl.outputs import metrics, report
+from bipedctl.outputs import metrics, report, tables
 from bipedctl.outputs.run_folder import atomic_folder
-from bipedctl.outputs.summary import Summary
+from bipedctl.outputs.summary import Margins, Summary
 from bipedctl.provenance import versions
 
 
@@ -145,31 +145,56 @@ def _write_scenario(traj: Trajectory, path: Path) -> list[Path]:
     return [path]
 
 
-COMPARISON_COLUMNS = (
-    ("outcome", "outcome"),
-    ("steps", "steps"),
-    ("physically valid", "valid"),
-    ("ISE e [rad²·s]", "ise_total"),
-    ("max abs e [rad]", "max_error"),
-    ("peak abs u [N·m]", "peak_u"),
-    ("RMS u [N·m]", "rms_u"),
-    ("chattering [N·m/s]", "chattering"),
-    ("work [J]", "work"),
-    ("min F_z [N]", "min_normal"),
-    ("max F_x/F_z", "friction"),
-    ("at torque limit [%]", "saturated"),
-    ("layer changed [%]", "changed"),
-)
+#: The comparison's tables: (title, columns), a column (label, key of the row dict
+#: :func:`comparison_row`). The verdict (which starts with how the run ended) comes
+#: with the margins it rests on; the tracking and effort figures follow.
+COMPARISON_TABLES = (
+    ("Verdict and margins", (
+        ("friction use [of μ]", "friction_use"),
+        ("CoP margin [mm]", "cop_margin_mm"),
+        ("torque margin [N·m]", "torque_margin_Nm"),
+        ("min F_z [N]", "min_normal"),
+        ("verdict", "verdict"),
+    )),
+    ("Tracking and effort", (
+        ("ISE e [rad²·s]", "ise_total"),
+        ("max abs e [rad]", "max_error"),
+        ("peak abs u [N·m]", "peak_u"),
+        ("RMS u [N·m]", "rms_u"),
+        ("chattering [N·m/s]", "chattering"),
+        ("work [J]", "work"),
+        ("at torque limit [%]", "saturated"),
+        ("layer changed [%]", "changed"),
+    )),
+)  # fmt: skip
+
+
+def comparison_row(summary: Summary) -> dict[str, Any]:
+    """One controller's row: the headline figures, the verdict line and the margins.
+
+    ``verdict`` is ``summary.verdict`` (outcome and steps first, then physics and
+    plan), so no cell can contradict how the run ended. A summary read from a
+    file older than the three-part verdict has neither: its cells are empty.
+    """
+    margins = summary.margins or Margins(None, None, None, None)
+    return {
+        **metrics.headline_figures(summary),
+        "verdict": summary.verdict,
+        "friction_use": margins.friction_use,
+        "cop_margin_mm": None if margins.cop_margin_m is None else 1e3 * margins.cop_margin_m,
+        "torque_margin_Nm": margins.torque_margin_Nm,
+    }
 
 
 def write_comparison(
     trajectories: dict[str, Trajectory], out: Path, *, overwrite: bool = False
 ) -> str:
-    """Write the comparison directory; returns the Markdown table and, below it, why runs failed.
+    """Write the comparison directory; returns its tables as plain text for a terminal.
 
-    A run a controller failed (outcome "controller failed") has its row
-    and its reason like any other. The folder is written atomically (see
-    :func:`write_run`).
+    ``comparison.md`` holds the same tables in Markdown, with why runs failed
+    below them; the returned text has them aligned, without Markdown markup. A run
+    a controller failed (outcome "controller failed") has its row and its reason
+    like any other. The folder is written atomically (see :func:`write_run`).
     """
     with atomic_folder(out, overwrite=overwrite) as partial:
         return _write_comparison_files(trajectories, partial)
@@ -178,41 +203,46 @@ def write_comparison(
 def _write_comparison_files(trajectories: dict[str, Trajectory], out: Path) -> str:
     from bipedctl.outputs import plots
 
-    rows, whys = {}, []
+    rows, whys, plain_whys = {}, [], []
     for name, traj in trajectories.items():
         traj = stamped(traj)
         summary = _summary(traj)
         (out / f"metrics-{name}.json").write_text(strict_json(summary))
         _write_scenario(traj, out / f"scenario-{name}.toml")
-        rows[name] = metrics.headline_figures(summary)
+        rows[name] = comparison_row(summary)
         whys += report.failure_lines(name, summary, traj)
-    header = "| controller | " + " | ".join(label for label, _ in COMPARISON_COLUMNS) + " |"
-    lines = [header, "|" + "---|" * (len(COMPARISON_COLUMNS) + 1)]
-    for name, row in rows.items():
-        cells = [_cell(row[key]) for _, key in COMPARISON_COLUMNS]
-        lines.append(f"| {name} | " + " | ".join(cells) + " |")
-    table = "\n".join(lines)
+        plain_whys += report.failure_lines(name, summary, traj, markdown=False)
+    markdown, text = [], []
+    for title, columns in COMPARISON_TABLES:
+        header = ["controller", *(label for label, _ in columns)]
+        cells = [[name, *(_cell(row[key]) for _, key in columns)] for name, row in rows.items()]
+        numbers = [k for k, (_, key) in enumerate(columns, start=1) if key != "verdict"]
+        markdown += [f"## {title}", "", tables.markdown_table(header, cells), ""]
+        text += [f"{title}:", tables.text_table(header, cells, right=numbers), ""]
+    why = "Why runs failed (which constraint, when):"
     if whys:
-        table += "\n\nWhy runs failed (which constraint, when):\n\n" + "\n".join(whys)
+        markdown += [why, "", *whys, ""]
+        text += [why, *plain_whys, ""]
     (out / "comparison.json").write_text(strict_json(rows))
     (out / "comparison.md").write_text(
         "# Controller comparison\n\nSums over the five θ_i (ISE), maxima over joints or "
         "actuators (errors, peaks), RMS over actuators, chattering summed over actuators;"
-        " physically valid, friction and saturation as in metrics.json.\n\n"
-        + table
-        + "\n\n![errors](overlay_errors.png)\n\n![torques](overlay_torques.png)\n"
+        " the verdict, friction use (max |F_t|/(μ F_n)), CoP, torque and load margins as in"
+        " metrics.json.\n\n"
+        + "\n".join(markdown)
+        + "\n![errors](overlay_errors.png)\n\n![torques](overlay_torques.png)\n"
     )
     drawable = {name: traj for name, traj in trajectories.items() if len(traj) >= 2}
     plots.overlay(drawable, out / "overlay_errors.png", "error")
     plots.overlay(drawable, out / "overlay_torques.png", "torque")
-    return table
+    return "\n".join(text).rstrip()
 
 
 def _cell(value: Any) -> str:
     if isinstance(value, bool):
         return "yes" if value else "no"
-    if value is None or isinstance(value, str):
-        return str(value)
-    if isinstance(value, int):
+    if value is None:
+        return "—"
+    if isinstance(value, str | int):
         return str(value)
     return f"{value:.4g}"

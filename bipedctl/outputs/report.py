@@ -18,6 +18,7 @@ from bipedctl.outputs.metrics import (
     validity_verdict,
 )
 from bipedctl.outputs.summary import Summary
+from bipedctl.outputs.tables import markdown_cell as _cell
 from bipedctl.outputs.verdict import SLIP_TOLERANCE_M
 
 #: Table 3 of the paper. τ3's exponent is illegible in the source ("5.33 × 10^∘").
@@ -182,16 +183,23 @@ def claims(summary: Summary, traj: Trajectory) -> list[tuple[str, str, str]]:
     return rows
 
 
-def failure_lines(name: str, summary: Summary, traj: Trajectory) -> list[str]:
-    """Markdown bullets: why the run ``name`` fell or is not physical (none if neither)."""
+def failure_lines(
+    name: str, summary: Summary, traj: Trajectory, markdown: bool = True
+) -> list[str]:
+    """Bullets: why the run ``name`` fell or is not physical (none if neither).
+
+    Markdown (the name in bold, pipes escaped), or plain text for a terminal.
+    """
+    cell = _cell if markdown else str
+    who = f"**{name}**" if markdown else name
     lines = []
     if summary.fell:
-        lines.append(f"* **{name}** fell at t = {summary.sim_time:.3f} s:"
-                     f" {_cell(str(summary.fall_reason))}")  # fmt: skip
+        lines.append(f"* {who} fell at t = {summary.sim_time:.3f} s:"
+                     f" {cell(str(summary.fall_reason))}")  # fmt: skip
     elif summary.outcome != "walked":
         why = f": {summary.stop_reason}" if summary.stop_reason else ""
-        lines.append(f"* **{name}** {summary.outcome} at t = {summary.sim_time:.3f} s{why}")
-    lines += [f"* **{name}** not physical: {_cell(reason)}" for reason in
+        lines.append(f"* {who} {summary.outcome} at t = {summary.sim_time:.3f} s{why}")
+    lines += [f"* {who} not physical: {cell(reason)}" for reason in
               summary.validity_reasons]  # fmt: skip
     if lines:
         binding = summary.actuation.binding
@@ -199,13 +207,13 @@ def failure_lines(name: str, summary: Summary, traj: Trajectory) -> list[str]:
             top, stats = next(iter(binding.items()))
             share = _percent(100 * stats.fraction)
             lines.append(
-                f"  * the feasibility layer was bound most by {_cell(top)} ({share} of the"
+                f"  * the feasibility layer was bound most by {cell(top)} ({share} of the"
                 f" samples, first at t = {stats['first_t_s']:.3f} s)"
             )
         timeline = contact_timeline(traj)
         if timeline:
             t_s, what = timeline[0]
-            lines.append(f"  * first: {_cell(what)} at t = {t_s:.3f} s")
+            lines.append(f"  * first: {cell(what)} at t = {t_s:.3f} s")
     return lines
 
 
@@ -404,11 +412,6 @@ def render(
     if figures:
         lines += ["", "## Figures", ""] + [f"![{f}](figures/{f})" for f in figures]
     return "\n".join(lines) + "\n"
-
-
-def _cell(text: str) -> str:
-    """Text safe inside a Markdown table cell (|x| would end the cell)."""
-    return text.replace("|", "\\|")
 
 
 def _event_details(details: dict[str, Any]) -> str:
