@@ -105,10 +105,8 @@ def test_paper_on_a_frictional_floor_ends_honestly_and_says_what_happened(tmp_pa
     # The verdict comes first, right after the line naming the output folder.
     notes = [line for line in printed if line.startswith("note:")]
     assert printed[len(notes)].startswith("bipedctl run:")
-    assert (
-        printed[len(notes) + 1].startswith("physically valid:")
-        and "frictional" in printed[len(notes) + 1]
-    )
+    assert printed[len(notes) + 1] == f"{summary['verdict']} (frictional plant)"
+    assert summary["verdict"].startswith("fell, 0 steps; ")
     report = (out / "report.md").read_text()
     assert "## Physics" in report and f"fell ({summary['fall_reason']})" in report
     assert "What happened, in order" in report and "rolls (a sole point lifts)" in report

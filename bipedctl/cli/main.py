@@ -335,14 +335,15 @@ def summary_table(summary: Summary) -> str:
 
 
 def physics_verdict(summary: Summary) -> str:
-    """One line: physically valid or not on this contact model, and why not."""
-    from bipedctl.outputs.metrics import validity_verdict
+    """The verdict line (how the run ended first) on its plant, and each failed check's reason.
 
-    verdict = validity_verdict(summary).replace("no: ", "NO: ", 1)
-    answer, _, reasons = verdict.partition(": ")
-    return f"physically valid: {answer} ({summary.contact_model} plant)" + (
-        f": {reasons}" if reasons else ""
-    )
+    ``summary.verdict``; a summary read from a file older than the three-part verdict
+    has none: its outcome and validity stand in.
+    """
+    valid = "yes" if summary.physically_valid else "NO"
+    line = summary.verdict or f"{summary.outcome}; physically valid: {valid}"
+    why = [f"  not met: {reason}" for reason in summary.validity_reasons]
+    return "\n".join([f"{line} ({summary.contact_model} plant)", *why])
 
 
 def _number(value: float | None, spec: str) -> str:
