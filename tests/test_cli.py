@@ -88,8 +88,9 @@ def test_run_writes_metrics_report_and_figures(tmp_path, capsys):
     assert physical["contact_model"] == "frictional" and physical["controller"] == "ctc"
     report = (out / "report.md").read_text()
     section = report.split("## On a physical floor", 1)[1].split("\n## ", 1)[0]
-    assert "| physically valid | no: tension" in section  # the paper's ground pulls
-    assert f"| {physical['steps_completed']} |" in section
+    summary_line = summary["verdict"]
+    assert f"| verdict | {summary_line} | {physical['verdict']} |" in section
+    assert "physics NOT respected (tension" in summary_line  # the paper's ground pulls
 
 
 def test_paper_on_a_frictional_floor_ends_honestly_and_says_what_happened(tmp_path, capsys):
@@ -105,10 +106,12 @@ def test_paper_on_a_frictional_floor_ends_honestly_and_says_what_happened(tmp_pa
     # The verdict comes first, right after the line naming the output folder.
     notes = [line for line in printed if line.startswith("note:")]
     assert printed[len(notes)].startswith("bipedctl run:")
-    assert printed[len(notes) + 1] == f"{summary['verdict']} (frictional plant)"
-    assert summary["verdict"].startswith("fell, 0 steps; ")
+    assert (
+        printed[len(notes) + 1].startswith("verdict: fell, 0 steps;")
+        and "(frictional plant)" in printed[len(notes) + 1]
+    )
     report = (out / "report.md").read_text()
-    assert "## Physics" in report and f"fell ({summary['fall_reason']})" in report
+    assert "## Verdict" in report and f"fell ({summary['fall_reason']})" in report
     assert "What happened, in order" in report and "rolls (a sole point lifts)" in report
 
 
@@ -145,10 +148,10 @@ def test_compare_writes_one_table_for_all_controllers(tmp_path, capsys):
     rows = json.loads((out / "comparison.json").read_text())
     assert set(rows) == {"ctc", "pd"}
     assert rows["ctc"]["valid"] is False  # the ideal plant's paper step pulls on a foot
-    assert "* **ctc** not physical: tension" in table
+    assert "* **ctc** not physically valid: tension" in table
     # The terminal gets plain text: no Markdown escapes or bold, the same verdicts.
     assert "\\" not in printed and "**" not in printed and "| ctc |" not in printed
-    assert "* ctc not physical: friction: friction use max |F_x|/(μ F_z)" in printed
+    assert "* ctc not physically valid: friction: friction use max |F_x|/(μ F_z)" in printed
     verdicts = {name: json.loads((out / f"metrics-{name}.json").read_text())["verdict"]
                 for name in ("ctc", "pd")}  # fmt: skip
     assert verdicts["ctc"].startswith("walked, 1 step; physics NOT respected (tension")

@@ -1,8 +1,8 @@
-"""Tables: aligned plain text for a terminal, Markdown for a file, from the same cells."""
+"""Plain-text tables for a terminal: columns as wide as their widest cell on screen."""
 
 from __future__ import annotations
 
-from bipedctl.outputs.tables import display_width, markdown_table, text_table
+from bipedctl.outputs.tables import display_width, text_table
 
 
 def test_text_columns_are_as_wide_as_their_widest_cell_on_screen():
@@ -14,13 +14,3 @@ def test_text_columns_are_as_wide_as_their_widest_cell_on_screen():
     assert lines[2] == "simple_humanoid_law" + "  " + " " * 10 + "3.5" + "  " + "walked, 10 steps"
     assert lines[3] == "pd" + " " * 17 + "  " + " " * 8 + "12.25" + "  " + "fell, 1 step"
     assert lines[0] == "law" + " " * 16 + "  " + "θ̇ max [rad/s]" + "  " + "verdict"  # no trail
-
-
-def test_markdown_escapes_the_pipes_a_cell_holds_and_text_does_not():
-    rows = [["ctc", "max |F_x|/(μ F_z) = 2.17"]]
-    assert markdown_table(["law", "why"], rows).splitlines() == [
-        "| law | why |",
-        "|---|---|",
-        "| ctc | max \\|F_x\\|/(μ F_z) = 2.17 |",
-    ]
-    assert "\\" not in text_table(["law", "why"], rows)

@@ -103,7 +103,8 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--out", type=Path, help="output folder (default: runs/<scenario>-<time>)")
     run.add_argument("--overwrite", action="store_true",
                      help="replace a non-empty --out (once the new run is written)")  # fmt: skip
-    run.add_argument("--controller", help="override the scenario's controller (name or mod:Class)")
+    run.add_argument("--controller", help="override the scenario's controller: a name,"
+                     " mod:Class, or policy:FILE (a trained policy, docs/learning.md)")  # fmt: skip
     run.add_argument("--robot", help="override the scenario's robot (name or spec path)")
     run.add_argument("--steps", type=int, help="override the number of steps")
     run.add_argument("--plant", metavar="NAME",
@@ -335,15 +336,18 @@ def summary_table(summary: Summary) -> str:
 
 
 def physics_verdict(summary: Summary) -> str:
-    """The verdict line (how the run ended first) on its plant, and each failed check's reason.
-
-    ``summary.verdict``; a summary read from a file older than the three-part verdict
-    has none: its outcome and validity stand in.
-    """
-    valid = "yes" if summary.physically_valid else "NO"
-    line = summary.verdict or f"{summary.outcome}; physically valid: {valid}"
-    why = [f"  not met: {reason}" for reason in summary.validity_reasons]
-    return "\n".join([f"{line} ({summary.contact_model} plant)", *why])
+    """The verdict's lines: the outcome, physics and plan on this plant; why not, if not."""
+    lines = [f"verdict: {summary.verdict} ({summary.contact_model} plant)"]
+    lines += [f"  {reason}" for reason in summary.validity_reasons]
+    margins = summary.margins
+    if margins is not None:
+        cop = "—" if margins.cop_margin_m is None else f"{margins.cop_margin_m * 1e3:.1f} mm"
+        lines.append(
+            f"  margins: friction use {_number(margins.friction_use, '.3g')}, CoP {cop},"
+            f" torque {_number(margins.torque_margin_Nm, '.3g')} N·m, least load"
+            f" {_number(margins.min_normal_force_N, '.3g')} N"
+        )
+    return "\n".join(lines)
 
 
 def _number(value: float | None, spec: str) -> str:

@@ -1,9 +1,8 @@
-"""Tables in two renderings: aligned plain text for a terminal, Markdown for a file.
+"""Tables as aligned plain text, for a terminal.
 
-One table (a header and rows of cells, all text), two readers: a terminal shows
-:func:`text_table`, each column padded to its widest cell; a Markdown viewer
-renders :func:`markdown_table`, whose cells have their pipes escaped (``|x|`` would
-end the cell). Neither carries the other's markup.
+A terminal shows :func:`text_table`: each column padded to its widest cell as
+displayed, no markup. The same cells go into files as Markdown
+(:func:`bipedctl.outputs.report.text.table`, pipes escaped).
 """
 
 from __future__ import annotations
@@ -41,17 +40,3 @@ def text_table(
 
     rule = (" " * COLUMN_GAP).join("-" * width for width in widths)
     return "\n".join([line(header), rule, *(line(row) for row in rows)])
-
-
-def markdown_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
-    """``rows`` under ``header`` as a Markdown table, pipes in cells escaped."""
-
-    def line(cells: Sequence[str]) -> str:
-        return "| " + " | ".join(markdown_cell(cell) for cell in cells) + " |"
-
-    return "\n".join([line(header), "|" + "---|" * len(header), *(line(row) for row in rows)])
-
-
-def markdown_cell(text: str) -> str:
-    """Text safe inside a Markdown table cell (|x| would end the cell)."""
-    return text.replace("|", "\\|")
