@@ -119,16 +119,23 @@ def _layer(summary: Summary) -> list[str]:
     return lines
 
 
-def failure_lines(name: str, summary: Summary, traj: Trajectory) -> list[str]:
-    """Markdown bullets: why the run ``name`` fell or is not physically valid (none if neither)."""
+def failure_lines(
+    name: str, summary: Summary, traj: Trajectory, markdown: bool = True
+) -> list[str]:
+    """Bullets: why the run ``name`` fell or is not physically valid (none if neither).
+
+    Markdown (the name in bold, pipes escaped), or plain text for a terminal.
+    """
+    text = cell if markdown else str
+    who = f"**{name}**" if markdown else name
     lines = []
     if summary.fell:
-        lines.append(f"* **{name}** fell at t = {summary.sim_time:.3f} s:"
-                     f" {cell(str(summary.fall_reason))}")  # fmt: skip
+        lines.append(f"* {who} fell at t = {summary.sim_time:.3f} s:"
+                     f" {text(str(summary.fall_reason))}")  # fmt: skip
     elif summary.outcome != "walked":
         why = f": {summary.stop_reason}" if summary.stop_reason else ""
-        lines.append(f"* **{name}** {summary.outcome} at t = {summary.sim_time:.3f} s{why}")
-    lines += [f"* **{name}** not physically valid: {cell(reason)}"
+        lines.append(f"* {who} {summary.outcome} at t = {summary.sim_time:.3f} s{why}")
+    lines += [f"* {who} not physically valid: {text(reason)}"
               for reason in summary.validity_reasons]  # fmt: skip
     if lines:
         binding = summary.actuation.binding
@@ -136,11 +143,11 @@ def failure_lines(name: str, summary: Summary, traj: Trajectory) -> list[str]:
             top, use = next(iter(binding.items()))
             share = percent(100 * use.fraction)
             lines.append(
-                f"  * the feasibility layer was bound most by {cell(top)} ({share} of the"
+                f"  * the feasibility layer was bound most by {text(top)} ({share} of the"
                 f" samples, first at t = {use.first_t_s:.3f} s)"
             )
         timeline = contact_timeline(traj)
         if timeline:
             t_s, what = timeline[0]
-            lines.append(f"  * first: {cell(what)} at t = {t_s:.3f} s")
+            lines.append(f"  * first: {text(what)} at t = {t_s:.3f} s")
     return lines
