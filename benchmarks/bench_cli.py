@@ -9,7 +9,8 @@ host slows them alike), by their CPU time (user + system of the process and its
 children, ``RUSAGE_CHILDREN``) and wall time:
 
 * ``bipedctl run SCENARIO --out DIR``: the full command (figures, animation, the
-  physical-floor companion);
+  physical-floor companion), and the wall time until it prints its ``verdict:``
+  line (the ratio "to verdict / import" is that time over the import's wall);
 * ``python -c "import bipedctl"``;
 * a bare simulate: ``import bipedctl`` and ``bc.simulate(bc.load_scenario(...))``;
 * ``python -c "import pinocchio, numpy"``: what bipedctl cannot do without.
@@ -63,6 +64,25 @@ def _timed(command: list[str]) -> tuple[float, float]:
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime
     return cpu, wall
+
+
+def _timed_to_verdict(command: list[str]) -> tuple[float, float, float]:
+    """(CPU, wall, wall until the ``verdict:`` line is printed) of one process."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    start = time.perf_counter()
+    verdict = float("nan")
+    with subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
+                          text=True) as process:  # fmt: skip
+        assert process.stdout is not None
+        for line in process.stdout:
+            if line.startswith("verdict:") and verdict != verdict:
+                verdict = time.perf_counter() - start
+    wall = time.perf_counter() - start
+    if process.returncode not in (0, 1):  # 1: the run did not walk, still a run
+        raise subprocess.CalledProcessError(process.returncode, command)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime
+    return cpu, wall, verdict
 
 
 def _bipedctl_command() -> list[str]:
@@ -176,13 +196,19 @@ def main() -> None:
     }
     times: dict[str, list[tuple[float, float]]] = {name: [] for name in commands}
     parts: dict[str, list[tuple[float, float]]] = {name: [] for name in PARTS}
+    to_verdict: list[float] = []
     with tempfile.TemporaryDirectory() as tmp:
         for k in range(args.rounds):
             commands["full run"] = [*_bipedctl_command(), "run", args.scenario, "--out",
                                     str(Path(tmp) / f"run{k}")]  # fmt: skip
             for name, command in commands.items():
                 assert command is not None
-                times[name].append(_timed(command))
+                if name == "full run":
+                    cpu, wall, verdict = _timed_to_verdict(command)
+                    times[name].append((cpu, wall))
+                    to_verdict.append(verdict)
+                else:
+                    times[name].append(_timed(command))
             out = subprocess.run(
                 [
                     python,
@@ -209,6 +235,10 @@ def main() -> None:
         ratios = [[a[i] / b[i] for a, b in zip(times[top], times[bottom], strict=True)]
                   for i in (0, 1)]  # fmt: skip
         print(f"  {label:24s}  {_stats(ratios[0])}   {_stats(ratios[1])}")
+    imports = [wall for _, wall in times["import bipedctl"]]
+    verdict_ratio = [v / i for v, i in zip(to_verdict, imports, strict=True)]
+    print(f"  {'to verdict / import':24s}  {'':27s}   {_stats(verdict_ratio)}"
+          f"   (verdict printed at {_stats(to_verdict)} s)")  # fmt: skip
     print("\nsplit of one run [s] (fresh process per round)")
     print(f"  {'part':20s}  {'CPU':27s} {'share':>6s}   wall")
     rounds = list(zip(*parts.values(), strict=True))

@@ -316,3 +316,36 @@ def _verdicts(comparison_md: str) -> dict[str, str]:
     first = comparison_md.split("## Verdict and margins", 1)[1].split("\n## ", 1)[0]
     rows = [line.split(" | ") for line in first.splitlines()[4:] if line.startswith("| ")]
     return {cells[0].removeprefix("| "): cells[-1].removesuffix(" |") for cells in rows}
+
+
+@pytest.mark.slow
+def test_the_verdict_is_told_before_any_figure_and_is_what_metrics_json_holds(tmp_path):
+    """write_run tells the summary first, then each slow part as it starts.
+
+    The folder is the same as one written without listeners.
+    """
+    traj = bc.simulate(bc.load_scenario("paper"))
+    heard: list[tuple[str, object, set[str]]] = []
+
+    def files_so_far() -> set[str]:
+        return {p.name for p in tmp_path.rglob("*") if p.is_file()}
+
+    written = artifacts.write_run(
+        traj, tmp_path / "told", animation=False,
+        on_metrics=lambda summary: heard.append(("metrics", summary, files_so_far())),
+        progress=lambda part: heard.append(("part", part, files_so_far())),
+    )  # fmt: skip
+    kinds = [kind for kind, _, _ in heard]
+    assert kinds[0] == "metrics" and kinds.count("metrics") == 1
+    _, summary, before = heard[0]
+    assert not any(name.endswith(".png") for name in before)
+    told = json.loads(artifacts.strict_json(summary))
+    on_disk = json.loads((tmp_path / "told" / "metrics.json").read_text())
+    assert told == on_disk
+    parts = [what for kind, what, _ in heard if kind == "part"]
+    figures = [p for p in written if p.suffix == ".png"]
+    assert parts == [f"figures/ ({len(figures)})", "report.md"]
+    artifacts.write_run(traj, tmp_path / "quiet", animation=False)
+    assert _snapshot(tmp_path / "quiet").keys() == _snapshot(tmp_path / "told").keys()
+    assert (tmp_path / "quiet" / "report.md").read_text() == (
+        tmp_path / "told" / "report.md").read_text()  # fmt: skip

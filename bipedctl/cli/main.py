@@ -265,6 +265,11 @@ def _run_into(scenario: Scenario, out: Path, args: argparse.Namespace) -> int:
             physical = _physical_companion(scenario)
         except RunInterrupted as exc:  # the main run is complete: write it, then stop
             stopped, physical = exc, f"interrupted ({interruption()}) before it finished"
+
+    def writing(part: str) -> None:
+        if interactive:
+            print(f"\r\033[K  writing {part} ...", end="", file=sys.stderr, flush=True)
+
     with deferred():  # a SIGTERM now waits for the folder to be written
         written = write_run(
             traj,
@@ -274,9 +279,12 @@ def _run_into(scenario: Scenario, out: Path, args: argparse.Namespace) -> int:
             animation=outputs.animation and not args.no_animation,
             animation_rate_hz=outputs.animation_rate_hz,
             physical=physical,
+            on_metrics=lambda summary: print(summary_table(summary), flush=True),
+            progress=writing,
         )
+    if interactive:
+        print("\r\033[K", end="", file=sys.stderr)
     summary = load_summary(out / "metrics.json")
-    print(summary_table(summary))
     print("wrote: " + ", ".join(str(p.relative_to(out)) for p in written))
     if stopped is not None:
         raise stopped

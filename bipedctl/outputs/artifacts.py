@@ -18,7 +18,7 @@ from __future__ import annotations
 import json
 import math
 import re
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -59,8 +59,15 @@ def write_run(
     animation: bool = True,
     animation_rate_hz: float = 30.0,
     physical: Trajectory | str | None = None,
+    on_metrics: Callable[[Summary], None] | None = None,
+    progress: Callable[[str], None] | None = None,
 ) -> list[Path]:
     """Write the run directory ``out``; returns the files written.
+
+    The metrics come first: ``on_metrics`` is called with the run's summary as soon
+    as it exists (before the figures, the animation and the report, the slow part),
+    and ``progress`` with the name of each part as it starts to be written. Neither
+    changes what is written.
 
     Args:
         traj: The run.
@@ -71,6 +78,9 @@ def write_run(
         animation_rate_hz: The animation's frame rate [Hz].
         physical: The same scenario on a physical floor (written to ``physical/`` and
             compared in the report), or why it could not run.
+        on_metrics: Told the run's :class:`Summary` (what ``metrics.json`` holds).
+        progress: Told each part about to be written ("figures/ (12)",
+            "animation.html", "report.md").
 
     Raises:
         RunFolderError: ``out`` is a file, not empty (without ``overwrite``) or not
@@ -78,8 +88,13 @@ def write_run(
         BipedctlError: From the visualization when its dependency is missing.
     """
     with atomic_folder(out, overwrite=overwrite) as partial:
-        written = _write_run_files(traj, partial, figures, animation, animation_rate_hz, physical)
+        written = _write_run_files(traj, partial, figures, animation, animation_rate_hz, physical,
+                                   on_metrics or _ignore, progress or _ignore)  # fmt: skip
     return [out / path.relative_to(partial) for path in written]
+
+
+def _ignore(_: object) -> None:
+    """A callback that is not listened to."""
 
 
 def _write_run_files(
@@ -89,9 +104,12 @@ def _write_run_files(
     animation: bool,
     animation_rate_hz: float,
     physical: Trajectory | str | None,
+    on_metrics: Callable[[Summary], None],
+    progress: Callable[[str], None],
 ) -> list[Path]:
     traj = stamped(traj)
     summary = _summary(traj)
+    on_metrics(summary)
     written = [traj.save(out / "trajectory.npz"), *_write_scenario(traj, out / "scenario.toml")]
     metrics_path = out / "metrics.json"
     metrics_path.write_text(strict_json(summary))
@@ -115,13 +133,16 @@ def _write_run_files(
     if figures and drawable:
         from bipedctl.outputs import plots
 
+        progress(f"figures/ ({plots.figure_count(traj, robot)})")
         paths = plots.write_all(traj, robot, out / "figures")
         written += paths
         figure_names = [p.name for p in paths]
     if animation and drawable:
         from bipedctl.visualization import write_html
 
+        progress("animation.html")
         written.append(write_html(robot, traj, out / "animation.html", rate_hz=animation_rate_hz))
+    progress("report.md")
     report_path = out / "report.md"
     report_path.write_text(report.render(summary, traj, figure_names, physical=physical_run))
     written.append(report_path)

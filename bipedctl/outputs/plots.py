@@ -172,6 +172,11 @@ def figures(
             yield name, build()
 
 
+def figure_count(traj: Trajectory, robot: Robot) -> int:
+    """How many figures :func:`write_all` writes for this run."""
+    return len(_builders(traj, robot, None))
+
+
 def write_all(traj: Trajectory, robot: Robot, folder: Path, parallel: bool = True) -> list[Path]:
     """Write every figure of a run into ``folder``; returns the paths.
 
