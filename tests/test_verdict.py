@@ -83,7 +83,10 @@ def test_a_pulling_impact_is_tension_and_its_impulse_ratio_is_friction():
         impulses_Ns={"left": [0.0, -1.0], "right": [3.0, 4.0]},
     )  # fmt: skip
     traj = dataclasses.replace(traj, events=[touchdown])
-    assert not check(traj, "tension").passed  # the left foot's impulse pulls
+    tension = check(traj, "tension")
+    assert not tension.passed  # the left foot's impulse pulls, though every force presses
+    assert tension.value == 100.0 and tension.first_t_s == 0.05
+    assert "left foot at t = 0.050 s (normal impulse -1 N·s)" in tension.detail
     assert check(traj, "friction").value == pytest.approx(3.0 / (0.5 * 4.0))
 
 

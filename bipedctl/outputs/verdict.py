@@ -226,7 +226,7 @@ def physics_checks(traj: Trajectory) -> tuple[Check, ...]:
                 for side in _SIDES if np.any(e.impulses_Ns[side])]  # fmt: skip
     checks = []
     least = float(normals.min()) if normals.size else np.inf
-    pulled = [(ti, side) for ti, side, impulse in impulses if impulse[1] < 0]
+    pulled = [(ti, side, float(impulse[1])) for ti, side, impulse in impulses if impulse[1] < 0]
     failed = held and (least <= 0.0 or bool(pulled))
     first = _first_time(t, (normals <= 0.0).any(axis=1)) if least <= 0.0 else None
     if pulled and (first is None or pulled[0][0] < first):
@@ -234,8 +234,11 @@ def physics_checks(traj: Trajectory) -> tuple[Check, ...]:
     checks.append(Check(
         "tension", "physics", not failed, not held, None if not np.isfinite(least) else least,
         0.0, "N", first if failed else None,
-        f"least normal force of a foot on the ground {least:.1f} N" if np.isfinite(least)
-        else "no foot on the ground",
+        (f"least normal force of a foot on the ground {least:.1f} N" if np.isfinite(least)
+         else "no foot on the ground")
+        + (f"; the ground pulls a foot at {len(pulled)} impact(s), first the {pulled[0][1]}"
+           f" foot at t = {pulled[0][0]:.3f} s (normal impulse {pulled[0][2]:.3g} N·s)"
+           if pulled else ""),
     ))  # fmt: skip
     use = friction_use(traj)
     impact_use = [use_of for _, _, use_of in impact_friction_use(traj)]
