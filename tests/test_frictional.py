@@ -29,6 +29,10 @@ MU = 0.5
 DT = 1e-3
 MASS = 2.0
 WIDTH, HEIGHT = 0.4, 0.1
+#: Solver tolerance [N·s] → the relative accuracy its forces are held to against the
+#: closed forms: a tight solve to 1e-6, the default (1e-8 N·s) to 2e-4 (measured: 1.2e-4), as
+#: docs/simulation.md states it ("Contact solver tolerance").
+ACCURACY = {1e-12: 1e-6, FrictionalSettings().tolerance_Ns: 2e-4}
 
 
 def _block(
@@ -62,13 +66,16 @@ def _resting(points: str) -> np.ndarray:
     return np.array([0.0, 0.0 if points == "com" else HEIGHT / 2, 0.0])
 
 
+@pytest.mark.parametrize("tolerance_Ns", ACCURACY)
 @pytest.mark.parametrize("points", ["com", "bottom"])
 @pytest.mark.parametrize("push", [0.5, 0.99, 1.5, 3.0])
 def test_a_pushed_block_sticks_below_mu_m_g_and_slides_with_the_closed_form_acceleration(
-    points, push
+    points, push, tolerance_Ns
 ):
     model, contacts = _block(points)
-    solver = CoulombContacts(model, contacts, FrictionalSettings(friction_coefficient=MU))
+    settings = FrictionalSettings(friction_coefficient=MU, tolerance_Ns=tolerance_Ns)
+    solver = CoulombContacts(model, contacts, settings)
+    rel = ACCURACY[tolerance_Ns]
     force = push * MU * MASS * G
     q, v = _resting(points), np.zeros(3)
     tau = np.array([force, 0.0, 0.0])
@@ -77,13 +84,13 @@ def test_a_pushed_block_sticks_below_mu_m_g_and_slides_with_the_closed_form_acce
         q, v = solver.step(q, v, tau, DT)
     friction = solver.point_forces_N[:, 0].sum()
     if push <= 1.0:
-        assert abs(v[0]) < 1e-6 and abs(q[0]) < 1e-6
-        assert friction == pytest.approx(-force, rel=1e-6)
+        assert abs(v[0]) < rel and abs(q[0]) < rel
+        assert friction == pytest.approx(-force, rel=rel)
         assert set(solver.point_status) == {ContactStatus.STICK}
     else:
         acceleration = (force - MU * MASS * G) / MASS
         assert v[0] / duration == pytest.approx(acceleration, rel=1e-3)
-        assert friction == pytest.approx(-MU * MASS * G, rel=1e-6)
+        assert friction == pytest.approx(-MU * MASS * G, rel=rel)
         assert set(solver.point_status) == {ContactStatus.SLIP}
     assert abs(q[1] - _resting(points)[1]) < 1e-6 and abs(q[2]) < 1e-6  # no sinking, no tipping
 
@@ -110,8 +117,9 @@ def _kinetic(model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndarray) -> 
     return float(pin.computeKineticEnergy(model, data, q, v))
 
 
+@pytest.mark.parametrize("tolerance_Ns", ACCURACY)
 @pytest.mark.parametrize("seed", range(6))
-def test_a_dropped_block_comes_to_rest_without_bounce(seed):
+def test_a_dropped_block_comes_to_rest_without_bounce(seed, tolerance_Ns):
     """Dropped nearly flat, slow spin: plastic landings, then the block never leaves the floor.
 
     (A fast-spinning rigid block landing on a corner may hop: its centripetal
@@ -120,7 +128,8 @@ def test_a_dropped_block_comes_to_rest_without_bounce(seed):
     """
     rng = np.random.default_rng(seed)
     model, contacts = _block("corners")
-    solver = CoulombContacts(model, contacts, FrictionalSettings(friction_coefficient=MU))
+    settings = FrictionalSettings(friction_coefficient=MU, tolerance_Ns=tolerance_Ns)
+    solver = CoulombContacts(model, contacts, settings)
     q = np.array([0.0, rng.uniform(0.1, 0.3), rng.uniform(-0.2, 0.2)])
     v = np.array([rng.uniform(-0.5, 0.5), rng.uniform(-2, 0), rng.uniform(-1, 1)])
     touched = False
@@ -135,8 +144,9 @@ def test_a_dropped_block_comes_to_rest_without_bounce(seed):
     # Once down, some point stays on the floor: no flight. (A loaded point can float a few
     # µm while the block turns: q⁺ = q + dt v⁺ moves it along a tangent, O(dt² ω² r).)
     assert lowest_after_touch < 1e-4
-    assert np.abs(v).max() < 1e-6  # at rest
-    assert solver.point_forces_N[:, 1].sum() == pytest.approx(MASS * G, rel=1e-6)
+    rel = ACCURACY[tolerance_Ns]
+    assert np.abs(v).max() < rel  # at rest
+    assert solver.point_forces_N[:, 1].sum() == pytest.approx(MASS * G, rel=rel)
 
 
 def test_a_solve_stopped_at_the_iteration_limit_is_counted_with_its_residual():

@@ -64,16 +64,18 @@ class FrictionalSettings:
     Attributes:
         friction_coefficient: Coulomb μ, the same for every point (``plant.friction_coefficient``).
         tolerance_Ns: Absolute feasibility and complementarity tolerance of the
-            solver [N·s] (1e-12 N·s is 1 nN over a 1 ms step; at 1e-10 a resting
-            body's normal forces were off by 1e-6 of its weight, at 1e-12 by 1e-8).
-        max_iterations: Solver iteration limit per step.
+            solver [N·s]. At the default 1e-8 N·s a step's v⁺ is within 4e-7 of the
+            1e-12 step's and a body's contact force within 1.2e-4 N, in 28 ADMM
+            iterations instead of 70 (docs/simulation.md, "Contact solver tolerance").
+        max_iterations: Solver iteration limit per step (a step that reaches it is
+            counted: :attr:`CoulombContacts.unconverged_steps`).
         damping: Regularisation added to M and to the Delassus operator's diagonal.
         slip_speed_mps: A loaded point moving faster than this along the ground is
             SLIP, else STICK [m/s].
     """
 
     friction_coefficient: float = DEFAULT_FRICTION_COEFFICIENT
-    tolerance_Ns: float = 1e-12
+    tolerance_Ns: float = 1e-8
     max_iterations: int = 500
     damping: float = 1e-10
     slip_speed_mps: float = 1e-4
