@@ -149,6 +149,31 @@ def test_a_sole_on_its_edge_fails_the_cop_margin_except_while_a_landing_is_sense
     assert check(traj, "CoP margin").passed
 
 
+def test_the_rear_foot_rolling_off_its_toe_into_a_sensed_lift_off_is_the_handover():
+    traj = standing(held=False, soles=True, n=14)
+    touchdown = events.Touchdown(
+        0.02, step=0, side="right", timing="on_time", guard="swing_foot_height_m",
+        time_in_ssp_s=0.02, foot_height_m=0.0, foot_velocity_mps=[0.0, -0.1],
+        kinetic_energy_before_J=1.0, kinetic_energy_after_J=0.9, impulses_Ns=None,
+    )  # fmt: skip
+    lift_off = events.Swap(0.10, step=0, new_stance="right", theta_before=[], dtheta_before=[],
+                           theta_after=[], dtheta_after=[], cause="lift-off")  # fmt: skip
+    traj = dataclasses.replace(traj, events=[touchdown, lift_off])
+    traj.in_contact[10:, 0] = False  # the phase lets the left foot go at the swap
+    traj.contact_point_forces_N[3:7, 0:2] = [[0.0, 0.0], [0.0, 100.0]]  # toe only from 0.03 s
+    traj.contact_point_forces_N[7:10, 0:2] = 0.0  # unloaded: the sensing time before the swap
+    traj.contact_point_status[3:10, 0:2] = 0
+    assert verdict.handover_windows(traj)[:, 0].nonzero()[0].tolist() == list(range(3, 11))
+    assert check(traj, "CoP margin").passed  # the roll-off leads into the lift-off
+    traj.contact_point_forces_N[4, 0:2] = [[0.0, 50.0], [0.0, 50.0]]  # flat again at 0.04 s
+    margin = check(traj, "CoP margin")  # 0.03 s is a foot on its edge, not the handover
+    assert not margin.passed and margin.value == pytest.approx(0.0) and margin.first_t_s == 0.03
+    traj.contact_point_forces_N[4, 0:2] = [[0.0, 0.0], [0.0, 100.0]]
+    traj.contact_point_forces_N[1, 0:2] = [[0.0, 0.0], [0.0, 100.0]]  # on its toe before touchdown
+    margin = check(traj, "CoP margin")
+    assert not margin.passed and margin.first_t_s == 0.01
+
+
 def test_a_held_point_foot_is_judged_by_its_ankle_torque_against_the_spec_sole():
     traj = standing(torque_limits_Nm=(10.0, 10.0, 10.0, 10.0, 50.0, 50.0))
     traj.contact_moments_Nm[:, 0] = 4.0  # CoP 4/100 = 4 cm behind the ankle: 1 cm inside the heel

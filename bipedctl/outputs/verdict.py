@@ -34,8 +34,9 @@ assumed, within stated tolerances?
 
 Samples of a **sensed transition** are not held against the plan: while a foot the
 phase has in the air carries load (a landing not yet sensed: the sensing time), and
-the sensing time before a sensed lift-off handover, the plan being followed is the
-one the robot could know, which the transition then changes.
+the sensing time before a sensed lift-off handover with the rear foot's roll-off onto
+its edge that leads into it since the touchdown (:func:`handover_windows`), the plan
+being followed is the one the robot could know, which the transition then changes.
 
 **Margins** (:func:`margins`): friction use max |F_t|/(μ F_n) over loaded feet
 (impacts included; 1 means a foot slid), the least CoP margin, the least torque
@@ -96,21 +97,32 @@ def unsensed_landing(traj: Trajectory) -> np.ndarray:
 
 
 def handover_windows(traj: Trajectory) -> np.ndarray:
-    """(N, 2): the rear foot's samples in the sensing time before a sensed lift-off.
+    """(N, 2): the rear foot's samples of a sensed lift-off handover.
 
     The phase machine hands over to the front foot once the rear foot's load has
-    stayed below the threshold for the sensing time: those samples, and the rear
-    foot's roll onto its toe that precedes its lift-off in them, are the transition.
+    stayed below the threshold for the sensing time: those samples are the
+    transition, and so is the rear foot's roll-off that leads into them without a
+    break since the touchdown that began the double support (its CoP on its toe or
+    heel edge, or unloaded: a foot that pivots on its edge at the impact and leaves
+    is leaving, not standing on its edge).
     """
     window = np.zeros(traj.in_contact.shape, dtype=bool)
     period = traj.t_s[1] - traj.t_s[0] if len(traj) > 1 else 0.0
     samples = _sensing_samples(traj)
+    cop = foot_cop_margins_m(traj)
+    touchdowns = [e.t_s for e in traj.events_of(events.Touchdown)]
     for swap in traj.events_of(events.Swap):
         if swap.cause != "lift-off":
             continue
         end = int(np.searchsorted(traj.t_s, swap.t_s - 0.5 * period))  # the swap's sample
         rear = _SIDES.index(_SIDES[1 - _SIDES.index(swap.new_stance)])
-        window[max(0, end - samples) : end + 1, rear] = True
+        start = max(0, end - samples)
+        began = [t for t in touchdowns if t <= swap.t_s]
+        if cop is not None and began:
+            first = int(np.searchsorted(traj.t_s, began[-1] - 0.5 * period))
+            while start > first and not cop[start - 1, rear] >= COP_TOLERANCE_M:  # NaN: unloaded
+                start -= 1
+        window[start : end + 1, rear] = True
     return window
 
 
