@@ -103,6 +103,7 @@ def test_every_module_has_a_layer():
     assert [m for m in modules() if layer_of(m) < 0] == []
 
 
+@pytest.mark.slow
 def test_no_module_imports_a_layer_below_its_own():
     upward = sorted(
         f"{module} imports {target}"
@@ -162,6 +163,7 @@ def test_the_graph_has_the_edges_it_should(module):
     assert expected in imports()[module]
 
 
+@pytest.mark.slow
 def test_modules_with_lazy_imports_say_why_once():
     """Function-level imports are for import time only, and the module's docstring says so."""
     silent = []

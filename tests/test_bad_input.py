@@ -116,6 +116,7 @@ def _cli(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str]
     return code, err
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "key, value, error, needle, where",
     SCENARIO_CASES,

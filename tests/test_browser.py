@@ -313,6 +313,7 @@ def contact_pixels(image: np.ndarray) -> np.ndarray:
     return (np.abs(image - np.array([12, 204, 229])) < 25).all(axis=-1)
 
 
+@pytest.mark.slow
 def test_url_time_opens_the_page_paused_there(shots: dict[str, Any]) -> None:
     state = shots["state"]
     assert state["playing"] is False
@@ -321,6 +322,7 @@ def test_url_time_opens_the_page_paused_there(shots: dict[str, Any]) -> None:
     assert state["duration"] == pytest.approx(19 / 30, abs=1e-6)  # 20 frames at 30 Hz
 
 
+@pytest.mark.slow
 def test_screenshots_at_two_times_differ(shots: dict[str, Any]) -> None:
     ssp, dsp = shots["ssp"], shots["dsp"]
     assert ssp.shape == dsp.shape == (HEIGHT_PX, WIDTH_PX, 3)
@@ -352,6 +354,7 @@ def test_contact_soles_light_up_with_the_contact_log(shots: dict[str, Any]) -> N
     assert two > 1.6 * one, (one, two)
 
 
+@pytest.mark.slow
 def test_animation_plays_by_itself_at_real_speed(browser: DevTools, page_url: str) -> None:
     browser.open(page_url)
     assert browser.evaluate("viewer.animator.playing") is True
@@ -445,6 +448,7 @@ def run_folder(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return folder
 
 
+@pytest.mark.slow
 def test_view_plays_to_a_browser_and_stops_its_server_on_sigint(run_folder: Path) -> None:
     proc, output, server_pid, url = start_view(str(run_folder))
     try:
@@ -477,6 +481,7 @@ def test_view_plays_to_a_browser_and_stops_its_server_on_sigint(run_folder: Path
             proc.wait()
 
 
+@pytest.mark.slow
 def test_view_stops_its_server_on_sigterm_while_waiting_for_a_browser() -> None:
     proc, output, server_pid, _ = start_view("paper")  # a scenario: simulated first
     try:

@@ -70,6 +70,7 @@ def test_bad_input_returns_2_with_the_problem(capsys):
     assert info.value.code == 2
 
 
+@pytest.mark.slow
 def test_run_writes_metrics_report_and_figures(tmp_path, capsys):
     out = tmp_path / "run"
     assert main(["run", "paper", "--out", str(out), "--controller", "ctc", "--no-animation"]) == 0
@@ -139,6 +140,7 @@ def test_metrics_files_are_standard_json_without_infinity():
     }
 
 
+@pytest.mark.slow
 def test_compare_writes_one_table_for_all_controllers(tmp_path, capsys):
     out = tmp_path / "cmp"
     assert main(["compare", "paper", "--controllers", "ctc,pd", "--out", str(out)]) == 0
@@ -205,6 +207,7 @@ def test_gait_on_another_robot_uses_its_legs_and_says_what_it_assumes(capsys):
     assert main(["gait", "--robot", "bolt"]) == 1
 
 
+@pytest.mark.slow
 def test_readme_main_command_as_a_new_user_produces_every_listed_file(tmp_path, monkeypatch):
     """`bipedctl run` with no argument, from an empty folder, writes what the README lists."""
     listed = re.findall(r"^\* `([^`]+)`", README.read_text().split("## Command line")[0], re.M)
@@ -251,6 +254,7 @@ def test_default_output_folders_never_overwrite_a_previous_run(tmp_path, monkeyp
     assert first.is_dir() and second == first.with_name(first.name + "-2")
 
 
+@pytest.mark.slow
 def test_report_tables_keep_their_columns(tmp_path):
     """Every row of a Markdown table in report.md has as many cells as its header."""
     out = tmp_path / "run"

@@ -173,6 +173,7 @@ def test_bias_matches_numerical_lagrangian(name: str) -> None:
         _assert_close(paper_gravity(theta, g=G, **params), dv_dtheta, 1e-6)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", list(PARAMS))
 def test_energy_is_conserved_unactuated(name: str) -> None:
     """Integrating ``D ddtheta = -h`` with RK4 conserves ``T + V`` (passivity)."""

@@ -19,6 +19,7 @@ ROOT = Path(__file__).resolve().parents[1]
 THETA_0 = np.array([0.055, -0.4755, 0.0, -0.1291, -0.4390])
 
 
+@pytest.mark.slow
 def test_new_controller_installs_passes_its_own_test_and_is_listed(tmp_path, capsys):
     assert main(["new-controller", "my_law", "--dir", str(tmp_path)]) == 0
     package = tmp_path / "my_law"
@@ -46,6 +47,7 @@ def test_new_controller_installs_passes_its_own_test_and_is_listed(tmp_path, cap
     assert "taken" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_a_controller_from_a_file_or_the_current_folder(tmp_path, monkeypatch, capsys):
     (tmp_path / "hold_law.py").write_text((ROOT / "tests" / "plugin_controller.py").read_text())
     out = tmp_path / "a"

@@ -441,6 +441,7 @@ def test_boundary_layer_replaces_sign_by_saturation(robot, rng):
 # -- ANFTSM in closed loop (fixed single support) ------------------------------------------
 
 
+@pytest.mark.slow
 def test_anftsm_reaches_and_stays_on_the_surface_on_the_nominal_plant(robot):
     run = run_ssp(ANFTSM(), robot, robot, duration_s=1.0)
     surface = np.abs(run.internals["S"]).max(axis=1)
@@ -454,6 +455,7 @@ def test_anftsm_reaches_and_stays_on_the_surface_on_the_nominal_plant(robot):
     assert np.abs(run.error[run.t_s >= 0.9]).max() < 3e-4
 
 
+@pytest.mark.slow
 def test_anftsm_adapts_and_stays_bounded_on_the_heavier_plant(robot):
     run = run_ssp(ANFTSM(), robot, robot.perturbed(1.2, 1.2), duration_s=2.0)
     delta = run.internals["delta_hat_ssp"]
@@ -487,6 +489,7 @@ def test_anftsm_with_the_printed_beta_warns_once_and_stays_finite(robot):
     np.testing.assert_allclose(equivalent - tiny.ddtheta_d, floored, rtol=1e-9)
 
 
+@pytest.mark.slow
 def test_boundary_layer_cuts_the_chattering_of_fixed_gain_nftsm(robot):
     heavy = robot.perturbed(1.2, 1.2)
     runs = {
@@ -502,6 +505,7 @@ def test_boundary_layer_cuts_the_chattering_of_fixed_gain_nftsm(robot):
 # -- CTC against its closed form ------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_ctc_error_follows_the_closed_form_on_the_nominal_plant(robot):
     """ë + K_d ė + K_p e = 0 with K_p = 400, K_d = 40: e = (e₀ + (ė₀ + 20 e₀) t) e^(−20 t).
 
@@ -603,6 +607,7 @@ def test_dsp_allocation_without_ankle_motors_uses_hips_and_knees_only(robot, rng
     np.testing.assert_allclose(P @ coords.actuation_matrix @ u, P @ T, atol=1e-9)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(("name", "tolerance"), [("ctc", 1e-4), ("anftsm", 1.5e-3)])
 def test_dsp_closed_loop_tracks_a_consistent_posture(robot, name, tolerance):
     coords = bc.StanceCoordinates(robot, "left")
@@ -626,6 +631,7 @@ def test_dsp_closed_loop_tracks_a_consistent_posture(robot, name, tolerance):
 _ROOT = Path(__file__).resolve().parents[1]
 
 
+@pytest.mark.slow
 def test_importing_bipedctl_reads_no_entry_points():
     code = (
         "import importlib.metadata as m\n"
@@ -639,6 +645,7 @@ def test_importing_bipedctl_reads_no_entry_points():
     assert "'anftsm'" in done.stdout
 
 
+@pytest.mark.slow
 def test_custom_controller_example_runs_headless():
     done = subprocess.run(
         [sys.executable, str(_ROOT / "examples" / "custom_controller.py")],

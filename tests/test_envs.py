@@ -49,6 +49,7 @@ def _assert_same_run(traj: bc.Trajectory, reference: bc.Trajectory, internals: l
     assert traj.result.outcome == reference.result.outcome
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("scenario", ["paper", "paper-physical"])
 def test_a_zero_residual_is_the_scenarios_run_bit_for_bit(scenario):
     env = make(scenario)
@@ -61,6 +62,7 @@ def test_a_zero_residual_is_the_scenarios_run_bit_for_bit(scenario):
     assert np.array_equal(traj.internals["residual_Nm"], np.zeros((len(reference), 5)))
 
 
+@pytest.mark.slow
 def test_the_tracking_reward_sums_to_the_ise():
     """Σ r = w_alive · T − w_tracking · Σ‖e‖² T_c (module docstring of envs.options)."""
     env = make("paper", reward={"alive": 0.5, "tracking": 3.0, "fall": 0.0})
@@ -72,6 +74,7 @@ def test_the_tracking_reward_sums_to_the_ise():
     assert sum(rewards) == pytest.approx(expected, rel=1e-12)
 
 
+@pytest.mark.slow
 def test_a_policy_does_in_a_run_what_it_did_in_the_environment(tmp_path):
     """The env's action and the ``policy`` controller's residual are one computation."""
     rng = np.random.default_rng(4)
@@ -89,6 +92,7 @@ def test_a_policy_does_in_a_run_what_it_did_in_the_environment(tmp_path):
     _assert_same_run(traj, reference, list(reference.internals))
 
 
+@pytest.mark.slow
 def test_a_seeded_random_rollout_repeats_exactly():
     env = make("paper", randomization="paper-robustness-floor", steps=1)
     runs = []
@@ -156,6 +160,7 @@ def test_an_episode_that_falls_terminates():
         env.step(np.zeros(6))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("env_id", sorted(environment_ids()))
 def test_check_env_passes_on_every_registered_id(env_id):
     from gymnasium.utils.env_checker import check_env
@@ -181,6 +186,7 @@ def test_render_returns_a_stick_figure():
     assert frame.min() < 100 < frame.max()  # lines on a white background
 
 
+@pytest.mark.slow
 def test_sync_and_async_vector_envs_step_the_same_episodes():
     def factory():
         return make("paper", randomization="paper-robustness-floor")

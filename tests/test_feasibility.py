@@ -111,6 +111,7 @@ def test_a_deliverable_command_passes_unchanged(footed, rng):
                                    atol=1e-9)  # fmt: skip
 
 
+@pytest.mark.slow
 def test_on_the_papers_double_support_both_feet_press_and_the_motion_is_kept():
     """The paper's DSP (its own split pulls, −236 N) needs no pull, only another split."""
     scenario = bc.load_scenario("paper")

@@ -66,6 +66,7 @@ def _resting(points: str) -> np.ndarray:
     return np.array([0.0, 0.0 if points == "com" else HEIGHT / 2, 0.0])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("tolerance_Ns", ACCURACY)
 @pytest.mark.parametrize("points", ["com", "bottom"])
 @pytest.mark.parametrize("push", [0.5, 0.99, 1.5, 3.0])
@@ -117,6 +118,7 @@ def _kinetic(model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndarray) -> 
     return float(pin.computeKineticEnergy(model, data, q, v))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("tolerance_Ns", ACCURACY)
 @pytest.mark.parametrize("seed", range(6))
 def test_a_dropped_block_comes_to_rest_without_bounce(seed, tolerance_Ns):
@@ -169,6 +171,7 @@ def test_a_solve_stopped_at_the_iteration_limit_is_counted_with_its_residual():
     assert counts[3] > 0 and counts[500] == 0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", range(6))
 def test_contact_impulses_never_add_kinetic_energy(seed):
     """Random throws with fast spins: at every step ½v⁺ᵀMv⁺ ≤ ½v*ᵀMv* (v* the contact-free v)."""
@@ -211,6 +214,7 @@ def _check_coulomb(solver: CoulombContacts, dt_s: float, tolerance_Ns: float) ->
             assert abs(lam_t) == pytest.approx(mu * lam_n, rel=1e-4, abs=tolerance_Ns)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", range(4))
 def test_every_step_satisfies_the_coulomb_conditions_at_every_point(seed):
     rng = np.random.default_rng(100 + seed)
@@ -266,6 +270,7 @@ def _stand(footed, steps):
     return plant, q, v, q_hold, joints
 
 
+@pytest.mark.slow
 def test_standing_robot_carries_its_weight_with_the_cop_under_the_com(footed):
     plant, q, v, _, _ = _stand(footed, 3000)
     assert np.abs(v).max() < 1e-6  # at rest
@@ -280,6 +285,7 @@ def test_standing_robot_carries_its_weight_with_the_cop_under_the_com(footed):
     assert set(plant.point_status.tolist()) == {ContactStatus.STICK}
 
 
+@pytest.mark.slow
 def test_an_ankle_torque_beyond_toe_times_load_lifts_the_heel(footed):
     """The heel lifts when the foot's moment balance puts the CoP at the toe.
 
@@ -307,6 +313,7 @@ def test_an_ankle_torque_beyond_toe_times_load_lifts_the_heel(footed):
     assert u_ankle < -10.0  # a real threshold, not a foot that was already loose
 
 
+@pytest.mark.slow
 def test_ideal_and_frictional_plants_agree_where_the_ideal_forces_are_feasible(footed):
     """One foot down, a slow sway under computed torque: CoP inside the sole, cone respected."""
     amplitude = np.array([0.0, 0.02, 0.03, 0.08, 0.08])

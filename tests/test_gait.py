@@ -458,6 +458,7 @@ def test_asymmetric_legs_are_refused(tmp_path: Path) -> None:
 # -- feasibility ----------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_r1_gait_is_feasible_and_its_margins_are_right(gait: PaperGait) -> None:
     report = gait.check()
     assert report.feasible and report.first_failure is None

@@ -196,6 +196,7 @@ def _overrides(text: str) -> set[str]:
     return keys
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", HUMANOIDS)
 def test_import_reproduces_the_shipped_spec(name):
     """The same file, or the same spec but for the keys whose override it documents."""
@@ -241,6 +242,7 @@ def test_icub_is_turned_to_face_x_and_its_collada_feet_stand_up():
     assert robot.spec.sole.toe_m[0] > 2 * abs(robot.spec.sole.heel_m[0])
 
 
+@pytest.mark.slow
 def test_the_import_command_writes_a_spec_that_loads(tmp_path, capsys):
     out = tmp_path / "g1.toml"
     assert main(["robots", "import", "g1", "--out", str(out)]) == 0
@@ -251,6 +253,7 @@ def test_the_import_command_writes_a_spec_that_loads(tmp_path, capsys):
     assert "--overwrite" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_a_urdf_path_imports_with_its_mesh_packages(tmp_path):
     """Talos by path: the same legs, soles and locks as by name, meshes found above it."""
     by_name = bc.load_robot("talos")
@@ -276,6 +279,7 @@ def test_a_urdf_path_imports_with_its_mesh_packages(tmp_path):
     assert bc.load_robot(moved).model.nv == by_path.model.nv  # still loads, moved
 
 
+@pytest.mark.slow
 def test_a_urdf_outside_packages_is_named_from_the_spec_and_moves_with_it(tmp_path):
     """A URDF beside its meshes' package tree: relative paths, valid wherever both go."""
     robots = bc.load_robot("talos").urdf_path.parents[2]
@@ -416,6 +420,7 @@ def test_the_gait_check_holds_urdf_ankles_to_their_range(tmp_path):
         PaperGait(robot, **given).check()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("law", ["ctc", "anftsm"])
 @pytest.mark.parametrize("name", HUMANOIDS)
 def test_the_humanoid_walks_ten_steps_and_its_verdict_is_the_trajectorys(name, law):
@@ -445,6 +450,7 @@ def test_the_humanoid_walks_ten_steps_and_its_verdict_is_the_trajectorys(name, l
     assert summary.plan_held == (not failed)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", HUMANOIDS)
 def test_the_replay_draws_every_urdf_visual_where_the_3d_model_puts_it(name):
     """The animation's meshes: all of the URDF's visuals, the locked ones at the posture.

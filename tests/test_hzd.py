@@ -105,6 +105,7 @@ def test_designed_post_impact_state_is_on_the_surface(rabbit, gait, orbit):
     assert np.allclose(rebuilt.bezier.alpha, gait.constraints.bezier.alpha, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_exact_model_on_the_surface_stays_on_it_over_a_step(rabbit, gait, orbit):
     step = FullOrderMap(rabbit, gait).step(np.concatenate([orbit.theta_plus, orbit.dtheta_plus]),
                                            samples=300)  # fmt: skip
@@ -112,6 +113,7 @@ def test_exact_model_on_the_surface_stays_on_it_over_a_step(rabbit, gait, orbit)
     assert step.duration_s == pytest.approx(orbit.step_duration_s, rel=1e-6)
 
 
+@pytest.mark.slow
 def test_poincare_fixed_point_and_eigenvalues(rabbit, gait, orbit):
     """The full-order map's fixed point is the designed one, its largest eigenvalue λ_zd."""
     report = stability(rabbit, gait)
@@ -124,6 +126,7 @@ def test_poincare_fixed_point_and_eigenvalues(rabbit, gait, orbit):
     assert magnitudes[1] < 1e-3
 
 
+@pytest.mark.slow
 def test_restricted_map_is_the_affine_map_of_its_closed_form(rabbit, gait, orbit):
     """ζ⁺ → κ²(Φζ⁺ + Ψ): iterating the closed-loop step from a faster start contracts by λ_zd."""
     full = FullOrderMap(rabbit, gait)
@@ -150,6 +153,7 @@ def test_shipped_gait_meets_every_design_constraint(rabbit, gait):
     assert problem.violations(problem.variables_of(gait.constraints)) == {}
 
 
+@pytest.mark.slow
 def test_stacked_rows_are_the_named_rows_and_one_evaluation_serves_a_gradient(rabbit, gait):
     """c_eq, c_in are the named rows in order; f, c_eq, c_in at x + h e_j: one orbit per point.
 
@@ -210,6 +214,7 @@ def test_an_unreachable_step_fails_naming_the_violated_constraints(rabbit):
     assert "step length" in info.value.violations and "no gait was written" in str(info.value)
 
 
+@pytest.mark.slow
 def test_the_shipped_gait_is_a_solution_of_its_nlp():
     """SLSQP started at the shipped Bolt gait stops there: a local optimum of the stated NLP."""
     robot, shipped = bc.load_robot("bolt"), load_gait("bolt")
@@ -287,6 +292,7 @@ def _swap_times(traj):
     return np.array([event.t_s for event in traj.events_of(Swap)])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("robot_name", ["rabbit", "bolt"])
 def test_hzd_scenario_walks_20_steps_physically_valid_on_a_frictional_floor(robot_name):
     """Unilateral point contacts with Coulomb friction and the motors' limits: 20 steps, valid.
@@ -306,6 +312,7 @@ def test_hzd_scenario_walks_20_steps_physically_valid_on_a_frictional_floor(robo
     assert (traj.u[:, 4:] == 0.0).all()  # no ankle torque, ever
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("robot_name", ["rabbit", "bolt"])
 def test_hzd_scenario_walks_20_steps_physically_valid_on_point_feet(robot_name):
     """Ideal plant, no virtual ankle: walked, valid, ankles exactly 0, converging at λ_zd."""
@@ -337,6 +344,7 @@ def test_hzd_scenario_walks_20_steps_physically_valid_on_point_feet(robot_name):
     assert abs(durations[-1] - orbit.step_duration_s) < 0.03 * orbit.step_duration_s
 
 
+@pytest.mark.slow
 def test_the_simulator_walks_the_designed_step_to_first_order_in_the_hold_period():
     """The simulator's first step from the designed fixed point takes the designed time.
 
@@ -363,6 +371,7 @@ def test_the_simulator_walks_the_designed_step_to_first_order_in_the_hold_period
     assert np.allclose(impulses[1], orbit.front_impulse_Ns, rtol=0.01)
 
 
+@pytest.mark.slow
 def test_rabbit_hzd_on_the_frictional_floor_walks_on_point_contacts():
     """Unilateral point contacts, Coulomb friction, motors: the HZD law walks RABBIT.
 

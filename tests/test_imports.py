@@ -28,6 +28,7 @@ def _loaded_after(code: str) -> set[str]:
     return set(json.loads(out.splitlines()[-1]))
 
 
+@pytest.mark.slow
 def test_a_simulation_imports_no_plotting_viewer_or_urdf_writer():
     loaded = _loaded_after(
         "import bipedctl as bc\nbc.simulate(bc.load_scenario('paper'))\n"
@@ -58,6 +59,7 @@ def test_the_lapack_solve_is_scipys_bit_for_bit():
         solve(np.zeros((3, 3)), np.ones(3))
 
 
+@pytest.mark.slow
 def test_the_animation_does_not_import_trimesh_for_a_viewer_it_cannot_use():
     from importlib.util import find_spec
 

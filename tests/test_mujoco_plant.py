@@ -181,6 +181,7 @@ def test_a_block_on_an_incline_stays_iff_tan_alpha_is_at_most_mu(ratio):
         assert v[0] / duration == pytest.approx(expected, rel=1e-3)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", range(4))
 def test_a_dropped_block_comes_to_rest_carrying_its_weight(seed):
     """The soft floor gives: a corner landing at v goes less than v·t_c deep (measured ~v·t_c/2)."""
@@ -264,6 +265,7 @@ def test_the_reported_forces_and_foot_moments_balance_the_robots_momentum_rate(f
     assert loaded_steps > 350
 
 
+@pytest.mark.slow
 def test_a_standing_robot_carries_its_weight_with_the_cop_under_the_com(footed):
     plant = MujocoPlant(footed)
     q_hold, v = _standing(footed)

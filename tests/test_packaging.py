@@ -36,6 +36,7 @@ def _head() -> str:
     return done.stdout.strip()
 
 
+@pytest.mark.slow
 def test_the_provenance_names_the_commit_that_ran(tmp_path, capsys) -> None:
     """metrics.json and scenario.toml name the commit: the version alone may not (editable)."""
     from bipedctl.cli.main import main

@@ -18,6 +18,7 @@ def physical_walk() -> bc.Trajectory:
     return bc.simulate(bc.load_scenario("paper-walk-physical"))
 
 
+@pytest.mark.slow
 def test_anftsm_walks_the_papers_ten_steps_on_a_physical_floor(physical_walk):
     traj = physical_walk
     summary = bc.summarize(traj)
@@ -42,6 +43,7 @@ def test_anftsm_walks_the_papers_ten_steps_on_a_physical_floor(physical_walk):
     assert solver["worst_residual"] < 1e-6
 
 
+@pytest.mark.slow
 def test_a_blended_start_begins_at_the_state_and_joins_the_plan():
     paper = bc.load_scenario("paper")
     plain = bc.simulate(paper)
@@ -82,6 +84,7 @@ class _ScriptedForces(FrictionalPlant):
         return forces
 
 
+@pytest.mark.slow
 def test_a_brush_and_a_bounce_do_not_land_twice(monkeypatch):
     """The force must hold for the whole 3 ms debounce window: 0.453, 0.454, 0.455 s."""
     monkeypatch.setitem(plant_registry._PLANTS, "frictional", _ScriptedForces)
@@ -96,6 +99,7 @@ def test_a_brush_and_a_bounce_do_not_land_twice(monkeypatch):
     assert np.all(traj.phase[traj.t_s > touchdowns[0].t_s] != 0)  # DSP until the end
 
 
+@pytest.mark.slow
 def test_without_debounce_the_brush_lands_in_the_air_and_the_verdict_says_so(monkeypatch):
     """A touchdown sensed in the air: the run goes on, and its plan is not held.
 

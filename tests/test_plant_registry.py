@@ -89,6 +89,7 @@ class _MirroredIdeal(IdealPlant):
     name = "mirror"
 
 
+@pytest.mark.slow
 def test_a_new_contact_model_runs_without_touching_the_simulator(monkeypatch):
     """Registered under a new name, a plant runs the paper's step; its record names it."""
     monkeypatch.setattr(plant_registry, "_PLANTS", dict(plant_registry._PLANTS))

@@ -60,6 +60,7 @@ def _assert_dsp_bands(fig, traj):
         assert xs == spans
 
 
+@pytest.mark.slow
 def test_every_figure_plots_the_trajectory(paper_run):
     traj, robot = paper_run
     assert len(traj) <= plots.MAX_POINTS_PER_LINE  # paper's lines are drawn sample for sample
@@ -220,6 +221,7 @@ def test_overlay_plots_each_controllers_errors(paper_run):
             np.testing.assert_array_equal(line.get_ydata(), traj.error[:, i])
 
 
+@pytest.mark.slow
 def test_reused_figures_draw_exactly_as_new_ones(paper_run):
     traj, robot = paper_run
 
@@ -287,6 +289,7 @@ def test_long_runs_are_drawn_through_their_extremes(paper_run):
         assert line.get_ydata().min() == values[:, i].min()
 
 
+@pytest.mark.slow
 def test_parallel_writing_gives_the_serial_files(paper_run, tmp_path, monkeypatch):
     traj, robot = paper_run
     if not plots._can_fork():
@@ -302,6 +305,7 @@ def test_parallel_writing_gives_the_serial_files(paper_run, tmp_path, monkeypatc
         assert a.read_bytes() == b.read_bytes(), a.name
 
 
+@pytest.mark.slow
 def test_figures_a_failed_forked_writer_owed_are_written_here(paper_run, tmp_path, monkeypatch):
     traj, robot = paper_run
     if not plots._can_fork():

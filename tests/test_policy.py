@@ -95,6 +95,7 @@ def test_a_policy_reading_foot_forces_cannot_run_as_a_controller(tmp_path):
         bc.make_controller(f"policy:{policy.save(tmp_path / 'p.json')}")
 
 
+@pytest.mark.slow
 def test_a_zero_policy_is_its_law(tmp_path):
     scenario = bc.load_scenario("paper")
     zero = Policy.zero("anftsm", 5.0, law_params=dict(scenario.controller.params))
@@ -105,6 +106,7 @@ def test_a_zero_policy_is_its_law(tmp_path):
     assert np.array_equal(with_zero.T_theta, reference.T_theta)
 
 
+@pytest.mark.slow
 def test_bipedctl_run_and_compare_take_policy_file(tmp_path, capsys):
     path = _policy().save(tmp_path / "p.json")
     out = tmp_path / "run"

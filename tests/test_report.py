@@ -45,6 +45,7 @@ def test_the_papers_experiment_is_reported_against_the_paper():
     assert "| physics | tension | **fails** |" in text  # the ideal plant's finding
 
 
+@pytest.mark.slow
 def test_an_hzd_walk_is_reported_against_its_orbit_not_the_paper():
     traj, summary = _short("rabbit-hzd", 4)
     text = report.render(summary, traj, _figures(traj))
@@ -70,6 +71,7 @@ def test_an_hzd_walk_is_reported_against_its_orbit_not_the_paper():
     assert "outputs.png" in figures and "fig3_tracking_errors.png" not in figures
 
 
+@pytest.mark.slow
 def test_a_humanoid_walk_is_reported_against_its_gait_rule_and_its_urdf_limits():
     traj, summary = _short("talos-walk", 2)
     text = report.render(summary, traj)
@@ -88,6 +90,7 @@ def test_a_humanoid_walk_is_reported_against_its_gait_rule_and_its_urdf_limits()
     assert re.search(rf"\| step length \| {step_length:.3g} m \|", text)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["paper-walk-physical"])
 def test_on_a_floor_the_report_says_the_physics_checks_are_not_findings(name):
     traj, summary = _short(name, 1)

@@ -20,6 +20,7 @@ def bolt() -> bc.Robot:
     return bc.load_robot("bolt")
 
 
+@pytest.mark.slow
 def test_bolt_comes_from_the_installed_package_not_from_this_repository(bolt):
     package = Path(str(importlib.metadata.distribution("example-robot-data").locate_file("")))
     assert bolt.urdf_path.is_file()
@@ -92,6 +93,7 @@ def test_a_robot_without_ankle_motors_refuses_ankle_torque_unless_opted_in():
         bc.simulate(scenario)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["paper", "rabbit-walk", "bolt-walk"])
 def test_each_shipped_robot_walks_a_step(name):
     scenario = bc.load_scenario(name)

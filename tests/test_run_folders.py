@@ -48,6 +48,7 @@ def _old_run(tmp_path: Path) -> Path:
     return out
 
 
+@pytest.mark.slow
 def test_a_non_empty_out_is_refused_and_overwrite_replaces_it_whole(tmp_path, capsys):
     out = _old_run(tmp_path)
     before = _snapshot(out)
@@ -76,6 +77,7 @@ def test_an_interrupted_write_leaves_the_old_folder_untouched(tmp_path, monkeypa
     assert [p.name for p in tmp_path.iterdir()] == ["run"]
 
 
+@pytest.mark.slow
 def test_killing_the_writer_leaves_the_old_folder_or_the_complete_new_one(tmp_path):
     """SIGKILL while the run folder is being written (its temporary sibling exists)."""
     out = _old_run(tmp_path)
@@ -115,6 +117,7 @@ def test_concurrent_default_runs_get_their_own_folders(tmp_path, monkeypatch):
     assert len(set(claimed)) == 8 and all(path.is_dir() for path in claimed)
 
 
+@pytest.mark.slow
 def test_two_processes_started_together_write_two_complete_folders(tmp_path):
     command = [sys.executable, "-m", "bipedctl", "run", "paper", "--controller", "ctc", *FAST]
     processes = [subprocess.Popen(command, cwd=tmp_path, stdout=subprocess.DEVNULL)
@@ -140,6 +143,7 @@ def test_a_second_writer_of_one_out_fails_at_once_naming_the_first(tmp_path, cap
     assert not (tmp_path / ".out.lock").exists()  # released
 
 
+@pytest.mark.slow
 def test_a_killed_writer_s_lock_is_taken_over(tmp_path, capsys):
     dead = subprocess.Popen([sys.executable, "-c", "pass"])
     dead.wait()
@@ -163,6 +167,7 @@ def test_a_folder_filled_meanwhile_is_not_replaced_the_run_is_kept_beside_it(tmp
     assert str(kept[0]) in str(info.value)
 
 
+@pytest.mark.slow
 def test_two_runs_into_one_out_started_together_cannot_both_succeed(tmp_path):
     out = tmp_path / "out"
     command = [sys.executable, "-m", "bipedctl", "run", "paper", "--controller", "ctc",
@@ -177,6 +182,7 @@ def test_two_runs_into_one_out_started_together_cannot_both_succeed(tmp_path):
     assert _strict((out / "metrics.json").read_text())["controller"] == "ctc"  # type: ignore[index]
 
 
+@pytest.mark.slow
 def test_a_run_is_reproduced_bit_for_bit_from_its_scenario_toml(tmp_path, capsys):
     first, second = tmp_path / "first", tmp_path / "second"
     overrides = ["--controller", "nftsm", "--steps", "2"]
@@ -197,6 +203,7 @@ def test_a_run_is_reproduced_bit_for_bit_from_its_scenario_toml(tmp_path, capsys
     assert (second / "scenario.toml").read_text() == text  # the same scenario, the same software
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("scenario", ["paper", "rabbit-walk"])
 def test_metrics_json_is_strict_and_follows_the_shipped_schema(tmp_path, capsys, scenario):
     """RABBIT's virtual ankles have no torque limit: null, not Infinity."""
@@ -299,6 +306,7 @@ def test_compare_records_a_failing_controller_and_goes_on(tmp_path, capsys):
     assert os.path.getsize(out / "overlay_errors.png") > 0
 
 
+@pytest.mark.slow
 def test_ctrl_c_during_compare_keeps_the_runs_done(tmp_path, capsys):
     out = tmp_path / "cmp"
     code = main(["compare", "paper", "--controllers", "ctc,failing_controller:Interrupting,pd",

@@ -42,6 +42,7 @@ class ZeroTorque(Controller):
         return np.zeros(5)
 
 
+@pytest.mark.slow
 def test_two_runs_with_the_same_seed_are_identical(paper):
     noisy = replace(paper, events=replace(paper.events,
                                           sensor_noise=SensorNoise(1e-3, 1e-2)))  # fmt: skip

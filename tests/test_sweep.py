@@ -70,6 +70,7 @@ def test_draws_do_not_depend_on_the_sample_count(tmp_path):
     assert more[0].values == more[1].values  # paired: both laws meet the same draw
 
 
+@pytest.mark.slow
 def test_a_local_cluster_sweep_equals_serial_simulate_calls_bitwise(tmp_path):
     spec = load_sweep(_sweep_file(tmp_path))
     table = sweep_runner.execute(spec, tmp_path / "out", workers=2, progress=False).table()
@@ -96,6 +97,7 @@ def test_a_local_cluster_sweep_equals_serial_simulate_calls_bitwise(tmp_path):
     assert summary_md.read_text() == written and "| ctc | 3 |" in written
 
 
+@pytest.mark.slow
 def test_an_interrupted_sweep_resumes_running_only_the_missing_runs(tmp_path, monkeypatch):
     spec = load_sweep(_sweep_file(tmp_path))
     out = tmp_path / "out"
@@ -132,6 +134,7 @@ def test_more_samples_extend_a_finished_sweep(tmp_path):
     assert table.column("run_id").to_pylist() == [0, 1]
 
 
+@pytest.mark.slow
 def test_killing_a_worker_mid_sweep_still_gives_every_run_once(tmp_path):
     """SIGKILL one worker once a run has finished and others are still to come."""
     spec = load_sweep(_sweep_file(tmp_path, samples=8))
@@ -227,6 +230,7 @@ def test_a_worker_in_another_folder_gives_the_same_table_as_a_local_cluster(tmp_
     assert _without_timings(remote) == _without_timings(local)
 
 
+@pytest.mark.slow
 def test_the_command_line_runs_and_reports(tmp_path, capsys):
     path = _sweep_file(tmp_path, samples=1, controllers=["pd"])
     out = tmp_path / "out"
@@ -349,6 +353,7 @@ def test_a_sweep_larger_than_the_memory_is_refused_before_any_run(tmp_path, caps
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_bc_sweep_returns_the_table_for_notebooks(tmp_path):
     path = _sweep_file(tmp_path, samples=1, controllers=["pd"])
     table = bc.sweep(path, tmp_path / "out", workers=1)
@@ -357,6 +362,7 @@ def test_bc_sweep_returns_the_table_for_notebooks(tmp_path):
     assert (tmp_path / "out" / "summary.md").is_file()
 
 
+@pytest.mark.slow
 def test_a_damaged_part_is_moved_aside_and_its_runs_are_run_again(tmp_path, capsys):
     spec = load_sweep(_sweep_file(tmp_path, samples=1, controllers=["pd"],
                                   trajectories={"falls": False, "outliers": 0}))  # fmt: skip
@@ -407,6 +413,7 @@ def test_runs_that_end_in_an_error_are_reported_apart_and_the_exit_code_says_so(
     assert table.column("outcome").to_pylist() == ["walked", "error"]
 
 
+@pytest.mark.slow
 def test_a_resume_with_nothing_left_says_so_without_starting_a_cluster(
     tmp_path, capsys, monkeypatch
 ):
@@ -439,6 +446,7 @@ def test_a_full_disk_names_the_part_and_leaves_no_half_written_file(tmp_path, mo
     assert list((tmp_path / "out" / "runs").iterdir()) == []  # no .partial left
 
 
+@pytest.mark.slow
 def test_a_full_disk_at_the_command_line_is_a_clean_message(tmp_path, capsys, monkeypatch):
     path = _sweep_file(tmp_path, samples=1, controllers=["pd"],
                        trajectories={"falls": False, "outliers": 0})  # fmt: skip

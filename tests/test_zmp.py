@@ -239,6 +239,7 @@ def test_gait_command_infeasible_step_length_exits_1(capsys):
     assert "reach: first fails" in out and "largest feasible step length" in out
 
 
+@pytest.mark.slow
 def test_gait_command_plot_writes_a_png(capsys, tmp_path: Path):
     target = tmp_path / "figures" / "gait.png"
     code, out = _run(["gait", "--plot", str(target)], capsys)
