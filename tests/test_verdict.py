@@ -137,41 +137,47 @@ def test_the_stance_foot_unloading_during_an_unsensed_landing_is_a_transition():
     assert metrics.summarize(traj).handover_samples == 9
 
 
-def test_a_sole_on_its_edge_fails_the_cop_margin_except_while_a_landing_is_sensed():
+def test_a_sole_on_its_edge_past_the_sensing_time_fails_the_cop_margin_except_in_a_landing():
     traj = standing(held=False, soles=True)
-    traj.contact_point_forces_N[4:6, 0] = [[0.0, 0.0], [0.0, 100.0]]  # left heel lifts: toe only
-    traj.contact_point_status[4:6, 0] = 0
+    traj.contact_point_forces_N[4:7, 0:2] = [[0.0, 0.0], [0.0, 100.0]]  # heel lifts: toe only
+    traj.contact_point_status[4:7, 0] = 0
     cop = verdict.foot_cop_margins_m(traj)
     assert cop[4, 0] == pytest.approx(0.0) and cop[0, 0] == pytest.approx(0.1)  # mid-sole
+    margin = check(traj, "CoP margin")  # three samples: the sensing time, a transient
+    assert margin.passed and margin.value == pytest.approx(0.03)
+    assert "least CoP margin of a relied-on foot 0.0 mm" in margin.detail
+    traj.contact_point_forces_N[7, 0:2] = [[0.0, 0.0], [0.0, 100.0]]  # a fourth: it rolls
     margin = check(traj, "CoP margin")
-    assert not margin.passed and margin.value == pytest.approx(0.0) and margin.first_t_s == 0.04
+    assert not margin.passed and margin.value == pytest.approx(0.04) and margin.first_t_s == 0.04
+    assert metrics.summarize(traj).margins.cop_margin_m == pytest.approx(0.0)
     traj.in_contact[:, 1] = False  # the right foot has landed unsensed all along: excused
     assert check(traj, "CoP margin").passed
 
 
 def test_the_rear_foot_rolling_off_its_toe_into_a_sensed_lift_off_is_the_handover():
-    traj = standing(held=False, soles=True, n=14)
+    traj = standing(held=False, soles=True, n=18)
     touchdown = events.Touchdown(
-        0.02, step=0, side="right", timing="on_time", guard="swing_foot_height_m",
-        time_in_ssp_s=0.02, foot_height_m=0.0, foot_velocity_mps=[0.0, -0.1],
+        0.05, step=0, side="right", timing="on_time", guard="swing_foot_height_m",
+        time_in_ssp_s=0.05, foot_height_m=0.0, foot_velocity_mps=[0.0, -0.1],
         kinetic_energy_before_J=1.0, kinetic_energy_after_J=0.9, impulses_Ns=None,
     )  # fmt: skip
-    lift_off = events.Swap(0.10, step=0, new_stance="right", theta_before=[], dtheta_before=[],
+    lift_off = events.Swap(0.15, step=0, new_stance="right", theta_before=[], dtheta_before=[],
                            theta_after=[], dtheta_after=[], cause="lift-off")  # fmt: skip
     traj = dataclasses.replace(traj, events=[touchdown, lift_off])
-    traj.in_contact[10:, 0] = False  # the phase lets the left foot go at the swap
-    traj.contact_point_forces_N[3:7, 0:2] = [[0.0, 0.0], [0.0, 100.0]]  # toe only from 0.03 s
-    traj.contact_point_forces_N[7:10, 0:2] = 0.0  # unloaded: the sensing time before the swap
-    traj.contact_point_status[3:10, 0:2] = 0
-    assert verdict.handover_windows(traj)[:, 0].nonzero()[0].tolist() == list(range(3, 11))
+    traj.in_contact[15:, 0] = False  # the phase lets the left foot go at the swap
+    toe_only = [[0.0, 0.0], [0.0, 100.0]]
+    traj.contact_point_forces_N[6:12, 0:2] = toe_only  # on its toe from 0.06 s
+    traj.contact_point_forces_N[12:15, 0:2] = 0.0  # unloaded: the sensing time before the swap
+    traj.contact_point_status[6:15, 0:2] = 0
+    assert verdict.handover_windows(traj)[:, 0].nonzero()[0].tolist() == list(range(6, 16))
     assert check(traj, "CoP margin").passed  # the roll-off leads into the lift-off
-    traj.contact_point_forces_N[4, 0:2] = [[0.0, 50.0], [0.0, 50.0]]  # flat again at 0.04 s
-    margin = check(traj, "CoP margin")  # 0.03 s is a foot on its edge, not the handover
-    assert not margin.passed and margin.value == pytest.approx(0.0) and margin.first_t_s == 0.03
-    traj.contact_point_forces_N[4, 0:2] = [[0.0, 0.0], [0.0, 100.0]]
-    traj.contact_point_forces_N[1, 0:2] = [[0.0, 0.0], [0.0, 100.0]]  # on its toe before touchdown
+    traj.contact_point_forces_N[11, 0:2] = [[0.0, 50.0], [0.0, 50.0]]  # flat again at 0.11 s
+    margin = check(traj, "CoP margin")  # 0.06-0.10 s: a foot that rolled, not the handover
+    assert not margin.passed and margin.value == pytest.approx(0.05) and margin.first_t_s == 0.06
+    traj.contact_point_forces_N[11, 0:2] = toe_only
+    traj.contact_point_forces_N[0:5, 0:2] = toe_only  # on its toe before the touchdown
     margin = check(traj, "CoP margin")
-    assert not margin.passed and margin.first_t_s == 0.01
+    assert not margin.passed and margin.first_t_s == 0.0
 
 
 def test_a_held_point_foot_is_judged_by_its_ankle_torque_against_the_spec_sole():

@@ -27,10 +27,12 @@ assumed, within stated tolerances?
   slides included (held feet cannot slide: by construction);
 * *saturation*: no motor at its limit on more than :data:`SATURATION_SHARE` of the
   samples;
-* *CoP margin*: the CoP of every foot the phase relies on, carrying at least the
-  sensing threshold, stays more than :data:`COP_TOLERANCE_M` inside its sole
-  (a foot that rolls onto its toe or heel edge); point contacts have no sole to
-  roll on, and held feet cannot roll (see CoP).
+* *CoP margin*: no foot the phase relies on, carrying at least the sensing
+  threshold, has its CoP within :data:`COP_TOLERANCE_M` of its toe or heel edge
+  (it rolls) for longer than the sensing time: as for a lift-off, a shorter contact
+  change is one the robot cannot sense (an impact's transient: a rear foot pivoting
+  on its toe for 1-3 ms at the landing); point contacts have no sole to roll on,
+  and held feet cannot roll (see CoP).
 
 Samples of a **sensed transition** are not held against the plan: while a foot the
 phase has in the air carries load (a landing not yet sensed: the sensing time), and
@@ -351,14 +353,19 @@ def plan_checks(traj: Trajectory) -> tuple[Check, ...]:
     else:
         judged = np.where(relied & (load >= threshold), cop, np.nan)
         least = float(np.nanmin(judged)) if np.isfinite(judged).any() else None
-        failed = least is not None and least < COP_TOLERANCE_M
+        edge = [(int(start), int(stop)) for foot in range(2)
+                for start, stop in _runs(judged[:, foot] < COP_TOLERANCE_M)]  # fmt: skip
+        longest = max((stop - start for start, stop in edge), default=0)
+        failed = longest > samples
+        first = min((start for start, stop in edge if stop - start > samples), default=None)
         checks.append(Check(
-            "CoP margin", "plan", not failed, False, least, COP_TOLERANCE_M, "m",
-            _first_time(t, (judged < COP_TOLERANCE_M).any(axis=1)) if failed else None,
+            "CoP margin", "plan", not failed, False, longest * _period(traj),
+            samples * _period(traj), "s", None if first is None else float(t[first]),
             "least CoP margin of a relied-on foot "
             + ("—" if least is None else f"{least * 1e3:.1f} mm")
-            + (f" (a foot on its edge on {int((judged < COP_TOLERANCE_M).any(axis=1).sum())}"
-               " samples)" if failed else ""),
+            + (f"; longest on its edge (within {COP_TOLERANCE_M * 1e3:g} mm)"
+               f" {longest * _period(traj) * 1e3:.0f} ms (sensing time"
+               f" {samples * _period(traj) * 1e3:.0f} ms)" if edge else ""),
         ))  # fmt: skip
     return tuple(checks)
 
