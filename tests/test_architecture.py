@@ -24,6 +24,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
         "bipedctl.provenance",
         "bipedctl._version",
         "bipedctl.interrupts",
+        "bipedctl.compiled",
     ),
     ("bipedctl.robot",),
     ("bipedctl.model",),

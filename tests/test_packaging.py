@@ -1,4 +1,4 @@
-"""The wheel ships every subpackage: `pip install .` (the README's commands) is not editable."""
+"""The wheel ships every subpackage, its data and the compiled core; versions come from git."""
 
 from __future__ import annotations
 
@@ -7,7 +7,6 @@ import shutil
 import subprocess
 import sys
 import tomllib
-import zipfile
 from pathlib import Path
 
 import pytest
@@ -15,17 +14,31 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def test_every_subpackage_is_listed_in_pyproject() -> None:
-    """A package missing from [tool.setuptools].packages is absent from the installed wheel."""
-    listed = set(
-        tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"]
-    )
+def _installed_files() -> set[str]:
+    """The files the installed (not editable) distribution holds, as its RECORD lists them."""
+    import importlib.metadata
+
+    distribution = importlib.metadata.distribution("bipedctl")
+    url = distribution.read_text("direct_url.json") or "{}"
+    if json.loads(url).get("dir_info", {}).get("editable"):
+        pytest.skip("an editable install: the wheel's files are the source tree's")
+    return {str(path) for path in distribution.files or ()}
+
+
+def test_the_wheel_ships_every_subpackage_its_data_and_the_compiled_core() -> None:
+    """What `pip install .` installed: every subpackage, the data files, the C++ module."""
+    files = _installed_files()
     source = ROOT / "bipedctl"
-    found = {
-        ".".join(("bipedctl", *init.parent.relative_to(source).parts))
-        for init in source.rglob("__init__.py")
-    }
-    assert found - listed == set(), f"add {sorted(found - listed)} to pyproject.toml's packages"
+    for init in source.rglob("__init__.py"):
+        assert f"bipedctl/{init.relative_to(source).as_posix()}" in files
+    data = [*source.glob("scenarios/*.toml"), *source.glob("sweeps/*.toml"),
+            *source.glob("hzd/gaits/*.toml"), source / "py.typed",
+            source / "outputs" / "metrics.schema.json"]  # fmt: skip
+    for path in data:
+        assert f"bipedctl/{path.relative_to(source).as_posix()}" in files
+    for path in [*(ROOT / "urdf").glob("*.urdf"), *(ROOT / "urdf").rglob("*.toml")]:
+        assert f"bipedctl/urdf/{path.relative_to(ROOT / 'urdf').as_posix()}" in files
+    assert any(name.startswith("bipedctl/compiled/_core.") for name in files)
 
 
 def _head() -> str:
@@ -50,15 +63,20 @@ def test_the_provenance_names_the_commit_that_ran(tmp_path, capsys) -> None:
     assert f"bipedctl_commit {recorded}" in (out / "scenario.toml").read_text().splitlines()[0]
 
 
-def _built_version(source: Path, wheels: Path) -> tuple[str, str]:
-    """(version, commit id) of the wheel pip builds from ``source``."""
-    subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(wheels),
-                    str(source)], check=True, capture_output=True)  # fmt: skip
-    (wheel,) = wheels.glob("bipedctl-*.whl")
-    text = zipfile.ZipFile(wheel).read("bipedctl/_version.py").decode()
+def _built_version(source: Path, report: Path) -> tuple[str, str]:
+    """(version, commit id) of ``source`` from pip's metadata step and setuptools-scm's file.
+
+    The metadata step does not compile (the hook that builds the wheel is not called);
+    setuptools-scm writes ``_version.py`` into the source tree.
+    """
+    subprocess.run([sys.executable, "-m", "pip", "install", "--dry-run", "--no-deps",
+                    "--ignore-installed", "-q", "--report", str(report), str(source)],
+                   check=True, capture_output=True)  # fmt: skip
+    version = json.loads(report.read_text())["install"][0]["metadata"]["version"]
     namespace: dict[str, object] = {}
-    exec(text, namespace)  # the file setuptools-scm wrote
-    return str(namespace["__version__"]), str(namespace["__commit_id__"])
+    exec((source / "bipedctl" / "_version.py").read_text(), namespace)  # setuptools-scm's
+    assert namespace["__version__"] == version
+    return str(version), str(namespace["__commit_id__"])
 
 
 @pytest.mark.slow
@@ -67,7 +85,7 @@ def test_a_clone_builds_its_commits_version_and_a_tree_without_git_the_fallback(
     clone = tmp_path / "clone"
     subprocess.run(["git", "clone", "-q", str(ROOT), str(clone)], check=True)
     subprocess.run(["git", "-C", str(clone), "checkout", "-q", head], check=True)
-    version, commit = _built_version(clone, tmp_path / "from-clone")
+    version, commit = _built_version(clone, tmp_path / "from-clone.json")
     assert head.startswith(commit.removeprefix("g")) and len(commit) > 7
     assert f"+g{commit.removeprefix('g')[:7]}" in version or "+" not in version  # or a tag's
     plain = tmp_path / "plain"  # a tarball's tree: the files, no .git
@@ -77,4 +95,5 @@ def test_a_clone_builds_its_commits_version_and_a_tree_without_git_the_fallback(
         (plain / name).parent.mkdir(parents=True, exist_ok=True)
         shutil.copy2(clone / name, plain / name)
     fallback = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools_scm"]
-    assert _built_version(plain, tmp_path / "from-plain") == (fallback["fallback_version"], "None")
+    expected = (fallback["fallback_version"], "None")
+    assert _built_version(plain, tmp_path / "from-plain.json") == expected

@@ -19,8 +19,10 @@ from bipedctl.actuation.feasibility_layer import (
 from bipedctl.actuation.foot_servo import FootServo
 from bipedctl.actuation.torque_maps import (
     allocate_double_support,
+    double_support_plan,
     free_actuators,
     saturate,
+    single_support_plan,
     single_support_torques,
 )
 
@@ -31,7 +33,9 @@ __all__ = [
     "FeasibleTorques",
     "FootServo",
     "allocate_double_support",
+    "double_support_plan",
     "free_actuators",
     "saturate",
+    "single_support_plan",
     "single_support_torques",
 ]

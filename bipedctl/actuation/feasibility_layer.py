@@ -241,7 +241,7 @@ class FeasibilityLayer:
         """The plan, the affine maps and the contact rows C x ≥ b at this state."""
         coords = model.coordinates
         fixed = fixed or {}
-        plan = self._plan(phase, coords.stance, tuple(sorted(fixed)))
+        plan = self.plan(phase, coords.stance, tuple(sorted(fixed)))
         u_fixed = np.zeros(len(self.limits))
         for index, value in fixed.items():
             u_fixed[index] = value
@@ -251,8 +251,14 @@ class FeasibilityLayer:
         b = plan.constants - plan.coefficients.dot(offsets)
         return plan, problem, C, b, u_fixed
 
-    def _plan(self, phase: str, stance: str, fixed: tuple[int, ...]) -> _Plan:
-        """What does not change from sample to sample: the actuators free, the rows' shapes."""
+    def plan(self, phase: str, stance: str, fixed: tuple[int, ...]) -> _Plan:
+        """What does not change from sample to sample: the actuators free, the rows' shapes.
+
+        Args:
+            phase: "ssp" or "dsp".
+            stance: The stance (DSP: rear) side.
+            fixed: The actuators whose torque is given (sorted indices).
+        """
         key = (phase, stance, fixed)
         plan = self._plans.get(key)
         if plan is None:

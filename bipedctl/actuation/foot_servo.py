@@ -77,6 +77,11 @@ class FootServo:
             + self.weight_moment_Nm[row]
         )
 
+    @property
+    def pitch_rows(self) -> np.ndarray:
+        """Each foot's world pitch as a row over q (and its rate over v), rows in SIDES order."""
+        return self._pitch_rows.copy()
+
     def ankle_index(self, side: str) -> int:
         """The actuator index of the ankle on ``side``."""
         return self._ankles[SIDES.index(side)]

@@ -78,7 +78,7 @@ def single_support_torques(
     T_theta = np.asarray(T_theta, dtype=float)
     if T_theta.shape != (5,):
         raise ConfigurationError(f"Tθ has shape {T_theta.shape}, expected (5,)")
-    plan = _ssp_plan(coords)
+    plan = single_support_plan(coords)
     if swing_ankle_Nm:
         u = plan.torque_map.dot(T_theta - plan.swing_column * swing_ankle_Nm)
         u[plan.swing_ankle] = swing_ankle_Nm
@@ -111,7 +111,8 @@ class _SSPPlan(NamedTuple):
 _SSP_PLANS: weakref.WeakKeyDictionary[StanceCoordinates, _SSPPlan] = weakref.WeakKeyDictionary()
 
 
-def _ssp_plan(coords: StanceCoordinates) -> _SSPPlan:
+def single_support_plan(coords: StanceCoordinates) -> _SSPPlan:
+    """Single support's maps for one stance, built once: u = U Tθ, the swing ankle's column."""
     plan = _SSP_PLANS.get(coords)
     if plan is None:
         names = coords.robot.actuator_names
@@ -213,6 +214,11 @@ _PLANS: weakref.WeakKeyDictionary[StanceCoordinates, dict[tuple[int, ...] | None
     weakref.WeakKeyDictionary()
 )
 _ZERO_2 = np.zeros(2)
+
+
+def double_support_plan(coords: StanceCoordinates) -> _Plan:
+    """Double support's allocation for one stance over the paper's actuators, built once."""
+    return _plan(coords, None)
 
 
 def _plan(coords: StanceCoordinates, free: tuple[int, ...] | None) -> _Plan:

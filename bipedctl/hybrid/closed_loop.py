@@ -39,6 +39,7 @@ from bipedctl.hybrid.setup import RunSetup
 from bipedctl.hybrid.stages import (
     Actuation,
     CommandError,
+    CompiledActuation,
     Disturbances,
     Law,
     Log,
@@ -141,9 +142,12 @@ class ClosedLoop:
         )
         self.observer = Observer(setup.coords)
         self.law = Law(controller)
-        self.actuation = Actuation(
-            setup.coords, setup.feasibility, setup.foot_servo, setup.motor_limits_Nm
-        )
+        self.actuation = (
+            Actuation(setup.coords, setup.feasibility, setup.foot_servo, setup.motor_limits_Nm)
+            if setup.core is None
+            else CompiledActuation(setup.coords, setup.feasibility, setup.foot_servo,  # type: ignore[arg-type]
+                                   setup.motor_limits_Nm, setup.core)
+        )  # fmt: skip
         self.disturbances = Disturbances(scenario.events)
         self.selection = setup.coords["left"].actuator_selection
         self._ankle_map = virtual_ankle_map(setup.nominal)
@@ -408,7 +412,8 @@ class ClosedLoop:
         if not self._keeps_log:
             return None
         model = self.plant.model
-        return Log(self.setup.max_log_samples, model.nq, model.nv, len(self.plant.points))
+        return Log(self.setup.max_log_samples, model.nq, model.nv, len(self.plant.points),
+                   self.setup.core)  # fmt: skip
 
     def _new_machine(self, held: bool) -> PhaseMachine:
         setup = self.setup

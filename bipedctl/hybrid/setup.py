@@ -23,15 +23,17 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
+from types import ModuleType
 from typing import Any
 
 import numpy as np
 
 from bipedctl.actuation import FeasibilityLayer, FeasibilitySettings, FootServo
+from bipedctl.compiled import core as compiled_core
 from bipedctl.errors import ConfigurationError
 from bipedctl.gait import PaperGait
 from bipedctl.gait.scaling import gait_parameters_for
-from bipedctl.model import SIDES, Robot, StanceCoordinates, load_robot
+from bipedctl.model import SIDES, CompiledStanceCoordinates, Robot, StanceCoordinates, load_robot
 from bipedctl.plant import Plant, plant_class
 from bipedctl.scenarios import Scenario, ScenarioError, check_scenario
 
@@ -60,6 +62,8 @@ class RunSetup:
         foot_servo: The ankle servo holding a swing foot body level (robots with soles).
         initial_state: (θ, θ̇) to start from instead of the reference, or None.
         fall_hip_height_m: Hip height above the stance foot below which the robot fell [m].
+        core: The compiled core the run steps on (``simulation.backend = "compiled"``
+            and the core usable), or None: the Python path.
     """
 
     scenario: Scenario
@@ -80,6 +84,7 @@ class RunSetup:
     foot_servo: FootServo | None
     initial_state: tuple[np.ndarray, np.ndarray] | None
     fall_hip_height_m: float
+    core: ModuleType | None = None
 
     @classmethod
     def from_scenario(
@@ -129,6 +134,11 @@ class RunSetup:
             if sim.fall_hip_height_m is None
             else sim.fall_hip_height_m
         )
+        core = compiled_core() if sim.backend == "compiled" else None
+        coordinates: dict[str, StanceCoordinates] = (
+            {side: StanceCoordinates(nominal, side) for side in SIDES} if core is None
+            else {side: CompiledStanceCoordinates(nominal, side, core) for side in SIDES}
+        )  # fmt: skip
         return cls(
             scenario=scenario,
             nominal=nominal,
@@ -136,7 +146,7 @@ class RunSetup:
             or nominal.perturbed(mass_scale=plant.mass_scale, inertia_scale=plant.inertia_scale),
             plant_type=plant_type,
             gait=gait,
-            coords={side: StanceCoordinates(nominal, side) for side in SIDES},
+            coords=coordinates,
             control_period_s=control_period_s,
             plant_dt_s=control_period_s / substeps,
             substeps=substeps,
@@ -151,6 +161,7 @@ class RunSetup:
             foot_servo=FootServo(nominal, act.foot_servo_hz) if nominal.has_soles else None,
             initial_state=_checked_state(initial_state),
             fall_hip_height_m=fall_hip_height_m,
+            core=core,
         )
 
     @property
@@ -169,8 +180,12 @@ class RunSetup:
         return self.torque_limits_Nm if self.torque_limits_applied else None
 
     def make_plant(self, robot: Robot | None = None) -> Plant:
-        """The scenario's contact model on ``robot`` (default: :attr:`plant_robot`)."""
-        return self.plant_type.build(robot or self.plant_robot, self.scenario.plant)
+        """The scenario's contact model on ``robot`` (default: :attr:`plant_robot`).
+
+        On the compiled core where the contact model has a compiled twin.
+        """
+        plant = self.plant_type.build(robot or self.plant_robot, self.scenario.plant)
+        return plant if self.core is None else plant.with_core(self.core)
 
 
 def nominal_robot(scenario: Scenario) -> Robot:

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from types import ModuleType
 from typing import NamedTuple
 
 import numpy as np
@@ -34,13 +35,23 @@ from bipedctl.actuation import (
     FeasibleTorques,
     FootServo,
     allocate_double_support,
+    double_support_plan,
     saturate,
+    single_support_plan,
     single_support_torques,
 )
 from bipedctl.controllers import Controller, Observation
 from bipedctl.errors import BipedctlError, ControllerError
 from bipedctl.hybrid import events
-from bipedctl.model import NominalModel, Phase, Robot, StanceCoordinates, other_side
+from bipedctl.model import (
+    SIDES,
+    CompiledStanceCoordinates,
+    NominalModel,
+    Phase,
+    Robot,
+    StanceCoordinates,
+    other_side,
+)
 from bipedctl.plant import Plant
 from bipedctl.scenarios.scenario import EventsConfig, PayloadEvent, SensorNoise, TorqueEvent
 
@@ -301,6 +312,101 @@ class Actuation:
         self.binding_code = self._codes.setdefault(result.binding, len(self._codes) - 1)
 
 
+class CompiledActuation(Actuation):
+    """:class:`Actuation` in one call of the compiled core (``bipedctl.compiled``).
+
+    The foot servo, the paper's maps or the feasibility layer (its QPs by the same
+    dual active-set method as quadprog), and the saturation, on the same inputs; the
+    rare cases the compiled core does not answer (a command it must refuse, a
+    degenerate double-support Jacobian) run the Python path.
+
+    Args:
+        coords: The NOMINAL robot's compiled stance coordinates per side.
+        feasibility: The feasibility layer, or None for the paper's maps.
+        foot_servo: The servo holding a swing foot body level, or None.
+        torque_limits_Nm: The motors' limits, or None for none.
+        core: The compiled core module.
+    """
+
+    def __init__(
+        self,
+        coords: dict[str, CompiledStanceCoordinates],
+        feasibility: FeasibilityLayer | None,
+        foot_servo: FootServo | None,
+        torque_limits_Nm: np.ndarray | None,
+        core: ModuleType,
+    ) -> None:
+        """Hand the maps, the servo, the limits and the layer's constants to the core."""
+        super().__init__(dict(coords), feasibility, foot_servo, torque_limits_Nm)
+        robot = coords["left"].robot
+        stances = []
+        for side in SIDES:
+            maps = coords[side]
+            ssp, dsp = single_support_plan(maps), double_support_plan(maps)
+            stances.append(core.StanceMaps(
+                maps.actuation_matrix, ssp.torque_map, ssp.swing_column, ssp.stance_ankle,
+                ssp.swing_ankle, dsp.free.tolist(), dsp.kkt, dsp.torque_map,
+                maps.moving_mass_kg, maps.rooted_model,
+            ))  # fmt: skip
+        servo = foot_servo
+        nv = robot.model.nv
+        limits = np.zeros(6) if torque_limits_Nm is None else torque_limits_Nm
+        self._core = core.ActuationCore(
+            stances, robot.spec.ankle_actuated, servo is not None,
+            np.zeros((2, nv)) if servo is None else servo.pitch_rows,
+            np.zeros(2) if servo is None else servo.kp_Nm_per_rad,
+            np.zeros(2) if servo is None else servo.kd_Nms_per_rad,
+            np.zeros(2) if servo is None else servo.weight_moment_Nm,
+            [0, 0] if servo is None else [servo.ankle_index(side) for side in SIDES],
+            torque_limits_Nm is not None, limits, feasibility is not None,
+            0.0 if feasibility is None else feasibility.settings.effort_weight,
+            0.0 if feasibility is None
+            else feasibility.total_mass_kg * feasibility.gravity_mps2,
+        )  # fmt: skip
+        self._plan_ids: dict[tuple[Phase, str, tuple[int, ...]], tuple[int, list[str]]] = {}
+
+    def actuate(
+        self, observation: Observation, T_theta: np.ndarray, q: np.ndarray, v: np.ndarray
+    ) -> Actuated:
+        """:meth:`Actuation.actuate`, compiled."""
+        phase, stance = observation.phase, observation.stance
+        ssp = phase is Phase.SSP
+        plan_id, names = -1, None
+        if self.feasibility is not None:
+            servo = self.foot_servo
+            fixed = (servo.ankle_index(other_side(stance)),) if servo is not None and ssp else ()
+            plan_id, names = self._plan_ids.get((phase, stance, fixed)) or self._register(
+                phase, stance, fixed
+            )
+        model = observation.model
+        u_command, u, status, binding, violation = self._core.actuate(
+            ssp, _SIDE_INDEX[stance], plan_id, model.D, model.h, model.swing_foot_jacobian,
+            model.swing_foot_drift, observation.theta, observation.dtheta, T_theta, q, v,
+        )  # fmt: skip
+        if u_command is None:  # a case the Python path answers (or refuses, saying why)
+            return super().actuate(observation, T_theta, q, v)
+        if names is None:
+            return Actuated(u_command, u, None)
+        result = FeasibleTorques(u_command, status, None if binding < 0 else names[binding],
+                                 violation)  # fmt: skip
+        return Actuated(u_command, u, result)
+
+    def _register(self, phase: Phase, stance: str, fixed: tuple[int, ...]) -> tuple[int, list[str]]:
+        """Hand the layer's plan of (phase, stance, fixed actuators) to the core, once."""
+        assert self.feasibility is not None
+        plan = self.feasibility.plan(phase.value, stance, fixed)
+        plan_id = self._core.add_plan(
+            phase is Phase.SSP, _SIDE_INDEX[stance], plan.free.tolist(), plan.coefficients,
+            plan.constants, plan.moment_rows, plan.moment_offsets, plan.upper, plan.bounds_C,
+            plan.bounds_b,
+        )  # fmt: skip
+        entry = self._plan_ids[(phase, stance, fixed)] = (plan_id, plan.names)
+        return entry
+
+
+_SIDE_INDEX = {side: index for index, side in enumerate(SIDES)}
+
+
 # -- disturbances --------------------------------------------------------------------------
 
 
@@ -400,11 +506,16 @@ class Log:
         n_max: Most samples.
         nq, nv: The plant model's sizes.
         points: Contact points.
+        core: The compiled core, whose ``write_row`` packs a row (the same numbers as
+            ``np.concatenate``), or None.
     """
 
-    def __init__(self, n_max: int, nq: int, nv: int, points: int) -> None:
+    def __init__(
+        self, n_max: int, nq: int, nv: int, points: int, core: ModuleType | None = None
+    ) -> None:
         """Declare the fields; the rows are allocated at the first sample."""
         self.n_max = n_max
+        self._core = core
         self.count = 0
         self.fields: list[tuple[str, tuple[int, ...]]] = [
             ("header", (6,)), ("q", (nq,)), ("v", (nv,)), ("theta", (5,)), ("dtheta", (5,)),
@@ -425,7 +536,10 @@ class Log:
             self.internal_fields = [(name, np.shape(value)) for name, value in internals.items()]
             width = sum(int(np.prod(shape)) for _, shape in self.fields + self.internal_fields)
             self.rows = np.zeros((self.n_max, width))
-        np.concatenate(parts, out=self.rows[n])
+        if self._core is not None:
+            self._core.write_row(self.rows, n, parts)
+        else:
+            np.concatenate(parts, out=self.rows[n])
         self.count = n + 1
 
     def columns(self) -> tuple[dict[str, np.ndarray], dict[str, np.ndarray]]:

@@ -10,7 +10,7 @@
 * :mod:`~bipedctl.model.linalg`: the small dense solves every layer shares.
 """
 
-from bipedctl.model.coordinates import StanceCoordinates
+from bipedctl.model.coordinates import CompiledStanceCoordinates, StanceCoordinates
 from bipedctl.model.nominal import NominalModel
 from bipedctl.model.phase import Phase
 from bipedctl.model.robot import (
@@ -26,6 +26,7 @@ from bipedctl.robot.spec import SIDES
 
 __all__ = [
     "SIDES",
+    "CompiledStanceCoordinates",
     "Leg",
     "NominalModel",
     "Phase",

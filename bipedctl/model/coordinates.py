@@ -40,6 +40,7 @@ more (its generalized-ufunc dispatch), and they run at every control sample.
 
 from __future__ import annotations
 
+from types import ModuleType
 from typing import NamedTuple
 
 import numpy as np
@@ -344,6 +345,40 @@ class StanceCoordinates:
                 column[leg.ankle_v] = -leg.ankle_axis_sign
             columns.append(column)
         return np.column_stack(columns)
+
+
+class CompiledStanceCoordinates(StanceCoordinates):
+    """:class:`StanceCoordinates` with the reduced model evaluated in C++ (``bipedctl.compiled``).
+
+    :meth:`evaluate` and :meth:`center_of_mass` make the same Pinocchio calls on the
+    same stance-rooted model in one call each; everything else is inherited.
+
+    Args:
+        robot: The robot.
+        stance: "left" or "right".
+        core: The compiled core module.
+    """
+
+    def __init__(self, robot: Robot, stance: str, core: ModuleType) -> None:
+        """The Python coordinates, and the rooted model handed to the compiled core."""
+        super().__init__(robot, stance)
+        self.rooted_model = core.RootedModel(
+            self._rooted.saveToString(), self._to_rooted, self._rooted_offset,
+            self._rooted_swing_foot,
+        )  # fmt: skip
+
+    def evaluate(self, theta: np.ndarray, dtheta: np.ndarray) -> ReducedState:
+        """:meth:`StanceCoordinates.evaluate`, compiled."""
+        theta, dtheta = self._check_state(theta, dtheta)
+        return ReducedState(*self.rooted_model.evaluate(theta, dtheta))
+
+    def center_of_mass(
+        self, theta: np.ndarray, dtheta: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`StanceCoordinates.center_of_mass`, compiled."""
+        theta, dtheta = self._check_state(theta, dtheta)
+        position, jacobian, drift = self.rooted_model.center_of_mass(theta, dtheta)
+        return position, jacobian, drift
 
 
 def _stance_rooted_model(robot: Robot, stance: str) -> tuple[pin.Model, int]:

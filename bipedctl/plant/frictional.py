@@ -36,6 +36,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
+from types import ModuleType
 
 import numpy as np
 import pinocchio as pin
@@ -109,13 +110,8 @@ class CoulombContacts:
         settings: FrictionalSettings | None = None,
     ) -> None:
         """Build one point-contact constraint per point, the Delassus factorisation and solver."""
-        self.settings = settings or FrictionalSettings()
+        self.settings = _checked(settings)
         mu = self.settings.friction_coefficient
-        if not (np.isfinite(mu) and mu >= 0):
-            raise ConfigurationError(
-                f"friction coefficient {mu} is not a number >= 0",
-                "set plant.friction_coefficient to e.g. 0.7 (rubber on concrete ~0.6-0.9)",
-            )
         self.model = model
         self.points = tuple(points)
         self._data = model.createData()
@@ -154,14 +150,11 @@ class CoulombContacts:
         self._tangent_rows = np.arange(0, size, 3)
         # Positions from one placement per joint: the joint's points are contiguous rows
         # (contact_points lists them so), each (x, y, z, 1) mapped by the joint's 4×4.
-        joints = [point.joint_id for point in self.points]
-        self._point_groups = []
-        for joint in dict.fromkeys(joints):
-            rows = [k for k, j in enumerate(joints) if j == joint]
-            if rows != list(range(rows[0], rows[-1] + 1)):
-                raise ConfigurationError("contact points of one joint must be listed together")
-            local = np.array([[*self.points[k].placement.translation, 1.0] for k in rows]).T
-            self._point_groups.append((joint, slice(rows[0], rows[-1] + 1), local))
+        self._point_groups = [
+            (joint, rows, np.array([[*self.points[k].placement.translation, 1.0]
+                                    for k in range(rows.start, rows.stop)]).T)
+            for joint, rows in _point_groups(self.points)
+        ]  # fmt: skip
         self.heights_m = np.zeros(len(self.points))
         self._positions = np.zeros((len(self.points), 4))
         self._placements = [np.eye(4) for _ in self._point_groups]
@@ -249,6 +242,181 @@ class CoulombContacts:
         self.point_status = (loaded * (_STICK + sliding)).astype(np.int8)
 
 
+class CompiledCoulombContacts:
+    """:class:`CoulombContacts` with its step in C++ (``bipedctl.compiled``): same attributes.
+
+    The same Pinocchio calls in the same order on the same model (serialised to the
+    compiled core), so the two agree to rounding (tests/test_compiled.py).
+
+    Args:
+        model: The Pinocchio model.
+        points: Contact points (joint and placement of each).
+        settings: Friction coefficient and solver settings.
+        core: The compiled core module (:func:`bipedctl.compiled.core`).
+
+    Raises:
+        ConfigurationError: A friction coefficient that is not a finite number >= 0.
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        points: Sequence[ContactPoint],
+        settings: FrictionalSettings | None,
+        core: ModuleType,
+    ) -> None:
+        """Hand the model, the points and the settings to the compiled stepper."""
+        self.settings = _checked(settings)
+        self.model = model
+        self.points = tuple(points)
+        self._groups = _point_groups(self.points)
+        settings = self.settings
+        self._stepper = core.CoulombStepper(
+            model.saveToString(), [point.joint_id for point in self.points],
+            np.array([point.placement.translation for point in self.points]),
+            settings.friction_coefficient, settings.tolerance_Ns, settings.max_iterations,
+            settings.damping, settings.slip_speed_mps,
+        )  # fmt: skip
+        self.point_forces_N = np.zeros((len(self.points), 2))
+        self.point_status = np.zeros(len(self.points), dtype=np.int8)
+
+    def step(
+        self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, dt_s: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(q⁺, v⁺) after one time step of dt_s with the generalized force τ held."""
+        stepper = self._stepper
+        q_next, v_next = stepper.step(q, v, tau, dt_s)
+        self.point_forces_N = stepper.point_forces
+        self.point_status = stepper.point_status
+        return q_next, v_next
+
+    def report(
+        self, foot_of_point: np.ndarray, sole_of_group: np.ndarray, landmark_frames: Sequence[int]
+    ) -> None:
+        """Let :meth:`step_and_report` sum the feet's forces and moments and find the landmarks."""
+        self._stepper.report(foot_of_point, sole_of_group, list(landmark_frames))
+
+    def step_and_report(
+        self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, dt_s: float
+    ) -> tuple[np.ndarray, ...]:
+        """:meth:`step` and what the plant reports of it, in one call.
+
+        Returns:
+            (q⁺, v⁺, point forces, statuses, foot forces, foot moments, landmarks at q⁺),
+            as :meth:`report` set them up.
+        """
+        result: tuple[np.ndarray, ...] = self._stepper.step_and_report(q, v, tau, dt_s)
+        self.point_forces_N, self.point_status = result[2], result[3]
+        return result
+
+    def moments_about_joints_Nm(self) -> np.ndarray:
+        """:meth:`CoulombContacts.moments_about_joints_Nm` of the last step [N·m]."""
+        moments: np.ndarray = self._stepper.group_moments
+        return moments
+
+    @property
+    def point_groups(self) -> list[tuple[int, slice]]:
+        """(joint id, rows) of the points each joint carries."""
+        return list(self._groups)
+
+    @property
+    def impulses_Ns(self) -> np.ndarray:
+        """The last step's impulses (x, y, z per point) [N·s]: the next step's warm start."""
+        impulses: np.ndarray = self._stepper.impulses
+        return impulses
+
+    @impulses_Ns.setter
+    def impulses_Ns(self, value: np.ndarray) -> None:
+        self._stepper.impulses = value
+
+    @property
+    def heights_m(self) -> np.ndarray:
+        """Each point's height at the last step's start [m]."""
+        heights: np.ndarray = self._stepper.heights
+        return heights
+
+    @property
+    def point_velocities_mps(self) -> np.ndarray:
+        """J v⁺ of the last step, x, y, z per point [m/s]."""
+        velocities: np.ndarray = self._stepper.point_velocities
+        return velocities
+
+    @property
+    def free_velocity(self) -> np.ndarray:
+        """v* of the last step."""
+        velocity: np.ndarray = self._stepper.free_velocity
+        return velocity
+
+    @property
+    def iterations(self) -> int:
+        """The solver's iterations in the last step."""
+        return int(self._stepper.iterations)
+
+    @property
+    def converged(self) -> bool:
+        """Whether the last step's solve reached the tolerance."""
+        return bool(self._stepper.converged)
+
+    @property
+    def steps(self) -> int:
+        """Steps solved."""
+        return int(self._stepper.steps)
+
+    @steps.setter
+    def steps(self, value: int) -> None:
+        self._stepper.steps = value
+
+    @property
+    def unconverged_steps(self) -> int:
+        """Steps that hit the iteration limit first."""
+        return int(self._stepper.unconverged_steps)
+
+    @unconverged_steps.setter
+    def unconverged_steps(self, value: int) -> None:
+        self._stepper.unconverged_steps = value
+
+    @property
+    def worst_residual(self) -> float:
+        """The largest residual of the unconverged steps."""
+        return float(self._stepper.worst_residual)
+
+    @worst_residual.setter
+    def worst_residual(self, value: float) -> None:
+        self._stepper.worst_residual = value
+
+
+def _checked(settings: FrictionalSettings | None) -> FrictionalSettings:
+    """The settings (default ones for None), with a friction coefficient that is one.
+
+    Raises:
+        ConfigurationError: μ is not a finite number >= 0.
+    """
+    settings = settings or FrictionalSettings()
+    mu = settings.friction_coefficient
+    if not (np.isfinite(mu) and mu >= 0):
+        raise ConfigurationError(
+            f"friction coefficient {mu} is not a number >= 0",
+            "set plant.friction_coefficient to e.g. 0.7 (rubber on concrete ~0.6-0.9)",
+        )
+    return settings
+
+
+def _point_groups(points: Sequence[ContactPoint]) -> list[tuple[int, slice]]:
+    """(joint, rows) of the points each joint carries.
+
+    Raises:
+        ConfigurationError: One joint's points are not listed together.
+    """
+    joints = [point.joint_id for point in points]
+    groups = []
+    for joint in dict.fromkeys(joints):
+        rows = [k for k, j in enumerate(joints) if j == joint]
+        if rows != list(range(rows[0], rows[-1] + 1)):
+            raise ConfigurationError("contact points of one joint must be listed together")
+        groups.append((joint, slice(rows[0], rows[-1] + 1)))
+    return groups
+
+
 @register_plant("frictional")
 class FrictionalPlant(Plant):
     """The robot on a real floor: :class:`CoulombContacts` at every contact point.
@@ -265,16 +433,28 @@ class FrictionalPlant(Plant):
         ConfigurationError: A friction coefficient that is not a finite number >= 0.
     """
 
-    def __init__(self, robot: Robot, settings: FrictionalSettings | None = None) -> None:
-        """Contact points of ``robot`` on the ground z = 0."""
-        super().__init__(robot)
-        self.contacts = CoulombContacts(self.model, self.points, settings)
+    def __init__(
+        self,
+        robot: Robot,
+        settings: FrictionalSettings | None = None,
+        core: ModuleType | None = None,
+    ) -> None:
+        """Contact points of ``robot`` on the ground z = 0; with ``core``, its compiled step."""
+        super().__init__(robot, core)
+        self.contacts: CoulombContacts | CompiledCoulombContacts = (
+            CoulombContacts(self.model, self.points, settings) if core is None
+            else CompiledCoulombContacts(self.model, self.points, settings, core)
+        )  # fmt: skip
         self.settings = self.contacts.settings
         #: Sums the point groups carried by each foot body's ankle into that foot's moment.
         ankles = [robot.leg(side).ankle_joint_id for side in SIDES]
         self._sole_of_group = np.array(
             [[float(joint == ankle) for joint, _ in self.contacts.point_groups] for ankle in ankles]
         )
+        #: The compiled step's foot forces and moments (None on the Python path).
+        self._reported: tuple[np.ndarray, np.ndarray] | None = None
+        if isinstance(self.contacts, CompiledCoulombContacts):
+            self.contacts.report(self._foot_of_point, self._sole_of_group, self._landmark_frames)
 
     @classmethod
     def settings_from(cls, options: PlantOptions) -> FrictionalSettings:
@@ -290,12 +470,16 @@ class FrictionalPlant(Plant):
 
     def with_robot(self, robot: Robot) -> FrictionalPlant:
         """The same contact model on a changed robot, warm-started from this one."""
-        plant = FrictionalPlant(robot, self.settings)
+        plant = FrictionalPlant(robot, self.settings, self.core)
         old, new = self.contacts, plant.contacts
         new.impulses_Ns = old.impulses_Ns.copy()
         new.steps, new.unconverged_steps = old.steps, old.unconverged_steps
         new.worst_residual = old.worst_residual
         return plant
+
+    def with_core(self, core: ModuleType) -> FrictionalPlant:
+        """This plant, not yet stepped, with its time step and landmarks compiled."""
+        return type(self)(self.robot, self.settings, core)
 
     def solver_record(self) -> SolverRecord:
         """The contact solver's steps, unconverged steps, worst residual and tolerance."""
@@ -323,12 +507,27 @@ class FrictionalPlant(Plant):
         A sole's points are on its ankle joint, whose origin is the ankle: the moment is
         Σ (r × f)_y = r_z f_x − r_x f_z over them; a point foot has none.
         """
+        if self._reported is not None:
+            return self._reported[1]
         return self._sole_of_group.dot(self.contacts.moments_about_joints_Nm())
+
+    def foot_forces_N(self) -> np.ndarray:
+        """Ground force on each foot of the last step, rows (left, right), (x, z) [N]."""
+        if self._reported is not None:
+            return self._reported[0]
+        return super().foot_forces_N()
 
     def step(
         self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, dt_s: float
     ) -> tuple[np.ndarray, np.ndarray]:
         """One time step of the contact model; forces and status of it in the point arrays."""
+        if isinstance(self.contacts, CompiledCoulombContacts):  # one call reports it all
+            q_next, v_next, self.point_forces_N, self.point_status, forces, moments, landmarks = (
+                self.contacts.step_and_report(q, v, tau, dt_s)
+            )
+            self._reported = (forces, moments)
+            self.remember_landmarks(q_next, landmarks)
+            return q_next, v_next
         q_next, v_next = self.contacts.step(q, v, tau, dt_s)
         self.point_forces_N = self.contacts.point_forces_N
         self.point_status = self.contacts.point_status

@@ -30,6 +30,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from dataclasses import dataclass
+from types import ModuleType
 
 import numpy as np
 import pinocchio as pin
@@ -74,13 +75,21 @@ class IdealPlant(Plant):
     Args:
         robot: The plant robot (true parameters).
         baumgarte: Stabilisation gains.
+        core: The compiled core: the RK4 step in C++ (the same Pinocchio calls), or
+            None for the Python reference.
     """
 
     holds_feet = True
 
-    def __init__(self, robot: Robot, baumgarte: BaumgarteGains | None = None) -> None:
+    def __init__(
+        self,
+        robot: Robot,
+        baumgarte: BaumgarteGains | None = None,
+        core: ModuleType | None = None,
+    ) -> None:
         """Create workspaces for ``robot``; no foot is held until :meth:`hold`."""
-        super().__init__(robot)
+        super().__init__(robot, core)
+        self._stepper = None if core is None else core.IdealStepper(self.model.saveToString())
         self.baumgarte = baumgarte or BaumgarteGains()
         self._data = self.model.createData()
         #: The frame each foot is held by: the foot frame, or the sole frame of a foot body.
@@ -125,7 +134,13 @@ class IdealPlant(Plant):
 
     def with_robot(self, robot: Robot) -> IdealPlant:
         """The same plant with a new robot (a payload was added), holding the same feet."""
-        plant = IdealPlant(robot, self.baumgarte)
+        plant = IdealPlant(robot, self.baumgarte, self.core)
+        plant._build(dict(self._anchors))
+        return plant
+
+    def with_core(self, core: ModuleType) -> IdealPlant:
+        """This plant, holding the same feet, with its RK4 step and landmarks compiled."""
+        plant = type(self)(self.robot, self.baumgarte, core)
         plant._build(dict(self._anchors))
         return plant
 
@@ -161,6 +176,16 @@ class IdealPlant(Plant):
         self._moment_map = np.hstack(moment_columns) if columns else np.zeros((2, 0))
         if sides:
             pin.initConstraintDynamics(self.model, self._data, models, datas)
+        if self._stepper is not None:
+            frames = [self.model.frames[self._held_frames[side]] for side in sides]
+            self._stepper.hold(
+                [self.robot.leg(side).has_sole for side in sides],
+                [frame.parentJoint for frame in frames],
+                [frame.placement.homogeneous for frame in frames],
+                [anchors[side].homogeneous for side in sides],
+                self.baumgarte.kp_per_s2, self.baumgarte.kd_per_s,
+                self._force_map, self._moment_map,
+            )  # fmt: skip
         self.point_status = np.array(
             [ContactStatus.STICK if p.side in sides else ContactStatus.OPEN for p in self.points],
             dtype=np.int8,
@@ -216,7 +241,8 @@ class IdealPlant(Plant):
         """Ground moment on each held foot body about its ankle: its wrench's m_y [N·m]."""
         moments = np.zeros(2)
         if self._held:
-            moments[:] = self._moment_map.dot(self._data.lambda_c)
+            moments[:] = (self._moment_map.dot(self._data.lambda_c) if self._stepper is None
+                          else self._stepper.foot_moments)  # fmt: skip
         return moments
 
     def _acceleration(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
@@ -240,6 +266,10 @@ class IdealPlant(Plant):
 
         After the step :attr:`point_forces_N` holds the forces at the step's start.
         """
+        if self._stepper is not None:
+            q_next, v_next = self._stepper.step(q, v, tau, dt_s)
+            self.point_forces_N = self._stepper.point_forces
+            return q_next, v_next
         half, full, v_weights, q_weights = self._rk4_weights(dt_s)
         acceleration = self._acceleration
         a1 = self.forward(q, v, tau)

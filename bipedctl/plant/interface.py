@@ -26,6 +26,7 @@ from abc import ABC, abstractmethod
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from enum import IntEnum
+from types import ModuleType
 from typing import Any, ClassVar, NamedTuple, Protocol, TypeVar
 
 import numpy as np
@@ -186,6 +187,8 @@ class Plant(ABC):
 
     Args:
         robot: The plant robot (true parameters).
+        core: The compiled core (:mod:`bipedctl.compiled`) for a plant built on it
+            (:meth:`with_core`), else None: the Python reference.
     """
 
     #: The registry name (``plant.contact`` of a scenario).
@@ -195,10 +198,11 @@ class Plant(ABC):
     #: them and the phase machine senses them through foot forces, as a robot would.
     holds_feet: ClassVar[bool] = False
 
-    def __init__(self, robot: Robot) -> None:
+    def __init__(self, robot: Robot, core: ModuleType | None = None) -> None:
         """Kinematic workspaces and the contact points of ``robot``."""
         self.robot = robot
         self.model = robot.model
+        self.core = core
         self._kin_data = self.model.createData()
         self.points = contact_points(robot)
         self._foot_ids = {side: robot.leg(side).foot_frame_id for side in SIDES}
@@ -206,6 +210,11 @@ class Plant(ABC):
         # the hip, read through updateFramePlacement, cheaper than data.oMi[...].
         hip_frame = self.model.getFrameId(self.model.names[robot.leg("left").hip_joint_id])
         self._landmark_frames = (self._foot_ids["left"], self._foot_ids["right"], hip_frame)
+        self._landmarks = (
+            None if core is None
+            else core.Landmarks(self.model.saveToString(), list(self._landmark_frames))
+        )  # fmt: skip
+        self._landmarks_at: tuple[np.ndarray, np.ndarray] | None = None
         self.point_forces_N = np.zeros((len(self.points), 2))
         self.point_status = np.zeros(len(self.points), dtype=np.int8)
         #: Sum over a foot's points: (2 feet) × (P points).
@@ -255,6 +264,13 @@ class Plant(ABC):
             right), columns (x, z): the ideal plant's plastic impact; the frictional
             plant changes nothing here (its impacts happen inside :meth:`step`).
         """
+
+    def with_core(self, core: ModuleType) -> Plant:
+        """This plant (not yet stepped) on the compiled core, where it has a compiled twin.
+
+        A contact model without one (MuJoCo's, a plug-in's) returns itself.
+        """
+        return self
 
     @abstractmethod
     def with_robot(self, robot: Robot) -> Plant:
@@ -317,6 +333,12 @@ class Plant(ABC):
         The hip point is shared by both hip joints in the sagittal plane; it is the
         torso origin only for URDFs drawn that way (the seed robot, not Bolt).
         """
+        if self._landmarks is not None:
+            known = self._landmarks_at
+            if known is not None and known[0] is q:  # the compiled step found them already
+                return known[1]
+            landmarks: np.ndarray = self._landmarks.at(q)
+            return landmarks
         model, data = self.model, self._kin_data
         pin.forwardKinematics(model, data, q)
         left, right, hip = self._landmark_frames
@@ -327,6 +349,10 @@ class Plant(ABC):
                 pin.updateFramePlacement(model, data, hip).translation,
             )
         )[_LANDMARK_XZ].reshape(3, 2)
+
+    def remember_landmarks(self, q: np.ndarray, landmarks: np.ndarray) -> None:
+        """A compiled step's landmarks at the q it returned: :meth:`landmarks_m` of that q."""
+        self._landmarks_at = (q, landmarks)
 
     def feet_positions_m(self, q: np.ndarray) -> np.ndarray:
         """World (x, z) of both foot frames, rows (left, right) [m]."""

@@ -207,6 +207,12 @@ class SimulationConfig:
         initial_theta_rad: Start from these paper coordinates instead of the gait
             reference's (with ``initial_dtheta_rad_s``) [rad].
         initial_dtheta_rad_s: Start with these rates (with ``initial_theta_rad``) [rad/s].
+        backend: "compiled": the per-sample work that is not the law (plant step,
+            kinematics, reduced model, actuation) in C++ (:mod:`bipedctl.compiled`);
+            "python": the reference implementation it is tested against (equal to
+            1e-10 at every recorded state). Without the compiled core (not built, or
+            built against another Pinocchio) "compiled" runs the Python path with a
+            warning.
     """
 
     steps: int = 1
@@ -229,6 +235,7 @@ class SimulationConfig:
     double_support: Literal["timed", "none"] = "timed"
     initial_theta_rad: tuple[float, float, float, float, float] | None = None
     initial_dtheta_rad_s: tuple[float, float, float, float, float] | None = None
+    backend: Literal["compiled", "python"] = "compiled"
 
 
 @dataclass(frozen=True)

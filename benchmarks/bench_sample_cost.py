@@ -1,0 +1,322 @@
+"""Benchmark: a control sample against its own Pinocchio calls, and the ideal plant against MuJoCo.
+
+Run on demand (not part of the test suite)::
+
+    python benchmarks/bench_sample_cost.py [--rounds 7] [--callgrind]
+
+Everything is measured in one process, interleaved: each round times every item once,
+in a fixed order, and the ratios are formed within the round; the table gives the
+median of the rounds' ratios and their range (the 2-core machine is shared, so
+absolute times move by ±30 % from round to round, ratios much less).
+
+1. **Frictional sample / its Pinocchio calls.** ``paper-walk-physical`` (ANFTSM, the
+   frictional plant, the feasibility layer): the whole run as the simulator runs it
+   (``Simulator.run()``, per sample), on each backend, against the same samples'
+   Pinocchio calls made alone from Python. Those calls are recorded from a Python-path
+   run of the scenario and replayed at the recorded states, each with its recorded
+   arguments: per plant step ``crba`` (WORLD), ``aba``, ``calc`` of the four point
+   contacts, the Delassus Cholesky ``compute``, ``getConstraintsJacobian``,
+   ``getDelassusOperatorCholeskyExpression``, ``setConstraintImpulseGuess`` (the
+   recorded warm start), the ADMM ``solve`` (on the recorded right-hand side: the
+   same iterations, checked), ``retrieveConstraintImpulses``, ``getInverseMassMatrix``;
+   per landmark pass ``forwardKinematics`` and three ``updateFramePlacement``; per
+   observation's reduced model ``computeAllTerms``, ``getFrameJacobian``,
+   ``updateFramePlacement``, ``getFrameClassicalAcceleration``; per feasibility-layer
+   sample ``centerOfMass`` and ``jacobianCenterOfMass``: 23 calls a sample.
+2. **Ideal sample / MuJoCo sample, the same law.** ``paper-walk`` (ANFTSM, the paper's
+   maps) on the ideal plant against ``paper-walk --plant mujoco`` over the samples both
+   run (the MuJoCo run falls at 0.29 s: its soles cannot take the paper's start), and
+   ``paper-walk-physical`` moved to the ideal plant against it on MuJoCo, whole walks
+   (the feasibility layer in both).
+
+``--callgrind`` also counts instructions (repeatable to 0.1 %) for item 1 over the first
+``--callgrind-samples`` samples, under ``valgrind --tool=callgrind`` (the script runs
+itself under valgrind, with a 3-line C helper that toggles the instrumentation).
+"""
+
+from __future__ import annotations
+
+import argparse
+import ctypes
+import dataclasses
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+import bipedctl as bc
+from bipedctl.compiled import core
+from bipedctl.model import StanceCoordinates
+from bipedctl.plant import CoulombContacts, Plant
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+def on(scenario: bc.Scenario, backend: str, plant: str | None = None) -> bc.Scenario:
+    """``scenario`` on ``backend`` (and moved to ``plant``)."""
+    if plant is not None:
+        scenario = scenario.on_plant(plant)
+    simulation = dataclasses.replace(scenario.simulation, backend=backend)
+    return dataclasses.replace(scenario, simulation=simulation)
+
+
+def seconds_per_sample(scenario: bc.Scenario, samples: int | None = None) -> float:
+    """Wall time of a run per control sample (setup excluded); ``samples``: the first ones."""
+    simulator = bc.Simulator(scenario)
+    start = time.perf_counter()
+    if samples is None:
+        count = len(simulator.run())
+    else:
+        loop = simulator.loop
+        loop.begin()
+        count = 0
+        while count < samples and loop.step() is not None:
+            count += 1
+    return (time.perf_counter() - start) / count
+
+
+@dataclasses.dataclass
+class Recording:
+    """The Pinocchio work of a Python-path run, call by call, with its arguments."""
+
+    samples: int = 0
+    steps: list[tuple[Any, ...]] = dataclasses.field(default_factory=list)
+    landmarks: list[tuple[Plant, np.ndarray]] = dataclasses.field(default_factory=list)
+    reduced: list[tuple[StanceCoordinates, np.ndarray, np.ndarray]] = dataclasses.field(
+        default_factory=list
+    )
+    com: list[tuple[StanceCoordinates, np.ndarray, np.ndarray]] = dataclasses.field(
+        default_factory=list
+    )
+    iterations: list[int] = dataclasses.field(default_factory=list)
+
+
+def record(scenario: bc.Scenario, samples: int | None = None) -> Recording:
+    """Run ``scenario`` on the Python path, recording each Pinocchio call's arguments."""
+    recording = Recording()
+    originals: dict[str, Callable[..., Any]] = {
+        "step": CoulombContacts.step,
+        "landmarks": Plant.landmarks_m,
+        "evaluate": StanceCoordinates.evaluate,
+        "com": StanceCoordinates.center_of_mass,
+    }
+
+    def step(self: CoulombContacts, q: Any, v: Any, tau: Any, dt: float) -> Any:
+        guess = self.impulses_Ns.copy()
+        result = originals["step"](self, q, v, tau, dt)
+        jacobian = pin.getConstraintsJacobian(self.model, self._data, self._models, self._datas)
+        drift = jacobian.dot(self.free_velocity)
+        drift[self._normal_rows] += self.heights_m / dt
+        recording.steps.append((self, q.copy(), v.copy(), tau.copy(), guess, drift))
+        recording.iterations.append(self.iterations)
+        return result
+
+    def landmarks(self: Plant, q: Any) -> Any:
+        recording.landmarks.append((self, q.copy()))
+        return originals["landmarks"](self, q)
+
+    def evaluate(self: StanceCoordinates, theta: Any, dtheta: Any) -> Any:
+        recording.reduced.append((self, np.array(theta), np.array(dtheta)))
+        return originals["evaluate"](self, theta, dtheta)
+
+    def com(self: StanceCoordinates, theta: Any, dtheta: Any) -> Any:
+        recording.com.append((self, np.array(theta), np.array(dtheta)))
+        return originals["com"](self, theta, dtheta)
+
+    patches = {"step": step, "landmarks": landmarks, "evaluate": evaluate, "com": com}
+    owners = {"step": CoulombContacts, "landmarks": Plant, "evaluate": StanceCoordinates,
+              "com": StanceCoordinates}  # fmt: skip
+    for key, function in patches.items():
+        setattr(owners[key], originals[key].__name__, function)
+    try:
+        simulator = bc.Simulator(on(scenario, "python"))
+        loop = simulator.loop
+        loop.begin()
+        while (samples is None or recording.samples < samples) and loop.step() is not None:
+            recording.samples += 1
+    finally:
+        for key, function in originals.items():
+            setattr(owners[key], function.__name__, function)
+    return recording
+
+
+def replay(recording: Recording) -> list[int]:
+    """Make the recorded Pinocchio calls again; returns the ADMM iterations of each step."""
+    iterations = []
+    for contacts, q, v, tau, guess, drift in recording.steps:
+        model, data = contacts.model, contacts._data
+        models, datas = contacts._models, contacts._datas
+        pin.crba(model, data, q, pin.Convention.WORLD)
+        pin.aba(model, data, q, v, tau)
+        for constraint, constraint_data in contacts._typed:
+            constraint.calc(model, data, constraint_data)
+        contacts._cholesky.compute(model, data, models, datas, contacts.settings.damping)
+        pin.getConstraintsJacobian(model, data, models, datas)
+        contacts._result.setConstraintImpulseGuess(guess)
+        delassus = contacts._cholesky.getDelassusOperatorCholeskyExpression()
+        contacts._solver.solve(delassus, drift, models, datas, contacts._solver_settings,
+                               contacts._result)  # fmt: skip
+        contacts._result.retrieveConstraintImpulses()
+        contacts._cholesky.getInverseMassMatrix()
+        iterations.append(int(contacts._result.iterations))
+    for plant, q in recording.landmarks:
+        model, data = plant.model, plant._kin_data
+        pin.forwardKinematics(model, data, q)
+        for frame in plant._landmark_frames:
+            pin.updateFramePlacement(model, data, frame)
+    for coords, theta, dtheta in recording.reduced:
+        model, data, foot = coords._rooted, coords._rooted_data, coords._rooted_swing_foot
+        to_rooted = coords._to_rooted
+        pin.computeAllTerms(model, data, to_rooted.dot(theta) - coords._rooted_offset,
+                            to_rooted.dot(dtheta))  # fmt: skip
+        pin.getFrameJacobian(model, data, foot, _LWA)
+        pin.updateFramePlacement(model, data, foot)
+        pin.getFrameClassicalAcceleration(model, data, foot, _LWA)
+    for coords, theta, dtheta in recording.com:
+        model, data, to_rooted = coords._rooted, coords._com_data, coords._to_rooted
+        q = to_rooted.dot(theta) - coords._rooted_offset
+        pin.centerOfMass(model, data, q, to_rooted.dot(dtheta), np.zeros(model.nv))
+        pin.jacobianCenterOfMass(model, data, q)
+    return iterations
+
+
+def replay_seconds_per_sample(recording: Recording) -> float:
+    start = time.perf_counter()
+    replay(recording)
+    return (time.perf_counter() - start) / recording.samples
+
+
+def summary(ratios: list[float]) -> str:
+    return f"{statistics.median(ratios):6.2f}  ({min(ratios):.2f}–{max(ratios):.2f})"
+
+
+def wall_time(rounds: int) -> None:
+    physical = bc.load_scenario("paper-walk-physical")
+    walk = bc.load_scenario("paper-walk")
+    recording = record(physical)
+    assert replay(recording) == recording.iterations, "the replay must solve as the run did"
+    calls = (13 * len(recording.steps) + 4 * len(recording.landmarks)
+             + 4 * len(recording.reduced) + 2 * len(recording.com)) / recording.samples  # fmt: skip
+    mujoco_samples = len(bc.Simulator(on(walk, "python", "mujoco")).run())
+    items: dict[str, Callable[[], float]] = {
+        "pinocchio": lambda: replay_seconds_per_sample(recording),
+        "frictional python": lambda: seconds_per_sample(on(physical, "python")),
+        "frictional compiled": lambda: seconds_per_sample(on(physical, "compiled")),
+        "walk ideal python": lambda: seconds_per_sample(on(walk, "python"), mujoco_samples),
+        "walk ideal compiled": lambda: seconds_per_sample(on(walk, "compiled"), mujoco_samples),
+        "walk mujoco": lambda: seconds_per_sample(on(walk, "compiled", "mujoco"), mujoco_samples),
+        "physical ideal python": lambda: seconds_per_sample(on(physical, "python", "ideal")),
+        "physical ideal compiled": lambda: seconds_per_sample(on(physical, "compiled", "ideal")),
+        "physical mujoco": lambda: seconds_per_sample(on(physical, "compiled", "mujoco")),
+    }
+    times: dict[str, list[float]] = {name: [] for name in items}
+    for round_ in range(rounds):
+        for name, item in items.items():
+            times[name].append(item())
+        print(f"round {round_ + 1}/{rounds}: "
+              + ", ".join(f"{name} {values[-1] * 1e6:.0f}" for name, values in times.items())
+              + " µs/sample", flush=True)  # fmt: skip
+
+    def ratio(top: str, bottom: str) -> list[float]:
+        return [a / b for a, b in zip(times[top], times[bottom], strict=True)]
+
+    print(f"\npaper-walk-physical: {recording.samples} samples, {calls:.1f} Pinocchio calls a"
+          f" sample, ADMM {np.mean(recording.iterations):.1f} iterations a step (replayed: the"
+          f" same); paper-walk on MuJoCo: {mujoco_samples} samples\n")  # fmt: skip
+    print(f"{'ratio (median of the rounds, range)':58s} {'python':>20s} {'compiled':>20s}")
+    rows = [
+        ("frictional sample / its Pinocchio calls from Python", "frictional", "pinocchio"),
+        ("paper-walk ideal sample / MuJoCo + the same law", "walk ideal", "walk mujoco"),
+        ("paper-walk-physical ideal sample / MuJoCo", "physical ideal", "physical mujoco"),
+    ]
+    for label, top, bottom in rows:
+        print(
+            f"{label:58s} {summary(ratio(top + ' python', bottom)):>20s}"
+            f" {summary(ratio(top + ' compiled', bottom)):>20s}"
+        )
+    speedup = ratio("frictional python", "frictional compiled")
+    print(f"{'frictional sample: python / compiled':58s} {summary(speedup):>41s}")
+    best = {name: min(values) * 1e6 for name, values in times.items()}
+    print("\nbest round [µs/sample]: " + ", ".join(f"{k} {v:.0f}" for k, v in best.items()))
+
+
+_HELPER = """
+#include <valgrind/callgrind.h>
+void bench_start(void) { CALLGRIND_ZERO_STATS; CALLGRIND_START_INSTRUMENTATION; }
+void bench_stop(const char *name) { CALLGRIND_STOP_INSTRUMENTATION; CALLGRIND_DUMP_STATS_AT(name); }
+"""
+
+
+def counted(samples: int, helper: str) -> None:
+    """Under callgrind: dump the instruction counts of each item (see :func:`callgrind`)."""
+    library = ctypes.CDLL(helper)
+    physical = bc.load_scenario("paper-walk-physical")
+    recording = record(physical, samples)
+    items: dict[str, Callable[[], object]] = {
+        "pinocchio": lambda: replay(recording),
+        "python": lambda: seconds_per_sample(on(physical, "python"), samples),
+        "compiled": lambda: seconds_per_sample(on(physical, "compiled"), samples),
+    }
+    for name, item in items.items():
+        library.bench_start()
+        item()
+        library.bench_stop(name.encode())
+
+
+def callgrind(samples: int) -> None:
+    """Instruction counts of item 1 over the first ``samples`` samples."""
+    with tempfile.TemporaryDirectory() as folder:
+        source, helper = Path(folder, "helper.c"), Path(folder, "helper.so")
+        source.write_text(_HELPER)
+        subprocess.run(["cc", "-shared", "-fPIC", "-o", str(helper), str(source)], check=True)
+        out = Path(folder, "callgrind.out")
+        subprocess.run(["valgrind", "--tool=callgrind", "--instr-atstart=no",
+                        f"--callgrind-out-file={out}", sys.executable, __file__,
+                        "--counted", str(samples), str(helper)], check=True,
+                       capture_output=True)  # fmt: skip
+        counts = {}
+        for dump in Path(folder).glob("callgrind.out*"):
+            text = dump.read_text(errors="replace")
+            trigger = next((line.split(":", 1)[1].strip() for line in text.splitlines()
+                            if line.startswith("desc: Trigger:")), "")  # fmt: skip
+            totals = [line for line in text.splitlines()
+                      if line.startswith(("totals:", "summary:"))]  # fmt: skip
+            name = trigger.split()[-1].strip("'") if trigger else ""
+            if name in ("pinocchio", "python", "compiled") and totals:
+                counts[name] = int(totals[0].split()[1]) / samples
+    print(f"\ncallgrind, first {samples} samples of paper-walk-physical [instructions/sample]:")
+    for name, count in counts.items():
+        print(f"  {name:10s} {count:12,.0f}")
+    if {"pinocchio", "python", "compiled"} <= set(counts):
+        print(
+            f"  python / pinocchio {counts['python'] / counts['pinocchio']:.2f},"
+            f" compiled / pinocchio {counts['compiled'] / counts['pinocchio']:.2f}"
+        )
+
+
+def main() -> None:
+    """Print the ratio table (and the instruction counts with --callgrind)."""
+    if len(sys.argv) > 1 and sys.argv[1] == "--counted":
+        counted(int(sys.argv[2]), sys.argv[3])
+        return
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--rounds", type=int, default=7)
+    parser.add_argument("--callgrind", action="store_true")
+    parser.add_argument("--callgrind-samples", type=int, default=700)
+    args = parser.parse_args()
+    if core() is None:
+        sys.exit("the compiled core is not built: pip install . first")
+    wall_time(args.rounds)
+    if args.callgrind:
+        callgrind(args.callgrind_samples)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,242 @@
+// bipedctl.compiled._core: the Python bindings of the compiled core (nanobind).
+#include <nanobind/eigen/dense.h>
+#include <nanobind/nanobind.h>
+#include <nanobind/stl/pair.h>
+#include <nanobind/stl/shared_ptr.h>
+#include <nanobind/stl/string.h>
+#include <nanobind/stl/tuple.h>
+#include <nanobind/stl/vector.h>
+
+#define NPY_NO_DEPRECATED_API NPY_1_7_API_VERSION
+#include <numpy/arrayobject.h>
+
+#include <cstring>
+
+#include "actuation.hpp"
+#include "plants.hpp"
+#include "qp.hpp"
+
+namespace nb = nanobind;
+using namespace nb::literals;
+using bipedctl::Matrix;
+using bipedctl::Matrix4;
+using bipedctl::Vector;
+
+namespace
+{
+  // Fresh NumPy arrays through NumPy's C API: nanobind's export calls numpy.copy or
+  // numpy.asarray from Python, a microsecond or two per array, and a sample returns a dozen.
+  template<typename Derived>
+  nb::object numpy(const Eigen::DenseBase<Derived> & value, int type, std::size_t item)
+  {
+    const Eigen::Matrix<typename Derived::Scalar, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>
+      rows = value;
+    const bool vector = Derived::ColsAtCompileTime == 1;
+    npy_intp shape[2] = {static_cast<npy_intp>(rows.rows()), static_cast<npy_intp>(rows.cols())};
+    PyObject * array = PyArray_SimpleNew(vector ? 1 : 2, shape, type);
+    if (!array)
+      throw nb::python_error();
+    std::memcpy(
+      PyArray_DATA(reinterpret_cast<PyArrayObject *>(array)), rows.data(),
+      static_cast<std::size_t>(rows.size()) * item);
+    return nb::steal(array);
+  }
+
+  template<typename Derived>
+  nb::object out(const Eigen::DenseBase<Derived> & value)
+  {
+    return numpy(value, NPY_DOUBLE, sizeof(double));
+  }
+
+  nb::object out_int8(const Eigen::Matrix<std::int8_t, Eigen::Dynamic, 1> & value)
+  {
+    return numpy(value, NPY_INT8, sizeof(std::int8_t));
+  }
+} // namespace
+
+NB_MODULE(_core, m)
+{
+  if (_import_array() < 0)
+    throw nb::python_error();
+  m.doc() = "The compiled core of bipedctl: plant steps, kinematics and actuation in C++.";
+  m.attr("pinocchio_version") = BIPEDCTL_PINOCCHIO_VERSION;
+
+  nb::class_<bipedctl::Landmarks>(m, "Landmarks")
+    .def(nb::init<const std::string &, const std::vector<int> &>(), "model_text"_a, "frames"_a)
+    .def(
+      "at", [](bipedctl::Landmarks & self, const Eigen::Ref<const Vector> & q) { return out(self.at(q)); },
+      "q"_a);
+
+  nb::class_<bipedctl::CoulombStepper>(m, "CoulombStepper")
+    .def(
+      nb::init<const std::string &, const std::vector<int> &, const Matrix &, double, double, int,
+               double, double>(),
+      "model_text"_a, "joints"_a, "local_points"_a, "friction_coefficient"_a, "tolerance_Ns"_a,
+      "max_iterations"_a, "damping"_a, "slip_speed_mps"_a)
+    .def(
+      "step",
+      [](bipedctl::CoulombStepper & self, const Eigen::Ref<const Vector> & q, const Eigen::Ref<const Vector> & v,
+         const Eigen::Ref<const Vector> & tau, double dt_s) {
+        auto [q_next, v_next] = self.step(q, v, tau, dt_s);
+        return nb::make_tuple(out(q_next), out(v_next));
+      },
+      "q"_a, "v"_a, "tau"_a, "dt_s"_a)
+    .def(
+      "step_and_report",
+      [](bipedctl::CoulombStepper & self, const Eigen::Ref<const Vector> & q, const Eigen::Ref<const Vector> & v,
+         const Eigen::Ref<const Vector> & tau, double dt_s) {
+        auto [q_next, v_next] = self.step(q, v, tau, dt_s);
+        return nb::make_tuple(
+          out(q_next), out(v_next), out(self.point_forces), out_int8(self.point_status),
+          out(self.foot_forces), out(self.foot_moments), out(self.landmarks));
+      },
+      "q"_a, "v"_a, "tau"_a, "dt_s"_a,
+      "step, then (q⁺, v⁺, point forces, statuses, foot forces, foot moments, landmarks).")
+    .def("report", &bipedctl::CoulombStepper::report, "foot_of_point"_a, "sole_of_group"_a, "landmark_frames"_a)
+    .def_prop_rw(
+      "impulses", [](const bipedctl::CoulombStepper & s) { return out(s.impulses); },
+      [](bipedctl::CoulombStepper & s, const Vector & value) { s.impulses = value; })
+    .def_prop_ro("point_forces", [](const bipedctl::CoulombStepper & s) { return out(s.point_forces); })
+    .def_prop_ro("point_status", [](const bipedctl::CoulombStepper & s) { return out_int8(s.point_status); })
+    .def_prop_ro("heights", [](const bipedctl::CoulombStepper & s) { return out(s.heights); })
+    .def_prop_ro(
+      "point_velocities", [](const bipedctl::CoulombStepper & s) { return out(s.point_velocities); })
+    .def_prop_ro(
+      "free_velocity", [](const bipedctl::CoulombStepper & s) { return out(s.free_velocity); })
+    .def_prop_ro(
+      "group_moments", [](const bipedctl::CoulombStepper & s) { return out(s.group_moments); })
+    .def_ro("iterations", &bipedctl::CoulombStepper::iterations)
+    .def_ro("converged", &bipedctl::CoulombStepper::converged)
+    .def_rw("steps", &bipedctl::CoulombStepper::steps)
+    .def_rw("unconverged_steps", &bipedctl::CoulombStepper::unconverged_steps)
+    .def_rw("worst_residual", &bipedctl::CoulombStepper::worst_residual);
+
+  nb::class_<bipedctl::IdealStepper>(m, "IdealStepper")
+    .def(nb::init<const std::string &>(), "model_text"_a)
+    .def(
+      "hold", &bipedctl::IdealStepper::hold, "flat"_a, "joints"_a, "placements"_a, "anchors"_a,
+      "kp_per_s2"_a, "kd_per_s"_a, "force_map"_a, "moment_map"_a)
+    .def(
+      "step",
+      [](bipedctl::IdealStepper & self, const Eigen::Ref<const Vector> & q, const Eigen::Ref<const Vector> & v,
+         const Eigen::Ref<const Vector> & tau, double dt_s) {
+        auto [q_next, v_next] = self.step(q, v, tau, dt_s);
+        return nb::make_tuple(out(q_next), out(v_next));
+      },
+      "q"_a, "v"_a, "tau"_a, "dt_s"_a)
+    .def_prop_ro("point_forces", [](const bipedctl::IdealStepper & s) { return out(s.point_forces); })
+    .def_prop_ro("foot_moments", [](const bipedctl::IdealStepper & s) { return out(s.foot_moments); });
+
+  nb::class_<bipedctl::RootedModel>(m, "RootedModel")
+    .def(
+      nb::init<const std::string &, const Matrix &, const Vector &, int>(), "model_text"_a,
+      "to_rooted"_a, "rooted_offset"_a, "swing_foot_frame"_a)
+    .def(
+      "evaluate",
+      [](bipedctl::RootedModel & self, const Eigen::Ref<const Vector> & theta,
+         const Eigen::Ref<const Vector> & dtheta) {
+        auto r = self.evaluate(theta, dtheta);
+        return nb::make_tuple(
+          out(r.D), out(r.h), out(r.swing_foot_position), out(r.swing_foot_jacobian),
+          out(r.swing_foot_drift));
+      },
+      "theta"_a, "dtheta"_a)
+    .def(
+      "center_of_mass",
+      [](bipedctl::RootedModel & self, const Eigen::Ref<const Vector> & theta,
+         const Eigen::Ref<const Vector> & dtheta) {
+        auto c = self.center_of_mass(theta, dtheta);
+        return nb::make_tuple(out(c.position), out(c.jacobian), out(c.drift));
+      },
+      "theta"_a, "dtheta"_a);
+
+  nb::class_<bipedctl::StanceMaps>(m, "StanceMaps")
+    .def(
+      "__init__",
+      [](bipedctl::StanceMaps * self, const Matrix & B, const Matrix & ssp_torque_map,
+         const Vector & ssp_swing_column, int stance_ankle, int swing_ankle,
+         const std::vector<int> & dsp_free, const Matrix & dsp_kkt, const Matrix & dsp_torque_map,
+         double moving_mass_kg, std::shared_ptr<bipedctl::RootedModel> rooted) {
+        new (self) bipedctl::StanceMaps{B, ssp_torque_map, ssp_swing_column, stance_ankle,
+                                        swing_ankle, dsp_free, dsp_kkt, dsp_torque_map,
+                                        moving_mass_kg, std::move(rooted)};
+      },
+      "B"_a, "ssp_torque_map"_a, "ssp_swing_column"_a, "stance_ankle"_a, "swing_ankle"_a,
+      "dsp_free"_a, "dsp_kkt"_a, "dsp_torque_map"_a, "moving_mass_kg"_a, "rooted"_a);
+
+  nb::class_<bipedctl::ActuationCore>(m, "ActuationCore")
+    .def(
+      nb::init<std::vector<bipedctl::StanceMaps>, bool, bool, const Matrix &, const Vector &,
+               const Vector &, const Vector &, const std::vector<int> &, bool, const Vector &,
+               bool, double, double>(),
+      "stances"_a, "ankle_actuated"_a, "has_servo"_a, "servo_pitch_rows"_a, "servo_kp"_a,
+      "servo_kd"_a, "servo_weight"_a, "servo_ankles"_a, "has_limits"_a, "limits"_a,
+      "has_layer"_a, "effort_weight"_a, "total_weight_N"_a)
+    .def(
+      "add_plan",
+      [](bipedctl::ActuationCore & self, bool ssp, int stance, const std::vector<int> & free,
+         const Matrix & coefficients, const Vector & constants, const Matrix & moment_rows,
+         const Vector & moment_offsets, const Vector & upper, const Matrix & bounds_C,
+         const Vector & bounds_b) {
+        bipedctl::LayerPlan plan{free,  coefficients, constants, moment_rows, moment_offsets,
+                                 upper, bounds_C,     bounds_b,  ssp,         stance};
+        return self.add_plan(plan);
+      },
+      "ssp"_a, "stance"_a, "free"_a, "coefficients"_a, "constants"_a, "moment_rows"_a,
+      "moment_offsets"_a, "upper"_a, "bounds_C"_a, "bounds_b"_a)
+    .def(
+      "actuate",
+      [](bipedctl::ActuationCore & self, bool ssp, int stance, int plan_id,
+         const Eigen::Ref<const Matrix> & D, const Eigen::Ref<const Vector> & h,
+         const Eigen::Ref<const Matrix> & J, const Eigen::Ref<const Vector> & drift,
+         const Eigen::Ref<const Vector> & theta, const Eigen::Ref<const Vector> & dtheta,
+         const Eigen::Ref<const Vector> & T_theta, const Eigen::Ref<const Vector> & q,
+         const Eigen::Ref<const Vector> & v) {
+        auto r = self.actuate(ssp, stance, plan_id, D, h, J, drift, theta, dtheta, T_theta, q, v);
+        if (r.defer)
+          return nb::make_tuple(nb::none(), nb::none(), 0, -1, 0.0);
+        return nb::make_tuple(out(r.u_command), out(r.u), r.status, r.binding, r.violation);
+      },
+      "ssp"_a, "stance"_a, "plan_id"_a, "D"_a, "h"_a, "J"_a, "drift"_a, "theta"_a, "dtheta"_a,
+      "T_theta"_a, "q"_a, "v"_a);
+
+  m.def(
+    "write_row",
+    [](nb::ndarray<double, nb::ndim<2>, nb::c_contig, nb::device::cpu> rows, std::size_t n,
+       nb::list parts) {
+      double * row = rows.data() + n * rows.shape(1);
+      std::size_t at = 0;
+      const std::size_t width = rows.shape(1);
+      for (nb::handle part : parts)
+      {
+        PyArrayObject * array = reinterpret_cast<PyArrayObject *>(
+          PyArray_FROMANY(part.ptr(), NPY_DOUBLE, 0, 0, NPY_ARRAY_CARRAY_RO | NPY_ARRAY_FORCECAST));
+        if (!array)
+          throw nb::python_error();
+        const std::size_t size = static_cast<std::size_t>(PyArray_SIZE(array));
+        if (at + size > width)
+        {
+          Py_DECREF(array);
+          throw nb::value_error("the row's parts are wider than the log");
+        }
+        std::memcpy(row + at, PyArray_DATA(array), size * sizeof(double));
+        at += size;
+        Py_DECREF(array);
+      }
+      if (at != width)
+        throw nb::value_error("the row's parts do not fill the log's width");
+    },
+    "rows"_a, "n"_a, "parts"_a,
+    "Log.record's np.concatenate(parts, out=rows[n]): the parts as float64, one after another.");
+
+  m.def(
+    "solve_qp",
+    [](const Eigen::MatrixXd & G, const Eigen::VectorXd & a, const Eigen::MatrixXd & C,
+       const Eigen::VectorXd & b) {
+      Eigen::VectorXd x, multipliers;
+      const bool feasible = bipedctl::solve_qp(G, a, C, b, x, multipliers);
+      return nb::make_tuple(feasible, out(x), out(multipliers));
+    },
+    "G"_a, "a"_a, "C"_a, "b"_a,
+    "quadprog's solve_qp(G, a, C, b) by the same dual method: (feasible, x, multipliers).");
+}

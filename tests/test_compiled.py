@@ -1,0 +1,186 @@
+"""The compiled core equals its Python reference at the states the Python path records.
+
+Each shipped scenario runs on the Python path (``simulation.backend = "python"``);
+at every plant step, actuation and observation of that run, the compiled twin is
+given the same inputs (the frictional solver the same warm start) and must give the
+same answer to 1e-10: (q⁺, v⁺), the point forces and statuses, the foot moments
+and the landmarks; D, h, the swing foot and the center of mass; u_command, u, the
+layer's status and binding constraint. The run itself goes on with the Python
+answers, so every state compared is one the reference visits.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import pytest
+
+import bipedctl as bc
+from bipedctl.compiled import core
+from bipedctl.hybrid.stages import Actuation, CompiledActuation
+from bipedctl.model import CompiledStanceCoordinates, StanceCoordinates
+from bipedctl.plant import FrictionalPlant, IdealPlant, Plant
+
+CORE = core()
+pytestmark = pytest.mark.skipif(CORE is None, reason="the compiled core is not built")
+TOLERANCE = 1e-10
+
+
+def _close(name: str, compiled: Any, reference: Any, worst: dict[str, float]) -> None:
+    compiled, reference = np.asarray(compiled, dtype=float), np.asarray(reference, dtype=float)
+    assert compiled.shape == reference.shape, name
+    scale = max(1.0, float(np.abs(reference).max(initial=0.0)))
+    error = float(np.abs(compiled - reference).max(initial=0.0)) / scale
+    worst[name] = max(worst.get(name, 0.0), error)
+    assert error <= TOLERANCE, f"{name}: compiled and Python differ by {error:.3g} (relative)"
+
+
+def _on_python(scenario: bc.Scenario, seconds: float | None) -> bc.Scenario:
+    simulation = dataclasses.replace(scenario.simulation, backend="python")
+    if seconds is not None:
+        simulation = dataclasses.replace(simulation, max_time_s=seconds)
+    return dataclasses.replace(scenario, simulation=simulation)
+
+
+def shadow_run(scenario: bc.Scenario, seconds: float | None = None) -> dict[str, float]:
+    """Run ``scenario`` on the Python path, checking every stage's compiled twin on the way.
+
+    Returns:
+        The largest relative difference of each compared quantity.
+    """
+    assert CORE is not None
+    simulator = bc.Simulator(_on_python(scenario, seconds))
+    loop = simulator.loop
+    worst: dict[str, float] = {}
+    twins: dict[int, Plant] = {}
+    setup = loop.setup
+    compiled_coords = {side: CompiledStanceCoordinates(setup.nominal, side, CORE)
+                       for side in ("left", "right")}  # fmt: skip
+    compiled_actuation = CompiledActuation(compiled_coords, setup.feasibility, setup.foot_servo,
+                                           setup.motor_limits_Nm, CORE)  # fmt: skip
+    plant_types = (FrictionalPlant, IdealPlant)
+    originals: dict[tuple[type, str], Callable[..., Any]] = {}
+
+    def twin_of(plant: Plant) -> Plant:
+        twin = twins.get(id(plant))
+        if twin is None or twin.robot is not plant.robot:
+            twin = twins[id(plant)] = plant.with_core(CORE)
+        return twin
+
+    def step(plant: Plant, q: np.ndarray, v: np.ndarray, tau: np.ndarray, dt: float) -> Any:
+        twin = twin_of(plant)
+        if isinstance(plant, FrictionalPlant):
+            twin.contacts.impulses_Ns = plant.contacts.impulses_Ns.copy()  # type: ignore[attr-defined]
+        if isinstance(plant, IdealPlant):
+            twin._build(dict(plant._anchors))
+        q_next, v_next = originals[(type(plant), "step")](plant, q, v, tau, dt)
+        q_twin, v_twin = originals[(type(twin), "step")](twin, q, v, tau, dt)
+        _close("q", q_twin, q_next, worst)
+        _close("v", v_twin, v_next, worst)
+        _close("point forces", twin.point_forces_N, plant.point_forces_N, worst)
+        assert np.array_equal(twin.point_status, plant.point_status), "point status"
+        _close("foot moments", twin.foot_moments_Nm(), plant.foot_moments_Nm(), worst)
+        _close("landmarks", twin.landmarks_m(q_next), plant.landmarks_m(q_next), worst)
+        return q_next, v_next
+
+    def evaluate(coords: StanceCoordinates, theta: np.ndarray, dtheta: np.ndarray) -> Any:
+        state = originals[(StanceCoordinates, "evaluate")](coords, theta, dtheta)
+        twin = compiled_coords[coords.stance].evaluate(theta, dtheta)
+        for name, value in state._asdict().items():
+            _close(name, getattr(twin, name), value, worst)
+        return state
+
+    def center_of_mass(coords: StanceCoordinates, theta: np.ndarray, dtheta: np.ndarray) -> Any:
+        result = originals[(StanceCoordinates, "center_of_mass")](coords, theta, dtheta)
+        twin = compiled_coords[coords.stance].center_of_mass(theta, dtheta)
+        for name, value, reference in zip(("com", "com jacobian", "com drift"), twin, result,
+                                          strict=True):  # fmt: skip
+            _close(name, value, reference, worst)
+        return result
+
+    def actuate(actuation: Actuation, observation: Any, T_theta: Any, q: Any, v: Any) -> Any:
+        result = originals[(Actuation, "actuate")](actuation, observation, T_theta, q, v)
+        twin = compiled_actuation.actuate(observation, T_theta, q, v)
+        _close("u_command", twin.u_command, result.u_command, worst)
+        _close("u", twin.u, result.u, worst)
+        if result.feasibility is not None:
+            assert twin.feasibility is not None
+            assert twin.feasibility.status == result.feasibility.status, "layer status"
+            assert twin.feasibility.binding == result.feasibility.binding, "binding constraint"
+            _close("violation", twin.feasibility.violation, result.feasibility.violation, worst)
+        return result
+
+    patches = [(cls, "step", step) for cls in plant_types] + [
+        (StanceCoordinates, "evaluate", evaluate),
+        (StanceCoordinates, "center_of_mass", center_of_mass),
+        (Actuation, "actuate", actuate),
+    ]
+    for cls, name, function in patches:
+        originals[(cls, name)] = getattr(cls, name)
+        setattr(cls, name, function)
+    try:
+        simulator.run()
+    finally:
+        for (cls, name), function in originals.items():
+            setattr(cls, name, function)
+    assert worst, "nothing was compared"
+    return worst
+
+
+FLOOR = [name for name in sorted(bc.shipped_scenarios())
+         if bc.load_scenario(name).plant.contact == "frictional"]  # fmt: skip
+
+
+def test_every_shipped_floor_scenario_is_covered() -> None:
+    """The frictional scenarios compared below are all that ship (a new one joins the list)."""
+    assert {"paper-walk-physical", "paper-physical", "talos-walk"} <= set(FLOOR)
+
+
+@pytest.mark.parametrize("name", ["paper-walk-physical", "paper-walk"])
+def test_the_compiled_core_equals_the_python_path_over_a_step(name: str) -> None:
+    """The first 0.8 s: a single support, a touchdown, a double support, a swap."""
+    worst = shadow_run(bc.load_scenario(name), seconds=0.8)
+    assert {"q", "u", "D", "com"} <= set(worst) or name == "paper-walk"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", FLOOR)
+def test_the_compiled_core_equals_the_python_path_on_every_floor_scenario(name: str) -> None:
+    shadow_run(bc.load_scenario(name))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["paper", "paper-walk", "rabbit-hzd", "bolt-hzd"])
+def test_the_compiled_core_equals_the_python_path_on_the_ideal_plant(name: str) -> None:
+    shadow_run(bc.load_scenario(name))
+
+
+def test_the_qp_solver_matches_quadprog_on_random_problems(rng: np.random.Generator) -> None:
+    """The layer's QP sizes: the same x and multipliers, the same verdict on infeasibility."""
+    import quadprog
+
+    assert CORE is not None
+    infeasible = 0
+    for _ in range(300):
+        n = int(rng.integers(2, 7))
+        m = int(rng.integers(1, 3 * n + 4))
+        root = rng.normal(size=(n, n))
+        G = root @ root.T + 1e-3 * np.eye(n)
+        a, C, b = rng.normal(size=n), rng.normal(size=(n, m)), rng.normal(size=m)
+        feasible, x, multipliers = CORE.solve_qp(G, a, C, b)
+        try:
+            x_ref, _, _, _, multipliers_ref, _ = quadprog.solve_qp(G, a, C, b)
+        except ValueError:
+            infeasible += 1
+            assert not feasible
+            continue
+        assert feasible
+        scale = max(1.0, float(np.abs(x_ref).max()))
+        assert np.abs(x - x_ref).max() <= 1e-9 * scale
+        assert np.abs(multipliers - multipliers_ref).max() <= 1e-8 * max(
+            1.0, float(np.abs(multipliers_ref).max())
+        )
+    assert 0 < infeasible < 300
