@@ -69,7 +69,11 @@ def on(scenario: bc.Scenario, backend: str, plant: str | None = None) -> bc.Scen
 
 def seconds_per_sample(scenario: bc.Scenario, samples: int | None = None) -> float:
     """Wall time of a run per control sample (setup excluded); ``samples``: the first ones."""
-    simulator = bc.Simulator(scenario)
+    return run_samples(bc.Simulator(scenario), samples)
+
+
+def run_samples(simulator: bc.Simulator, samples: int | None = None) -> float:
+    """Seconds per sample of the simulator's run (``samples``: its first ones)."""
     start = time.perf_counter()
     if samples is None:
         count = len(simulator.run())
@@ -259,10 +263,13 @@ def counted(samples: int, helper: str) -> None:
     library = ctypes.CDLL(helper)
     physical = bc.load_scenario("paper-walk-physical")
     recording = record(physical, samples)
+    python, compiled = bc.Simulator(on(physical, "python")), bc.Simulator(on(physical, "compiled"))
+    for simulator in (python, compiled):  # warm: the first run pays one-time costs
+        run_samples(simulator, 10)
     items: dict[str, Callable[[], object]] = {
         "pinocchio": lambda: replay(recording),
-        "python": lambda: seconds_per_sample(on(physical, "python"), samples),
-        "compiled": lambda: seconds_per_sample(on(physical, "compiled"), samples),
+        "python": lambda: run_samples(python, samples),
+        "compiled": lambda: run_samples(compiled, samples),
     }
     for name, item in items.items():
         library.bench_start()
@@ -286,8 +293,7 @@ def callgrind(samples: int) -> None:
             text = dump.read_text(errors="replace")
             trigger = next((line.split(":", 1)[1].strip() for line in text.splitlines()
                             if line.startswith("desc: Trigger:")), "")  # fmt: skip
-            totals = [line for line in text.splitlines()
-                      if line.startswith(("totals:", "summary:"))]  # fmt: skip
+            totals = [line for line in text.splitlines() if line.startswith("totals:")]
             name = trigger.split()[-1].strip("'") if trigger else ""
             if name in ("pinocchio", "python", "compiled") and totals:
                 counts[name] = int(totals[0].split()[1]) / samples

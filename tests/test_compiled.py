@@ -3,10 +3,24 @@
 Each shipped scenario runs on the Python path (``simulation.backend = "python"``);
 at every plant step, actuation and observation of that run, the compiled twin is
 given the same inputs (the frictional solver the same warm start) and must give the
-same answer to 1e-10: (q⁺, v⁺), the point forces and statuses, the foot moments
-and the landmarks; D, h, the swing foot and the center of mass; u_command, u, the
-layer's status and binding constraint. The run itself goes on with the Python
-answers, so every state compared is one the reference visits.
+same answer to 1e-10 (relative to the quantity's largest entry, or 1): (q⁺, v⁺), each
+foot's force and moment, each point's normal force and status, the landmarks; D, h,
+the swing foot and the center of mass; u_command, u, the layer's status, binding
+constraint and violation. The run goes on with the Python answers, so every state
+compared is one the reference visits.
+
+Two quantities are not determined to that precision by the problems themselves, in
+either implementation, and are checked for what is:
+
+* a sole resting on heel and toe shares its tangential force between them in any
+  proportion (rigid contact): the solver's iterate picks one, and 1e-16 changes of its
+  input move it. The feet's forces and moments and the points' normal forces are
+  determined and compared; the points' tangential forces are not.
+* in double support the feasibility layer's QP fixes the split of the ground reaction
+  between the feet (the motion map's 2-3 null directions) by its effort term alone,
+  ε = 1e-6 of the objective's scale, so rounding of 1e-16 in the problem moves u along
+  them by about 1e-16/ε = 1e-10 relative. There the motion the torques give (θ̈, which
+  the objective fixes) is compared to 1e-10, and u to 1e-8.
 """
 
 from __future__ import annotations
@@ -19,9 +33,10 @@ import numpy as np
 import pytest
 
 import bipedctl as bc
+from bipedctl.actuation import FeasibilityStatus
 from bipedctl.compiled import core
 from bipedctl.hybrid.stages import Actuation, CompiledActuation
-from bipedctl.model import CompiledStanceCoordinates, StanceCoordinates
+from bipedctl.model import CompiledStanceCoordinates, Phase, StanceCoordinates
 from bipedctl.plant import FrictionalPlant, IdealPlant, Plant
 
 CORE = core()
@@ -29,13 +44,15 @@ pytestmark = pytest.mark.skipif(CORE is None, reason="the compiled core is not b
 TOLERANCE = 1e-10
 
 
-def _close(name: str, compiled: Any, reference: Any, worst: dict[str, float]) -> None:
+def _close(
+    name: str, compiled: Any, reference: Any, worst: dict[str, float], tolerance: float = TOLERANCE
+) -> None:
     compiled, reference = np.asarray(compiled, dtype=float), np.asarray(reference, dtype=float)
     assert compiled.shape == reference.shape, name
     scale = max(1.0, float(np.abs(reference).max(initial=0.0)))
     error = float(np.abs(compiled - reference).max(initial=0.0)) / scale
     worst[name] = max(worst.get(name, 0.0), error)
-    assert error <= TOLERANCE, f"{name}: compiled and Python differ by {error:.3g} (relative)"
+    assert error <= tolerance, f"{name}: compiled and Python differ by {error:.3g} (relative)"
 
 
 def _on_python(scenario: bc.Scenario, seconds: float | None) -> bc.Scenario:
@@ -80,7 +97,8 @@ def shadow_run(scenario: bc.Scenario, seconds: float | None = None) -> dict[str,
         q_twin, v_twin = originals[(type(twin), "step")](twin, q, v, tau, dt)
         _close("q", q_twin, q_next, worst)
         _close("v", v_twin, v_next, worst)
-        _close("point forces", twin.point_forces_N, plant.point_forces_N, worst)
+        _close("foot forces", twin.foot_forces_N(), plant.foot_forces_N(), worst)
+        _close("normal forces", twin.point_forces_N[:, 1], plant.point_forces_N[:, 1], worst)
         assert np.array_equal(twin.point_status, plant.point_status), "point status"
         _close("foot moments", twin.foot_moments_Nm(), plant.foot_moments_Nm(), worst)
         _close("landmarks", twin.landmarks_m(q_next), plant.landmarks_m(q_next), worst)
@@ -104,8 +122,20 @@ def shadow_run(scenario: bc.Scenario, seconds: float | None = None) -> dict[str,
     def actuate(actuation: Actuation, observation: Any, T_theta: Any, q: Any, v: Any) -> Any:
         result = originals[(Actuation, "actuate")](actuation, observation, T_theta, q, v)
         twin = compiled_actuation.actuate(observation, T_theta, q, v)
-        _close("u_command", twin.u_command, result.u_command, worst)
-        _close("u", twin.u, result.u, worst)
+        layer = actuation.feasibility
+        split_by_effort = (layer is not None and observation.phase is Phase.DSP
+                           and result.feasibility.status != FeasibilityStatus.EXACT)  # fmt: skip
+        if split_by_effort:
+            plan, problem, *_ = layer._problem("dsp", observation.model, T_theta, None)
+
+            def motion(u: np.ndarray) -> np.ndarray:
+                return problem.acceleration.dot(u[plan.free]) + problem.acceleration_0
+
+            _close("DSP QP motion", motion(twin.u_command), motion(result.u_command), worst)
+            _close("DSP QP u", twin.u_command, result.u_command, worst, 1e-8)
+        else:
+            _close("u_command", twin.u_command, result.u_command, worst)
+            _close("u", twin.u, result.u, worst)
         if result.feasibility is not None:
             assert twin.feasibility is not None
             assert twin.feasibility.status == result.feasibility.status, "layer status"
@@ -143,7 +173,7 @@ def test_every_shipped_floor_scenario_is_covered() -> None:
 def test_the_compiled_core_equals_the_python_path_over_a_step(name: str) -> None:
     """The first 0.8 s: a single support, a touchdown, a double support, a swap."""
     worst = shadow_run(bc.load_scenario(name), seconds=0.8)
-    assert {"q", "u", "D", "com"} <= set(worst) or name == "paper-walk"
+    assert {"q", "v", "u", "D", "foot forces", "landmarks"} <= set(worst)
 
 
 @pytest.mark.slow

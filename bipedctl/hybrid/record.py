@@ -81,6 +81,8 @@ class PlantRecord:
         touchdown_force_N: The foot force sensors' touchdown threshold [N].
         control_rate_hz: Control rate [Hz].
         plant_dt_s: Plant step [s].
+        backend: What stepped the run: "compiled" (the C++ core) or "python" (the
+            reference path: asked for, or the core could not be used).
     """
 
     contact_model: str
@@ -91,6 +93,7 @@ class PlantRecord:
     touchdown_force_N: float
     control_rate_hz: float
     plant_dt_s: float
+    backend: str = "python"
 
 
 @dataclass(frozen=True)

@@ -234,6 +234,7 @@ class Simulator:
                 touchdown_force_N=setup.touchdown_force_N,
                 control_rate_hz=sim.control_rate_hz,
                 plant_dt_s=setup.plant_dt_s,
+                backend="python" if setup.core is None else "compiled",
             ),
             gait=GaitRecord(
                 rule=scenario.gait_rule,

@@ -378,10 +378,10 @@ class CompiledActuation(Actuation):
             plan_id, names = self._plan_ids.get((phase, stance, fixed)) or self._register(
                 phase, stance, fixed
             )
-        model = observation.model
+        state = observation.model.reduced
         u_command, u, status, binding, violation = self._core.actuate(
-            ssp, _SIDE_INDEX[stance], plan_id, model.D, model.h, model.swing_foot_jacobian,
-            model.swing_foot_drift, observation.theta, observation.dtheta, T_theta, q, v,
+            ssp, _SIDE_INDEX[stance], plan_id, state.D, state.h, state.swing_foot_jacobian,
+            state.swing_foot_drift, observation.theta, observation.dtheta, T_theta, q, v,
         )  # fmt: skip
         if u_command is None:  # a case the Python path answers (or refuses, saying why)
             return super().actuate(observation, T_theta, q, v)

@@ -49,6 +49,11 @@ class NominalModel:
         return self._reduced
 
     @property
+    def reduced(self) -> ReducedState:
+        """D, h and the swing foot's kinematics at this state, in one record."""
+        return self._state
+
+    @property
     def theta(self) -> np.ndarray:
         """The paper coordinates this model is evaluated at [rad]."""
         return self._theta
