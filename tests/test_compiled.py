@@ -4,7 +4,8 @@ Each shipped scenario runs on the Python path (``simulation.backend = "python"``
 at every plant step, actuation and observation of that run, the compiled twin is
 given the same inputs (the frictional solver the same warm start) and must give the
 same answer to 1e-10 (relative to the quantity's largest entry, or 1): (q⁺, v⁺), each
-foot's force and moment, each point's normal force and status, the landmarks; D, h,
+foot's force (and, held, its moment), each point's normal force and status, the
+landmarks; D, h,
 the swing foot and the center of mass; u_command, u, the layer's status, binding
 constraint and violation. The run goes on with the Python answers, so every state
 compared is one the reference visits.
@@ -14,8 +15,10 @@ either implementation, and are checked for what is:
 
 * a sole resting on heel and toe shares its tangential force between them in any
   proportion (rigid contact): the solver's iterate picks one, and 1e-16 changes of its
-  input move it. The feet's forces and moments and the points' normal forces are
-  determined and compared; the points' tangential forces are not.
+  input move it. The feet's forces and the points' normal forces are determined and
+  compared; the points' tangential forces are not, nor, on a floor, the feet's moments
+  about the ankle, which hold that split wherever heel and toe are at different heights
+  (the imported humanoids' soles).
 * in double support the feasibility layer's QP fixes the split of the ground reaction
   between the feet (the motion map's 2-3 null directions) by its effort term alone,
   ε = 1e-6 of the objective's scale, so rounding of 1e-16 in the problem moves u along
@@ -100,7 +103,8 @@ def shadow_run(scenario: bc.Scenario, seconds: float | None = None) -> dict[str,
         _close("foot forces", twin.foot_forces_N(), plant.foot_forces_N(), worst)
         _close("normal forces", twin.point_forces_N[:, 1], plant.point_forces_N[:, 1], worst)
         assert np.array_equal(twin.point_status, plant.point_status), "point status"
-        _close("foot moments", twin.foot_moments_Nm(), plant.foot_moments_Nm(), worst)
+        if plant.holds_feet:  # on a floor its tangential part is the split (module docstring)
+            _close("foot moments", twin.foot_moments_Nm(), plant.foot_moments_Nm(), worst)
         _close("landmarks", twin.landmarks_m(q_next), plant.landmarks_m(q_next), worst)
         return q_next, v_next
 
