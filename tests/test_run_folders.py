@@ -291,8 +291,9 @@ def test_compare_records_a_failing_controller_and_goes_on(tmp_path, capsys):
     printed = capsys.readouterr().out
     assert code == 0
     table = (out / "comparison.md").read_text()
-    assert "| failing_controller:Failing | controller failed |" in table
-    assert "| ctc | walked |" in table
+    rows = _verdicts(table)
+    assert rows["failing_controller:Failing"].startswith("controller failed, ")
+    assert rows["ctc"].startswith("walked, 1 step; ")
     assert "deliberate failure" in table  # the reason, under the table
     assert (out / "scenario-ctc.toml").is_file() and "failed:" in printed
     assert os.path.getsize(out / "overlay_errors.png") > 0
@@ -304,7 +305,47 @@ def test_ctrl_c_during_compare_keeps_the_runs_done(tmp_path, capsys):
                  "--out", str(out)])  # fmt: skip
     assert code == 130
     table = (out / "comparison.md").read_text()
-    assert (
-        "| ctc | walked |" in table and "| failing_controller:Interrupting | interrupted |" in table
-    )
-    assert "| pd |" not in table  # not started after Ctrl-C
+    rows = _verdicts(table)
+    assert rows["ctc"].startswith("walked, ")
+    assert rows["failing_controller:Interrupting"].startswith("interrupted, ")
+    assert "pd" not in rows  # not started after Ctrl-C
+
+
+def _verdicts(comparison_md: str) -> dict[str, str]:
+    """Controller → its verdict cell (the last column) in comparison.md's first table."""
+    first = comparison_md.split("## Verdict and margins", 1)[1].split("\n## ", 1)[0]
+    rows = [line.split(" | ") for line in first.splitlines()[4:] if line.startswith("| ")]
+    return {cells[0].removeprefix("| "): cells[-1].removesuffix(" |") for cells in rows}
+
+
+@pytest.mark.slow
+def test_the_verdict_is_told_before_any_figure_and_is_what_metrics_json_holds(tmp_path):
+    """write_run tells the summary first, then each slow part as it starts.
+
+    The folder is the same as one written without listeners.
+    """
+    traj = bc.simulate(bc.load_scenario("paper"))
+    heard: list[tuple[str, object, set[str]]] = []
+
+    def files_so_far() -> set[str]:
+        return {p.name for p in tmp_path.rglob("*") if p.is_file()}
+
+    written = artifacts.write_run(
+        traj, tmp_path / "told", animation=False,
+        on_metrics=lambda summary: heard.append(("metrics", summary, files_so_far())),
+        progress=lambda part: heard.append(("part", part, files_so_far())),
+    )  # fmt: skip
+    kinds = [kind for kind, _, _ in heard]
+    assert kinds[0] == "metrics" and kinds.count("metrics") == 1
+    _, summary, before = heard[0]
+    assert not any(name.endswith(".png") for name in before)
+    told = json.loads(artifacts.strict_json(summary))
+    on_disk = json.loads((tmp_path / "told" / "metrics.json").read_text())
+    assert told == on_disk
+    parts = [what for kind, what, _ in heard if kind == "part"]
+    figures = [p for p in written if p.suffix == ".png"]
+    assert parts == [f"figures/ ({len(figures)})", "report.md"]
+    artifacts.write_run(traj, tmp_path / "quiet", animation=False)
+    assert _snapshot(tmp_path / "quiet").keys() == _snapshot(tmp_path / "told").keys()
+    assert (tmp_path / "quiet" / "report.md").read_text() == (
+        tmp_path / "told" / "report.md").read_text()  # fmt: skip

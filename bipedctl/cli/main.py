@@ -103,7 +103,8 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--out", type=Path, help="output folder (default: runs/<scenario>-<time>)")
     run.add_argument("--overwrite", action="store_true",
                      help="replace a non-empty --out (once the new run is written)")  # fmt: skip
-    run.add_argument("--controller", help="override the scenario's controller (name or mod:Class)")
+    run.add_argument("--controller", help="override the scenario's controller: a name,"
+                     " mod:Class, or policy:FILE (a trained policy, docs/learning.md)")  # fmt: skip
     run.add_argument("--robot", help="override the scenario's robot (name or spec path)")
     run.add_argument("--steps", type=int, help="override the number of steps")
     run.add_argument("--plant", metavar="NAME",
@@ -264,6 +265,11 @@ def _run_into(scenario: Scenario, out: Path, args: argparse.Namespace) -> int:
             physical = _physical_companion(scenario)
         except RunInterrupted as exc:  # the main run is complete: write it, then stop
             stopped, physical = exc, f"interrupted ({interruption()}) before it finished"
+
+    def writing(part: str) -> None:
+        if interactive:
+            print(f"\r\033[K  writing {part} ...", end="", file=sys.stderr, flush=True)
+
     with deferred():  # a SIGTERM now waits for the folder to be written
         written = write_run(
             traj,
@@ -273,9 +279,12 @@ def _run_into(scenario: Scenario, out: Path, args: argparse.Namespace) -> int:
             animation=outputs.animation and not args.no_animation,
             animation_rate_hz=outputs.animation_rate_hz,
             physical=physical,
+            on_metrics=lambda summary: print(summary_table(summary), flush=True),
+            progress=writing,
         )
+    if interactive:
+        print("\r\033[K", end="", file=sys.stderr)
     summary = load_summary(out / "metrics.json")
-    print(summary_table(summary))
     print("wrote: " + ", ".join(str(p.relative_to(out)) for p in written))
     if stopped is not None:
         raise stopped
@@ -335,14 +344,18 @@ def summary_table(summary: Summary) -> str:
 
 
 def physics_verdict(summary: Summary) -> str:
-    """One line: physically valid or not on this contact model, and why not."""
-    from bipedctl.outputs.metrics import validity_verdict
-
-    verdict = validity_verdict(summary).replace("no: ", "NO: ", 1)
-    answer, _, reasons = verdict.partition(": ")
-    return f"physically valid: {answer} ({summary.contact_model} plant)" + (
-        f": {reasons}" if reasons else ""
-    )
+    """The verdict's lines: the outcome, physics and plan on this plant; why not, if not."""
+    lines = [f"verdict: {summary.verdict} ({summary.contact_model} plant)"]
+    lines += [f"  {reason}" for reason in summary.validity_reasons]
+    margins = summary.margins
+    if margins is not None:
+        cop = "—" if margins.cop_margin_m is None else f"{margins.cop_margin_m * 1e3:.1f} mm"
+        lines.append(
+            f"  margins: friction use {_number(margins.friction_use, '.3g')}, CoP {cop},"
+            f" torque {_number(margins.torque_margin_Nm, '.3g')} N·m, least load"
+            f" {_number(margins.min_normal_force_N, '.3g')} N"
+        )
+    return "\n".join(lines)
 
 
 def _number(value: float | None, spec: str) -> str:
@@ -422,12 +435,15 @@ def controllers_command(args: argparse.Namespace) -> int:
         controller_class,
         load_entry_point_controllers,
     )
+    from bipedctl.outputs.tables import text_table
 
     if args.entry_points:
         load_entry_point_controllers()
+    rows = []
     for name in available_controllers():
         doc = (controller_class(name).__doc__ or "").strip().splitlines()
-        print(f"{name:10s} {doc[0] if doc else ''}")
+        rows.append([name, doc[0] if doc else ""])
+    print(text_table(["name", "description"], rows))
     return 0
 
 
@@ -446,25 +462,27 @@ def new_controller_command(args: argparse.Namespace) -> int:
 def robots_command(args: argparse.Namespace) -> int:
     """``bipedctl robots``: shipped robots with mass, leg segment lengths and DOF."""
     from bipedctl.model import load_robot, shipped_robot_specs
+    from bipedctl.outputs.tables import text_table
 
-    print(f"{'name':12s} {'mass [kg]':>9s} {'thigh [m]':>9s} {'shank [m]':>9s} {'DOF':>4s}"
-          "  description")  # fmt: skip
+    rows = []
     for name in shipped_robot_specs():
         robot = load_robot(name)
         leg = robot.leg("left")
-        print(
-            f"{name:12s} {robot.total_mass_kg:9.3f} {leg.thigh_length_m:9.4f} "
-            f"{leg.shank_length_m:9.4f} {robot.model.nv:4d}  {robot.spec.description}"
-        )
+        rows.append([name, f"{robot.total_mass_kg:.3f}", f"{leg.thigh_length_m:.4f}",
+                     f"{leg.shank_length_m:.4f}", str(robot.model.nv),
+                     robot.spec.description])  # fmt: skip
+    header = ["name", "mass [kg]", "thigh [m]", "shank [m]", "DOF", "description"]
+    print(text_table(header, rows, right=(1, 2, 3, 4)))
     return 0
 
 
 def scenarios_command(args: argparse.Namespace) -> int:
     """``bipedctl scenarios``: shipped scenarios with their descriptions."""
+    from bipedctl.outputs.tables import text_table
     from bipedctl.scenarios.scenario import load_scenario, shipped_scenarios
 
-    for name in shipped_scenarios():
-        print(f"{name:12s} {load_scenario(name).description}")
+    rows = [[name, load_scenario(name).description] for name in shipped_scenarios()]
+    print(text_table(["name", "description"], rows))
     return 0
 
 

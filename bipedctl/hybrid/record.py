@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import tomllib
 from dataclasses import dataclass, field
 from typing import Any, Literal
 
@@ -79,6 +80,8 @@ class PlantRecord:
         settings: The plant's own settings (``[plant.settings]``).
         torque_limits_applied: Whether the motors saturated at their limits.
         touchdown_force_N: The foot force sensors' touchdown threshold [N].
+        sensing_time_s: How long a sensed contact change must last to count
+            (``simulation.touchdown_debounce_s``) [s].
         control_rate_hz: Control rate [Hz].
         plant_dt_s: Plant step [s].
         backend: What stepped the run: "compiled" (the C++ core) or "python" (the
@@ -91,6 +94,7 @@ class PlantRecord:
     settings: dict[str, Any]
     torque_limits_applied: bool
     touchdown_force_N: float
+    sensing_time_s: float
     control_rate_hz: float
     plant_dt_s: float
     backend: str = "python"
@@ -144,6 +148,8 @@ class RunRecord:
         controller: The controller.
         scenario_toml: The scenario as run, every key resolved (``bipedctl run`` of it
             repeats the run).
+        reproduces_paper: The scenario is the seed paper's experiment
+            (``reproduces_paper``): its report compares it with the paper.
         versions: The software the run ran on (Python, bipedctl and its commit, its
             libraries), stamped when the run is written to a folder
             (:func:`bipedctl.outputs.artifacts.write_run`): looking it up costs a git
@@ -158,6 +164,7 @@ class RunRecord:
     gait: GaitRecord
     controller: ControllerRecord
     scenario_toml: str
+    reproduces_paper: bool = False
     versions: dict[str, str] = field(default_factory=dict)
 
 
@@ -251,6 +258,7 @@ def record_from_legacy_meta(meta: dict[str, Any]) -> tuple[RunRecord, RunResult]
                 settings={},
                 torque_limits_applied=bool(meta["torque_limits_applied"]),
                 touchdown_force_N=float(meta["touchdown_force_N"]),
+                sensing_time_s=_legacy_simulation_key(meta, "touchdown_debounce_s", 0.003),
                 control_rate_hz=float(meta["control_rate_hz"]),
                 plant_dt_s=float(meta["plant_dt_s"]),
             ),
@@ -267,6 +275,8 @@ def record_from_legacy_meta(meta: dict[str, Any]) -> tuple[RunRecord, RunResult]
                 actuation=meta["actuation"],
             ),
             scenario_toml=meta["scenario_toml"],
+            reproduces_paper=meta["scenario"] in ("paper", "paper-physical")
+            or meta["scenario"].startswith("paper on a physical floor"),
         )
         result = RunResult(
             outcome=meta["outcome"],
@@ -286,6 +296,12 @@ def record_from_legacy_meta(meta: dict[str, Any]) -> tuple[RunRecord, RunResult]
             "the file is not a bipedctl trajectory or is damaged: re-run the scenario",
         ) from exc
     return record, result
+
+
+def _legacy_simulation_key(meta: dict[str, Any], key: str, default: float) -> float:
+    """A ``[simulation]`` key of a format-1 run, read from its resolved scenario."""
+    table = tomllib.loads(meta["scenario_toml"]).get("simulation", {})
+    return float(table.get(key, default))
 
 
 def _plain(value: Any) -> Any:
