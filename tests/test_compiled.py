@@ -5,10 +5,11 @@ at every plant step, actuation and observation of that run, the compiled twin is
 given the same inputs (the frictional solver the same warm start) and must give the
 same answer to 1e-10 (relative to the quantity's largest entry, or 1): (q⁺, v⁺), each
 foot's force (and, held, its moment), each point's normal force and status, the
-landmarks; D, h,
-the swing foot and the center of mass; u_command, u, the layer's status, binding
-constraint and violation. The run goes on with the Python answers, so every state
-compared is one the reference visits.
+landmarks; D, h, the swing foot and the center of mass; u_command, u, the layer's
+status, binding constraint and violation. The frictional solve must stop where the
+reference's does, at the scenario's tolerance and iteration limit: the same iterations,
+the same convergence, the same count of unconverged steps. The run goes on with the
+Python answers, so every state compared is one the reference visits.
 
 Two quantities are not determined to that precision by the problems themselves, in
 either implementation, and are checked for what is:
@@ -65,13 +66,21 @@ def _on_python(scenario: bc.Scenario, seconds: float | None) -> bc.Scenario:
     return dataclasses.replace(scenario, simulation=simulation)
 
 
-def shadow_run(scenario: bc.Scenario, seconds: float | None = None) -> dict[str, float]:
+def shadow_run(
+    scenario: bc.Scenario, seconds: float | None = None, convergence: list[bool] | None = None
+) -> dict[str, float]:
     """Run ``scenario`` on the Python path, checking every stage's compiled twin on the way.
+
+    Args:
+        scenario: The scenario.
+        seconds: Stop the run after this time [s] (None: the scenario's end).
+        convergence: Gets whether each frictional step's solve converged.
 
     Returns:
         The largest relative difference of each compared quantity.
     """
     assert CORE is not None
+    convergence = [] if convergence is None else convergence
     simulator = bc.Simulator(_on_python(scenario, seconds))
     loop = simulator.loop
     worst: dict[str, float] = {}
@@ -94,10 +103,22 @@ def shadow_run(scenario: bc.Scenario, seconds: float | None = None) -> dict[str,
         twin = twin_of(plant)
         if isinstance(plant, FrictionalPlant):
             twin.contacts.impulses_Ns = plant.contacts.impulses_Ns.copy()  # type: ignore[attr-defined]
+            twin.contacts.worst_residual = plant.contacts.worst_residual  # type: ignore[attr-defined]
+            unconverged_before = twin.contacts.unconverged_steps  # type: ignore[attr-defined]
+            reference_before = plant.contacts.unconverged_steps
         if isinstance(plant, IdealPlant):
             twin._build(dict(plant._anchors))
         q_next, v_next = originals[(type(plant), "step")](plant, q, v, tau, dt)
         q_twin, v_twin = originals[(type(twin), "step")](twin, q, v, tau, dt)
+        if isinstance(plant, FrictionalPlant):  # the same tolerance and limit, the same count
+            ours, theirs = twin.contacts, plant.contacts
+            assert (ours.converged, ours.iterations) == (theirs.converged, theirs.iterations)
+            assert ours.unconverged_steps - unconverged_before == (
+                theirs.unconverged_steps - reference_before
+            ), "unconverged steps"
+            if not theirs.converged:
+                _close("worst residual", ours.worst_residual, theirs.worst_residual, worst)
+            convergence.append(theirs.converged)
         _close("q", q_twin, q_next, worst)
         _close("v", v_twin, v_next, worst)
         _close("foot forces", twin.foot_forces_N(), plant.foot_forces_N(), worst)
@@ -178,6 +199,19 @@ def test_the_compiled_core_equals_the_python_path_over_a_step(name: str) -> None
     """The first 0.8 s: a single support, a touchdown, a double support, a swap."""
     worst = shadow_run(bc.load_scenario(name), seconds=0.8)
     assert {"q", "v", "u", "D", "foot forces", "landmarks"} <= set(worst)
+
+
+def test_the_compiled_solver_keeps_the_scenarios_tolerance_and_iteration_limit() -> None:
+    """1e-6 N·s in at most 15 iterations: the same steps stop unconverged, counted the same.
+
+    (11 of the 301 steps do; each step's iteration count is compared too.)
+    """
+    scenario = bc.load_scenario("paper-walk-physical")
+    settings = {"tolerance_Ns": 1e-6, "max_iterations": 15}
+    plant = dataclasses.replace(scenario.plant, settings=settings)
+    convergence: list[bool] = []
+    shadow_run(dataclasses.replace(scenario, plant=plant), seconds=0.3, convergence=convergence)
+    assert 0 < convergence.count(False) < len(convergence)
 
 
 @pytest.mark.slow
