@@ -35,7 +35,11 @@ execute_process(
   COMMAND "${Python_EXECUTABLE}" -c "import numpy; print(numpy.get_include())"
   OUTPUT_VARIABLE NUMPY_INCLUDE OUTPUT_STRIP_TRAILING_WHITESPACE COMMAND_ERROR_IS_FATAL ANY)
 
-nanobind_add_module(_core NB_STATIC cpp/module.cpp cpp/plants.cpp cpp/qp.cpp cpp/actuation.cpp)
+# NOMINSIZE: nanobind would otherwise append -Os after the build type's -O3, and the
+# plant step (Pinocchio's templates and the ADMM solve, instantiated here) ran 1.7x slower
+# than the same Pinocchio calls from Python, whose library is built at -O3.
+nanobind_add_module(_core NB_STATIC NOMINSIZE
+                    cpp/module.cpp cpp/plants.cpp cpp/qp.cpp cpp/actuation.cpp)
 target_link_libraries(_core PRIVATE pinocchio::pinocchio_default)
 target_include_directories(_core PRIVATE "${NUMPY_INCLUDE}")
 # One rounding per operation, as NumPy's elementwise arithmetic in the Python path.
