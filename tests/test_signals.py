@@ -15,12 +15,14 @@ import subprocess
 import sys
 import time
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 
 import pyarrow.parquet as pq
 import pytest
 
 from bipedctl.config import mapping_toml
+from bipedctl.scenarios.scenario import load_scenario, scenario_toml
 from bipedctl.sweeps import load_sweep
 from bipedctl.sweeps.runner import execute_serial
 from bipedctl.sweeps.sweep_spec import runs
@@ -76,7 +78,12 @@ def test_sigterm_mid_run_writes_the_partial_run_marked_incomplete(tmp_path):
 
 @pytest.mark.slow
 def test_sigterm_mid_compare_keeps_the_finished_controllers(tmp_path):
-    argv = ["compare", "paper-walk", "--controllers", "ctc,pd,smc", "--out", "out"]
+    # 20 steps: a run lasts ~1.6 s on the compiled core (its 10 steps all three ended
+    # before the signal), so the signal lands in the first or second controller's run.
+    walk = load_scenario("paper-walk")
+    scenario = replace(walk, simulation=replace(walk.simulation, steps=20))
+    (tmp_path / "paper-walk-20.toml").write_text(scenario_toml(scenario))
+    argv = ["compare", "paper-walk-20.toml", "--controllers", "ctc,pd,smc", "--out", "out"]
     code, out, err = _terminated(argv, tmp_path, after_s=2.5)
     assert code == 143, err
     assert "Traceback" not in err and " interrupted (SIGTERM)" in out
