@@ -2,7 +2,7 @@
 
 Run on demand (not part of the test suite)::
 
-    python benchmarks/bench_sample_cost.py [--rounds 7] [--callgrind]
+    python benchmarks/bench_sample_cost.py [--rounds 7] [--budget] [--rtf] [--callgrind]
 
 Everything is measured in one process, interleaved: each round times every item once,
 in a fixed order, and the ratios are formed within the round; the table gives the
@@ -29,6 +29,15 @@ absolute times move by ±30 % from round to round, ratios much less).
    ``paper-walk-physical`` moved to the ideal plant against it on MuJoCo, whole walks
    (the feasibility layer in both).
 
+3. **Where the compiled sample's time goes** (``--budget``): one more compiled run of
+   ``paper-walk-physical`` with timers: the calls into the compiled core (the plant
+   step, the reduced model, the actuation, the log row, each timed at the call through
+   a proxy of its C++ object), and, exclusive of those, the law, the phase machine and
+   its guards, the observation (coordinates, sensors, reference, observer); the rest of
+   the run's wall time is the stages' Python glue (the timers' own cost included).
+4. **Real-time factors** (``--rtf``): best of 3 whole runs of ``paper``,
+   ``paper-walk-physical``, ``rabbit-hzd`` and ``talos-walk`` on each path.
+
 ``--callgrind`` also counts instructions (repeatable to 0.1 %) for item 1 over the first
 ``--callgrind-samples`` samples, under ``valgrind --tool=callgrind`` (the script runs
 itself under valgrind, with a 3-line C helper that toggles the instrumentation).
@@ -39,6 +48,7 @@ from __future__ import annotations
 import argparse
 import ctypes
 import dataclasses
+import math
 import statistics
 import subprocess
 import sys
@@ -55,6 +65,7 @@ import bipedctl as bc
 from bipedctl.compiled import core
 from bipedctl.model import StanceCoordinates
 from bipedctl.plant import CoulombContacts, Plant
+from bipedctl.plant.frictional import CompiledCoulombContacts
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -251,6 +262,125 @@ def wall_time(rounds: int) -> None:
     print("\nbest round [µs/sample]: " + ", ".join(f"{k} {v:.0f}" for k, v in best.items()))
 
 
+class _Proxy:
+    """Forwards to ``target``, timing the calls of ``methods`` into ``budget[category]``."""
+
+    def __init__(self, target: Any, methods: tuple[str, ...], budget: _Budget, category: str):
+        self._target = target
+        for name in methods:
+            setattr(self, name, budget.timed(category, getattr(target, name)))
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._target, name)
+
+
+class _Budget:
+    """Exclusive wall time per category: a timed call inside another is its own category's."""
+
+    def __init__(self) -> None:
+        self.seconds: dict[str, float] = {}
+        self._stack: list[float] = []  # the time the enclosing timed calls' children took
+
+    def timed(self, category: str, function: Callable[..., Any]) -> Callable[..., Any]:
+        seconds, stack = self.seconds, self._stack
+        seconds.setdefault(category, 0.0)
+
+        def wrapper(*args: Any, **kwargs: Any) -> Any:
+            stack.append(0.0)
+            start = time.perf_counter()
+            try:
+                return function(*args, **kwargs)
+            finally:
+                elapsed = time.perf_counter() - start
+                children = stack.pop()
+                seconds[category] += elapsed - children
+                if stack:
+                    stack[-1] += elapsed
+
+        return wrapper
+
+
+def budget() -> None:
+    """Per sample of a compiled ``paper-walk-physical`` run: where its wall time goes."""
+    from bipedctl.hybrid.phase_machine import PhaseMachine
+    from bipedctl.hybrid.references import PhaseReference
+    from bipedctl.hybrid.stages import Law, Log, Observer, Sensors
+
+    physical = on(bc.load_scenario("paper-walk-physical"), "compiled")
+    plain = min(seconds_per_sample(physical) for _ in range(3))
+    times = _Budget()
+    python_methods = [
+        (Law, ("command",), "law"),
+        (PhaseMachine, ("at_sample", "timed", "after_step", "apply", "track"),
+         "phase machine and guards"),
+        (StanceCoordinates, ("from_generalized",), "observation"),
+        (Sensors, ("measure", "read_feet", "push"), "observation"),
+        (Observer, ("observe",), "observation"),
+        (PhaseReference, ("at",), "observation"),
+        (Log, ("record",), "log (Python part)"),
+    ]  # fmt: skip
+    originals = [(cls, name, getattr(cls, name)) for cls, names, _ in python_methods
+                 for name in names]  # fmt: skip
+    for cls, names, category in python_methods:
+        for name in names:
+            setattr(cls, name, times.timed(category, getattr(cls, name)))
+    compiled = core()
+    write_row = compiled.write_row  # type: ignore[union-attr]
+    step_and_report = CompiledCoulombContacts.step_and_report
+    CompiledCoulombContacts.step_and_report = times.timed(  # type: ignore[method-assign]
+        "core: plant step (Pinocchio, ADMM, forces, landmarks)", step_and_report
+    )
+    compiled.write_row = times.timed("core: log row", write_row)  # type: ignore[union-attr]
+    try:
+        simulator = bc.Simulator(physical)
+        loop = simulator.loop
+        for coords in loop.setup.coords.values():
+            coords.rooted_model = _Proxy(
+                coords.rooted_model,
+                ("evaluate", "center_of_mass"),
+                times,
+                "core: reduced model (Pinocchio)",
+            )
+        loop.actuation._core = _Proxy(
+            loop.actuation._core,
+            ("actuate",),
+            times,
+            "core: actuation (servo, layer QP, saturation)",
+        )
+        start = time.perf_counter()
+        samples = len(simulator.run())
+        total = time.perf_counter() - start
+    finally:
+        for cls, name, function in originals:
+            setattr(cls, name, function)
+        CompiledCoulombContacts.step_and_report = step_and_report  # type: ignore[method-assign]
+        compiled.write_row = write_row  # type: ignore[union-attr]
+    print(f"\ncompiled paper-walk-physical, {samples} samples: {plain * 1e6:.0f} µs a sample"
+          f" (best of 3), {total / samples * 1e6:.0f} µs with the timers:")  # fmt: skip
+    rest = total - sum(times.seconds.values())
+    for name, seconds in [*sorted(times.seconds.items(), key=lambda item: -item[1]),
+                          ("the stages' Python glue (and the timers)", rest)]:  # fmt: skip
+        print(f"  {name:58s} {seconds / samples * 1e6:7.1f} µs  {seconds / total:6.1%}")
+
+
+def real_time_factors(repeat: int = 3) -> None:
+    """Best-of-``repeat`` real-time factor of whole runs, Python path and compiled."""
+    print(f"\nreal-time factor, best of {repeat} (simulated time / wall time of the run):")
+    for name in ("paper", "paper-walk-physical", "rabbit-hzd", "talos-walk"):
+        scenario = bc.load_scenario(name)
+        factors = {}
+        for backend in ("python", "compiled"):
+            best = math.inf
+            for _ in range(repeat):
+                simulator = bc.Simulator(on(scenario, backend))
+                start = time.perf_counter()
+                trajectory = simulator.run()
+                best = min(best, time.perf_counter() - start)
+            factors[backend] = trajectory.result.sim_time_s / best
+        print(f"  {name:22s} {factors['python']:6.1f} → {factors['compiled']:6.1f}"
+              f"  (×{factors['compiled'] / factors['python']:.2f})")  # fmt: skip
+
+
 _HELPER = """
 #include <valgrind/callgrind.h>
 void bench_start(void) { CALLGRIND_ZERO_STATS; CALLGRIND_START_INSTRUMENTATION; }
@@ -314,12 +444,18 @@ def main() -> None:
         return
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--rounds", type=int, default=7)
+    parser.add_argument("--budget", action="store_true")
+    parser.add_argument("--rtf", action="store_true")
     parser.add_argument("--callgrind", action="store_true")
     parser.add_argument("--callgrind-samples", type=int, default=700)
     args = parser.parse_args()
     if core() is None:
         sys.exit("the compiled core is not built: pip install . first")
     wall_time(args.rounds)
+    if args.budget:
+        budget()
+    if args.rtf:
+        real_time_factors()
     if args.callgrind:
         callgrind(args.callgrind_samples)
 
