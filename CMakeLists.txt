@@ -36,8 +36,8 @@ execute_process(
   OUTPUT_VARIABLE NUMPY_INCLUDE OUTPUT_STRIP_TRAILING_WHITESPACE COMMAND_ERROR_IS_FATAL ANY)
 
 # NOMINSIZE: nanobind would otherwise append -Os after the build type's -O3, and the
-# plant step (Pinocchio's templates and the ADMM solve, instantiated here) ran 1.7x slower
-# than the same Pinocchio calls from Python, whose library is built at -O3.
+# plant step (Pinocchio's templates and the ADMM solve, instantiated here) took 84 µs a
+# paper-walk-physical sample instead of 56 (benchmarks/bench_sample_cost.py --budget).
 nanobind_add_module(_core NB_STATIC NOMINSIZE
                     cpp/module.cpp cpp/plants.cpp cpp/qp.cpp cpp/actuation.cpp)
 target_link_libraries(_core PRIVATE pinocchio::pinocchio_default)
