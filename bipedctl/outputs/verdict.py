@@ -27,15 +27,18 @@ assumed, within stated tolerances?
   slides included (held feet cannot slide: by construction);
 * *saturation*: no motor at its limit on more than :data:`SATURATION_SHARE` of the
   samples;
-* *CoP margin*: the CoP of every foot the phase relies on, carrying at least the
-  sensing threshold, stays more than :data:`COP_TOLERANCE_M` inside its sole
-  (a foot that rolls onto its toe or heel edge); point contacts have no sole to
-  roll on, and held feet cannot roll (see CoP).
+* *CoP margin*: no foot the phase relies on, carrying at least the sensing
+  threshold, has its CoP within :data:`COP_TOLERANCE_M` of its toe or heel edge
+  (it rolls) for longer than the sensing time: as for a lift-off, a shorter contact
+  change is one the robot cannot sense (an impact's transient: a rear foot pivoting
+  on its toe for 1-3 ms at the landing); point contacts have no sole to roll on,
+  and held feet cannot roll (see CoP).
 
 Samples of a **sensed transition** are not held against the plan: while a foot the
 phase has in the air carries load (a landing not yet sensed: the sensing time), and
-the sensing time before a sensed lift-off handover, the plan being followed is the
-one the robot could know, which the transition then changes.
+the sensing time before a sensed lift-off handover with the rear foot's roll-off onto
+its edge that leads into it since the touchdown (:func:`handover_windows`), the plan
+being followed is the one the robot could know, which the transition then changes.
 
 **Margins** (:func:`margins`): friction use max |F_t|/(μ F_n) over loaded feet
 (impacts included; 1 means a foot slid), the least CoP margin, the least torque
@@ -96,21 +99,32 @@ def unsensed_landing(traj: Trajectory) -> np.ndarray:
 
 
 def handover_windows(traj: Trajectory) -> np.ndarray:
-    """(N, 2): the rear foot's samples in the sensing time before a sensed lift-off.
+    """(N, 2): the rear foot's samples of a sensed lift-off handover.
 
     The phase machine hands over to the front foot once the rear foot's load has
-    stayed below the threshold for the sensing time: those samples, and the rear
-    foot's roll onto its toe that precedes its lift-off in them, are the transition.
+    stayed below the threshold for the sensing time: those samples are the
+    transition, and so is the rear foot's roll-off that leads into them without a
+    break since the touchdown that began the double support (its CoP on its toe or
+    heel edge, or unloaded: a foot that pivots on its edge at the impact and leaves
+    is leaving, not standing on its edge).
     """
     window = np.zeros(traj.in_contact.shape, dtype=bool)
     period = traj.t_s[1] - traj.t_s[0] if len(traj) > 1 else 0.0
     samples = _sensing_samples(traj)
+    cop = foot_cop_margins_m(traj)
+    touchdowns = [e.t_s for e in traj.events_of(events.Touchdown)]
     for swap in traj.events_of(events.Swap):
         if swap.cause != "lift-off":
             continue
         end = int(np.searchsorted(traj.t_s, swap.t_s - 0.5 * period))  # the swap's sample
         rear = _SIDES.index(_SIDES[1 - _SIDES.index(swap.new_stance)])
-        window[max(0, end - samples) : end + 1, rear] = True
+        start = max(0, end - samples)
+        began = [t for t in touchdowns if t <= swap.t_s]
+        if cop is not None and began:
+            first = int(np.searchsorted(traj.t_s, began[-1] - 0.5 * period))
+            while start > first and not cop[start - 1, rear] >= COP_TOLERANCE_M:  # NaN: unloaded
+                start -= 1
+        window[start : end + 1, rear] = True
     return window
 
 
@@ -339,14 +353,19 @@ def plan_checks(traj: Trajectory) -> tuple[Check, ...]:
     else:
         judged = np.where(relied & (load >= threshold), cop, np.nan)
         least = float(np.nanmin(judged)) if np.isfinite(judged).any() else None
-        failed = least is not None and least < COP_TOLERANCE_M
+        edge = [(int(start), int(stop)) for foot in range(2)
+                for start, stop in _runs(judged[:, foot] < COP_TOLERANCE_M)]  # fmt: skip
+        longest = max((stop - start for start, stop in edge), default=0)
+        failed = longest > samples
+        first = min((start for start, stop in edge if stop - start > samples), default=None)
         checks.append(Check(
-            "CoP margin", "plan", not failed, False, least, COP_TOLERANCE_M, "m",
-            _first_time(t, (judged < COP_TOLERANCE_M).any(axis=1)) if failed else None,
+            "CoP margin", "plan", not failed, False, longest * _period(traj),
+            samples * _period(traj), "s", None if first is None else float(t[first]),
             "least CoP margin of a relied-on foot "
             + ("—" if least is None else f"{least * 1e3:.1f} mm")
-            + (f" (a foot on its edge on {int((judged < COP_TOLERANCE_M).any(axis=1).sum())}"
-               " samples)" if failed else ""),
+            + (f"; longest on its edge (within {COP_TOLERANCE_M * 1e3:g} mm)"
+               f" {longest * _period(traj) * 1e3:.0f} ms (sensing time"
+               f" {samples * _period(traj) * 1e3:.0f} ms)" if edge else ""),
         ))  # fmt: skip
     return tuple(checks)
 
