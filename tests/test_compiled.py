@@ -194,6 +194,7 @@ def test_every_shipped_floor_scenario_is_covered() -> None:
     assert {"paper-walk-physical", "paper-physical", "talos-walk"} <= set(FLOOR)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["paper-walk-physical", "paper-walk"])
 def test_the_compiled_core_equals_the_python_path_over_a_step(name: str) -> None:
     """The first 0.8 s: a single support, a touchdown, a double support, a swap."""
@@ -201,6 +202,7 @@ def test_the_compiled_core_equals_the_python_path_over_a_step(name: str) -> None
     assert {"q", "v", "u", "D", "foot forces", "landmarks"} <= set(worst)
 
 
+@pytest.mark.slow
 def test_the_compiled_solver_keeps_the_scenarios_tolerance_and_iteration_limit() -> None:
     """1e-6 N·s in at most 15 iterations: the same steps stop unconverged, counted the same.
 
