@@ -227,7 +227,11 @@ namespace bipedctl
       rhs.leftCols(n) = B_free;
       rhs.col(n) = base;
       rhs.col(n + 1) = T - h;
-      lu_solve(D, rhs, solution);
+      if (!lu_solve(D, rhs, solution))
+      {
+        result.defer = 1;  // a singular D: the Python path raises LinAlgError
+        return result;
+      }
       G = solution.leftCols(n);
       g0 = solution.col(n);
       commanded = solution.col(n + 1);
@@ -246,7 +250,11 @@ namespace bipedctl
       rhs.block(0, n + 1, 5, 1) = T - h;
       rhs.block(5, n, 2, 1) = -drift;
       rhs.block(5, n + 1, 2, 1) = -drift;
-      lu_solve(kkt, rhs, solution);
+      if (!lu_solve(kkt, rhs, solution))
+      {
+        result.defer = 1;  // a singular KKT matrix: the Python path raises LinAlgError
+        return result;
+      }
       G = solution.topLeftCorner(5, n);
       g0 = solution.block(0, n, 5, 1);
       commanded = solution.block(0, n + 1, 5, 1);

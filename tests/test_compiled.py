@@ -254,3 +254,50 @@ def test_the_qp_solver_matches_quadprog_on_random_problems(rng: np.random.Genera
             1.0, float(np.abs(multipliers_ref).max())
         )
     assert 0 < infeasible < 300
+
+
+@pytest.fixture(scope="module")
+def layer_actuation() -> tuple[Any, Actuation, CompiledActuation]:
+    """paper-walk-physical's setup, its actuation stage (layer, servo, limits) and the twin."""
+    assert CORE is not None
+    setup = bc.Simulator(bc.load_scenario("paper-walk-physical")).loop.setup
+    assert setup.feasibility is not None
+    coords = {side: CompiledStanceCoordinates(setup.nominal, side, CORE)
+              for side in ("left", "right")}  # fmt: skip
+    reference = Actuation(dict(setup.coords), setup.feasibility, setup.foot_servo,
+                          setup.motor_limits_Nm)  # fmt: skip
+    compiled = CompiledActuation(coords, setup.feasibility, setup.foot_servo,
+                                 setup.motor_limits_Nm, CORE)  # fmt: skip
+    return setup, reference, compiled
+
+
+def _observation(setup: Any, phase: Phase, theta: np.ndarray, **replaced: Any) -> Any:
+    """An observation at (θ, θ̇ = 0) whose reduced model has the ``replaced`` entries."""
+    from bipedctl.controllers.observation import Observation
+    from bipedctl.model.nominal import NominalModel
+
+    model = NominalModel(setup.coords["left"], theta, np.zeros(5))
+    model._reduced = model.reduced._replace(**replaced)
+    zero = np.zeros(5)
+    return Observation(0.0, phase, "left", theta, zero, theta, zero, zero, model)
+
+
+@pytest.mark.parametrize("phase", [Phase.SSP, Phase.DSP])
+def test_a_singular_inertia_matrix_is_refused_as_the_python_path_refuses_it(
+    layer_actuation: tuple[Any, Actuation, CompiledActuation], phase: Phase
+) -> None:
+    """D = 0 (the layer's D or KKT solve singular): both paths raise LinAlgError."""
+    setup, reference, compiled = layer_actuation
+    theta = np.array([0.2, -0.3, 0.1, 0.4, -0.2])
+    observation = _observation(setup, phase, theta, D=np.zeros((5, 5)))
+    q, v = np.zeros(setup.nominal.model.nq), np.zeros(setup.nominal.model.nv)
+    for actuation in (reference, compiled):
+        with pytest.raises(np.linalg.LinAlgError):
+            actuation.actuate(observation, np.ones(5), q, v)
+    plan_id = next(entry[0] for key, entry in compiled._plan_ids.items() if key[0] is phase)
+    state = observation.model.reduced
+    answer = compiled._core.actuate(
+        phase is Phase.SSP, 0, plan_id, state.D, state.h, state.swing_foot_jacobian,
+        state.swing_foot_drift, theta, np.zeros(5), np.ones(5), q, v,
+    )  # fmt: skip
+    assert answer[0] is None, "the compiled core answered a singular problem"
