@@ -337,9 +337,15 @@ namespace bipedctl
       const Eigen::MatrixXd rows = all_C * null;
       const Eigen::VectorXd bounds = all_b - all_C * x;
       Eigen::VectorXd z, unused;
-      if (solve_qp(
-            Eigen::MatrixXd::Identity(k, k), -(null.transpose() * x), rows.transpose(), bounds,
-            z, unused))
+      const QpStatus split = solve_qp(
+        Eigen::MatrixXd::Identity(k, k), -(null.transpose() * x), rows.transpose(), bounds, z,
+        unused);
+      if (split == QpStatus::not_terminated)
+      {
+        result.defer = 1;
+        return result;
+      }
+      if (split == QpStatus::solved)
       {
         const Eigen::VectorXd moved = x + null * z;
         for (Eigen::Index i = 0; i < n; ++i)
@@ -357,13 +363,19 @@ namespace bipedctl
     const Eigen::VectorXd linear = -(GtD * (g0 - commanded));
     Vector u = u_fixed;
     Eigen::VectorXd multipliers;
-    if (solve_qp(hessian, linear, all_C.transpose(), all_b, x, multipliers))
+    const QpStatus solved = solve_qp(hessian, linear, all_C.transpose(), all_b, x, multipliers);
+    if (solved == QpStatus::not_terminated)
+    {
+      result.defer = 1;
+      return result;
+    }
+    if (solved == QpStatus::solved)
     {
       result.status = 1;
       result.binding = multipliers.maxCoeff() > 0.0 ? static_cast<int>(argmax(multipliers)) : -1;
     }
     else
-    {
+    {  // quadprog's ValueError, either kind
       // -- the least violation (_least_violation) --
       const double delta =
         1e-8 * std::max(C.cwiseProduct(C).colwise().sum().mean(), 1e-12);
@@ -379,11 +391,13 @@ namespace bipedctl
       weights.head(n).setConstant(delta);
       weights.tail(m).setOnes();
       Eigen::VectorXd relaxation, unused;
-      if (!solve_qp(
-            Eigen::MatrixXd(weights.asDiagonal()), Eigen::VectorXd::Zero(n + m), rows.transpose(),
-            bounds, relaxation, unused))
+      if (
+        solve_qp(
+          Eigen::MatrixXd(weights.asDiagonal()), Eigen::VectorXd::Zero(n + m), rows.transpose(),
+          bounds, relaxation, unused)
+        != QpStatus::solved)
       {
-        result.defer = 1;  // the Python path raises
+        result.defer = 1;  // the Python path raises (or answers where this did not terminate)
         return result;
       }
       x = relaxation.head(n);
@@ -393,8 +407,15 @@ namespace bipedctl
       Eigen::VectorXd relaxed_all = all_b;
       relaxed_all.head(m) = relaxed;
       Eigen::VectorXd closest;
-      if (solve_qp(hessian, linear, all_C.transpose(), relaxed_all, closest, unused))
-        x = closest;
+      const QpStatus nearest =
+        solve_qp(hessian, linear, all_C.transpose(), relaxed_all, closest, unused);
+      if (nearest == QpStatus::not_terminated)
+      {
+        result.defer = 1;
+        return result;
+      }
+      if (nearest == QpStatus::solved)
+        x = closest;  // else tight to rounding: step 1's torques
       const Eigen::VectorXd violation = (b - C * x).cwiseMax(0.0);
       const Eigen::Index worst = argmax(violation);
       result.binding = static_cast<int>(worst);

@@ -234,9 +234,13 @@ NB_MODULE(_core, m)
     [](const Eigen::MatrixXd & G, const Eigen::VectorXd & a, const Eigen::MatrixXd & C,
        const Eigen::VectorXd & b) {
       Eigen::VectorXd x, multipliers;
-      const bool feasible = bipedctl::solve_qp(G, a, C, b, x, multipliers);
-      return nb::make_tuple(feasible, out(x), out(multipliers));
+      static const char * const names[] = {
+        "solved", "inconsistent", "not positive definite", "not terminated"};
+      const auto status = bipedctl::solve_qp(G, a, C, b, x, multipliers);
+      return nb::make_tuple(names[static_cast<int>(status)], out(x), out(multipliers));
     },
     "G"_a, "a"_a, "C"_a, "b"_a,
-    "quadprog's solve_qp(G, a, C, b) by the same dual method: (feasible, x, multipliers).");
+    "quadprog's solve_qp(G, a, C, b) by the same dual method: (status, x, multipliers), the"
+    " status \"solved\", \"inconsistent\", \"not positive definite\" (quadprog's two"
+    " ValueErrors) or \"not terminated\".");
 }

@@ -3,7 +3,6 @@
 
 #include <cmath>
 #include <limits>
-#include <stdexcept>
 #include <vector>
 
 #include <Eigen/Cholesky>
@@ -38,7 +37,7 @@ namespace bipedctl
     }
   } // namespace
 
-  bool solve_qp(
+  QpStatus solve_qp(
     const Eigen::MatrixXd & G,
     const Eigen::VectorXd & a,
     const Eigen::MatrixXd & C,
@@ -49,7 +48,7 @@ namespace bipedctl
     const Eigen::Index n = G.rows(), m = C.cols();
     Eigen::LLT<Eigen::MatrixXd> cholesky(G);
     if (cholesky.info() != Eigen::Success)
-      throw std::runtime_error("matrix G is not positive definite");
+      return QpStatus::not_positive_definite;
     // J = L⁻ᵀ, so J Jᵀ = G⁻¹; with no constraint active, Q = I.
     Eigen::MatrixXd J = cholesky.matrixU().solve(Eigen::MatrixXd::Identity(n, n));
     x = J * (J.transpose() * a);
@@ -129,7 +128,7 @@ namespace bipedctl
       while (true)
       {
         if (++iterations > max_iterations)
-          throw std::runtime_error("the QP solver did not terminate");
+          return QpStatus::not_terminated;
         const Eigen::Index q = static_cast<Eigen::Index>(active.size());
         Eigen::VectorXd d = J.transpose() * C.col(p);
         const Eigen::VectorXd z = J.rightCols(n - q) * d.tail(n - q);
@@ -149,7 +148,7 @@ namespace bipedctl
           t2 = -(C.col(p).dot(x) - b[p]) / curvature;
         const double t = std::min(t1, t2);
         if (t == kInfinity)
-          return false;  // p can be neither reached nor made active: inconsistent
+          return QpStatus::inconsistent;  // p can be neither reached nor made active
         u.head(q) -= t * r;
         u_p += t;
         if (t2 == kInfinity)
@@ -169,6 +168,6 @@ namespace bipedctl
     }
     for (std::size_t j = 0; j < active.size(); ++j)
       multipliers[active[j]] = u[static_cast<Eigen::Index>(j)];
-    return true;
+    return QpStatus::solved;
   }
 } // namespace bipedctl

@@ -5,6 +5,18 @@
 
 namespace bipedctl
 {
+  /// How a solve ended: quadprog's answer, or the two cases it raises ValueError for
+  /// (inconsistent constraints, a G that is not positive definite). ``not_terminated`` (the
+  /// iteration limit, a guard against cycling) has no quadprog counterpart: quadprog has no
+  /// such limit, so a caller lets the Python path answer.
+  enum class QpStatus
+  {
+    solved,
+    inconsistent,
+    not_positive_definite,
+    not_terminated,
+  };
+
   /// min ½ xᵀ G x − aᵀ x  s.t.  Cᵀ x ≥ b, for G symmetric positive definite (n × n) and C
   /// (n × m): quadprog's ``solve_qp(G, a, C, b)``.
   ///
@@ -15,10 +27,9 @@ namespace bipedctl
   /// r = R⁻¹ J₁ᵀ n_p (dual); a constraint whose multiplier would turn negative first leaves.
   /// J and R are updated by Givens rotations.
   ///
-  /// Returns false when the constraints are inconsistent (a violated constraint can be
-  /// neither reached nor made active: quadprog's ValueError); ``multipliers`` (m) holds the
-  /// active constraints' Lagrange multipliers, zero elsewhere.
-  bool solve_qp(
+  /// Returns how it ended; when ``solved``, ``multipliers`` (m) holds the active
+  /// constraints' Lagrange multipliers, zero elsewhere.
+  QpStatus solve_qp(
     const Eigen::MatrixXd & G,
     const Eigen::VectorXd & a,
     const Eigen::MatrixXd & C,

@@ -240,14 +240,14 @@ def test_the_qp_solver_matches_quadprog_on_random_problems(rng: np.random.Genera
         root = rng.normal(size=(n, n))
         G = root @ root.T + 1e-3 * np.eye(n)
         a, C, b = rng.normal(size=n), rng.normal(size=(n, m)), rng.normal(size=m)
-        feasible, x, multipliers = CORE.solve_qp(G, a, C, b)
+        status, x, multipliers = CORE.solve_qp(G, a, C, b)
         try:
             x_ref, _, _, _, multipliers_ref, _ = quadprog.solve_qp(G, a, C, b)
         except ValueError:
             infeasible += 1
-            assert not feasible
+            assert status == "inconsistent"
             continue
-        assert feasible
+        assert status == "solved"
         scale = max(1.0, float(np.abs(x_ref).max()))
         assert np.abs(x - x_ref).max() <= 1e-9 * scale
         assert np.abs(multipliers - multipliers_ref).max() <= 1e-8 * max(
@@ -301,3 +301,39 @@ def test_a_singular_inertia_matrix_is_refused_as_the_python_path_refuses_it(
         state.swing_foot_drift, theta, np.zeros(5), np.ones(5), q, v,
     )  # fmt: skip
     assert answer[0] is None, "the compiled core answered a singular problem"
+
+
+def test_the_qp_solver_refuses_a_hessian_that_is_not_positive_definite() -> None:
+    """G = −I has no Cholesky factor: quadprog's other ValueError, the core's status."""
+    import quadprog
+
+    assert CORE is not None
+    G, a, C, b = -np.eye(3), np.ones(3), np.eye(3), np.zeros(3)
+    with pytest.raises(ValueError, match="positive definite"):
+        quadprog.solve_qp(G, a, C, b)
+    assert CORE.solve_qp(G, a, C, b)[0] == "not positive definite"
+
+
+def test_a_layer_qp_that_is_not_positive_definite_falls_back_as_the_python_path_does(
+    layer_actuation: tuple[Any, Actuation, CompiledActuation],
+) -> None:
+    """D = −I: the same torques, status, binding row and violation on both paths.
+
+    The layer's Hessian GᵀDG is then negative definite: quadprog raises in ``_solve`` and
+    the least-violation answer is taken (its second QP failing too).
+    """
+    setup, reference, compiled = layer_actuation
+    theta = np.array([0.2, -0.3, 0.1, 0.4, -0.2])
+    observation = _observation(setup, Phase.SSP, theta, D=-np.eye(5))
+    q, v = np.zeros(setup.nominal.model.nq), np.zeros(setup.nominal.model.nv)
+    T_theta = np.full(5, 400.0)  # beyond the 150 N·m motors: the exact torques are refused
+    expected = reference.actuate(observation, T_theta, q, v)
+    got = compiled.actuate(observation, T_theta, q, v)
+    assert expected.feasibility is not None and got.feasibility is not None
+    assert expected.feasibility.status != FeasibilityStatus.EXACT
+    worst: dict[str, float] = {}
+    _close("u_command", got.u_command, expected.u_command, worst)
+    _close("u", got.u, expected.u, worst)
+    assert got.feasibility.status == expected.feasibility.status
+    assert got.feasibility.binding == expected.feasibility.binding
+    _close("violation", got.feasibility.violation, expected.feasibility.violation, worst)
