@@ -85,6 +85,13 @@ namespace bipedctl
       const Eigen::Ref<const Vector> & q,
       const Eigen::Ref<const Vector> & v);
 
+    /// For the bindings' checks: whether actuate takes a plan, the plans registered,
+    /// whether the servo reads q and v, and their size.
+    bool takes_plans() const { return has_layer_; }
+    std::size_t plans() const { return plans_.size(); }
+    bool reads_state() const { return has_servo_; }
+    Eigen::Index state_size() const { return servo_pitch_rows_.cols(); }
+
   private:
     bool single_support(const StanceMaps & maps, const Vector & T, double swing_ankle, Vector & u) const;
     bool double_support(

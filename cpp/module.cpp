@@ -11,6 +11,7 @@
 #include <numpy/arrayobject.h>
 
 #include <cstring>
+#include <string>
 
 #include "actuation.hpp"
 #include "plants.hpp"
@@ -52,6 +53,43 @@ namespace
   {
     return numpy(value, NPY_INT8, sizeof(std::int8_t));
   }
+  // Shape checks at the boundary: the Release build has no Eigen asserts, so a wrong size
+  // would read or write out of bounds instead of failing.
+  std::string shape_text(Eigen::Index rows, Eigen::Index cols)
+  {
+    return cols < 0 ? "(" + std::to_string(rows) + ",)"
+                    : "(" + std::to_string(rows) + ", " + std::to_string(cols) + ")";
+  }
+
+  void expect_size(const char * name, const Eigen::Ref<const Vector> & value, Eigen::Index size)
+  {
+    if (value.size() != size)
+      throw nb::value_error(
+        (std::string(name) + " has shape " + shape_text(value.size(), -1) + ", expected "
+         + shape_text(size, -1))
+          .c_str());
+  }
+
+  void expect_shape(
+    const char * name, const Eigen::Ref<const Matrix> & value, Eigen::Index rows, Eigen::Index cols)
+  {
+    if (value.rows() != rows || value.cols() != cols)
+      throw nb::value_error(
+        (std::string(name) + " has shape " + shape_text(value.rows(), value.cols())
+         + ", expected " + shape_text(rows, cols))
+          .c_str());
+  }
+
+  /// A plant step's (q, v, tau) against the model's sizes.
+  template<typename Stepper>
+  void expect_state(
+    const Stepper & stepper, const Eigen::Ref<const Vector> & q, const Eigen::Ref<const Vector> & v,
+    const Eigen::Ref<const Vector> & tau)
+  {
+    expect_size("q", q, stepper.nq());
+    expect_size("v", v, stepper.nv());
+    expect_size("tau", tau, stepper.nv());
+  }
 } // namespace
 
 NB_MODULE(_core, m)
@@ -64,7 +102,11 @@ NB_MODULE(_core, m)
   nb::class_<bipedctl::Landmarks>(m, "Landmarks")
     .def(nb::init<const std::string &, const std::vector<int> &>(), "model_text"_a, "frames"_a)
     .def(
-      "at", [](bipedctl::Landmarks & self, const Eigen::Ref<const Vector> & q) { return out(self.at(q)); },
+      "at",
+      [](bipedctl::Landmarks & self, const Eigen::Ref<const Vector> & q) {
+        expect_size("q", q, self.nq());
+        return out(self.at(q));
+      },
       "q"_a);
 
   nb::class_<bipedctl::CoulombStepper>(m, "CoulombStepper")
@@ -77,6 +119,7 @@ NB_MODULE(_core, m)
       "step",
       [](bipedctl::CoulombStepper & self, const Eigen::Ref<const Vector> & q, const Eigen::Ref<const Vector> & v,
          const Eigen::Ref<const Vector> & tau, double dt_s) {
+        expect_state(self, q, v, tau);
         auto [q_next, v_next] = self.step(q, v, tau, dt_s);
         return nb::make_tuple(out(q_next), out(v_next));
       },
@@ -85,6 +128,7 @@ NB_MODULE(_core, m)
       "step_and_report",
       [](bipedctl::CoulombStepper & self, const Eigen::Ref<const Vector> & q, const Eigen::Ref<const Vector> & v,
          const Eigen::Ref<const Vector> & tau, double dt_s) {
+        expect_state(self, q, v, tau);
         auto [q_next, v_next] = self.step(q, v, tau, dt_s);
         return nb::make_tuple(
           out(q_next), out(v_next), out(self.point_forces), out_int8(self.point_status),
@@ -120,6 +164,7 @@ NB_MODULE(_core, m)
       "step",
       [](bipedctl::IdealStepper & self, const Eigen::Ref<const Vector> & q, const Eigen::Ref<const Vector> & v,
          const Eigen::Ref<const Vector> & tau, double dt_s) {
+        expect_state(self, q, v, tau);
         auto [q_next, v_next] = self.step(q, v, tau, dt_s);
         return nb::make_tuple(out(q_next), out(v_next));
       },
@@ -135,6 +180,8 @@ NB_MODULE(_core, m)
       "evaluate",
       [](bipedctl::RootedModel & self, const Eigen::Ref<const Vector> & theta,
          const Eigen::Ref<const Vector> & dtheta) {
+        expect_size("theta", theta, self.coordinates());
+        expect_size("dtheta", dtheta, self.coordinates());
         auto r = self.evaluate(theta, dtheta);
         return nb::make_tuple(
           out(r.D), out(r.h), out(r.swing_foot_position), out(r.swing_foot_jacobian),
@@ -145,6 +192,8 @@ NB_MODULE(_core, m)
       "center_of_mass",
       [](bipedctl::RootedModel & self, const Eigen::Ref<const Vector> & theta,
          const Eigen::Ref<const Vector> & dtheta) {
+        expect_size("theta", theta, self.coordinates());
+        expect_size("dtheta", dtheta, self.coordinates());
         auto c = self.center_of_mass(theta, dtheta);
         return nb::make_tuple(out(c.position), out(c.jacobian), out(c.drift));
       },
@@ -178,6 +227,8 @@ NB_MODULE(_core, m)
          const Matrix & coefficients, const Vector & constants, const Matrix & moment_rows,
          const Vector & moment_offsets, const Vector & upper, const Matrix & bounds_C,
          const Vector & bounds_b) {
+        if (stance != 0 && stance != 1)
+          throw nb::value_error(("stance is " + std::to_string(stance) + ", expected 0 or 1").c_str());
         bipedctl::LayerPlan plan{free,  coefficients, constants, moment_rows, moment_offsets,
                                  upper, bounds_C,     bounds_b,  ssp,         stance};
         return self.add_plan(plan);
@@ -192,6 +243,24 @@ NB_MODULE(_core, m)
          const Eigen::Ref<const Vector> & theta, const Eigen::Ref<const Vector> & dtheta,
          const Eigen::Ref<const Vector> & T_theta, const Eigen::Ref<const Vector> & q,
          const Eigen::Ref<const Vector> & v) {
+        if (stance != 0 && stance != 1)
+          throw nb::value_error(("stance is " + std::to_string(stance) + ", expected 0 or 1").c_str());
+        if (self.takes_plans() && (plan_id < 0 || plan_id >= static_cast<int>(self.plans())))
+          throw nb::value_error(
+            ("plan_id is " + std::to_string(plan_id) + ", expected an id add_plan returned")
+              .c_str());
+        expect_shape("D", D, 5, 5);
+        expect_size("h", h, 5);
+        expect_shape("J", J, 2, 5);
+        expect_size("drift", drift, 2);
+        expect_size("theta", theta, 5);
+        expect_size("dtheta", dtheta, 5);
+        expect_size("T_theta", T_theta, 5);
+        if (self.reads_state())  // only the foot servo reads q and v
+        {
+          expect_size("q", q, self.state_size());
+          expect_size("v", v, self.state_size());
+        }
         auto r = self.actuate(ssp, stance, plan_id, D, h, J, drift, theta, dtheta, T_theta, q, v);
         if (r.defer)
           return nb::make_tuple(nb::none(), nb::none(), 0, -1, 0.0);
@@ -204,6 +273,11 @@ NB_MODULE(_core, m)
     "write_row",
     [](nb::ndarray<double, nb::ndim<2>, nb::c_contig, nb::device::cpu> rows, std::size_t n,
        nb::list parts) {
+      if (n >= rows.shape(0))
+        throw nb::value_error(
+          ("n is " + std::to_string(n) + ", expected a row of the log's "
+           + std::to_string(rows.shape(0)))
+            .c_str());
       double * row = rows.data() + n * rows.shape(1);
       std::size_t at = 0;
       const std::size_t width = rows.shape(1);
@@ -233,6 +307,10 @@ NB_MODULE(_core, m)
     "solve_qp",
     [](const Eigen::MatrixXd & G, const Eigen::VectorXd & a, const Eigen::MatrixXd & C,
        const Eigen::VectorXd & b) {
+      expect_shape("G", G, G.rows(), G.rows());
+      expect_size("a", a, G.rows());
+      expect_shape("C", C, G.rows(), C.cols());
+      expect_size("b", b, C.cols());
       Eigen::VectorXd x, multipliers;
       static const char * const names[] = {
         "solved", "inconsistent", "not positive definite", "not terminated"};

@@ -41,6 +41,9 @@ namespace bipedctl
     /// Rows (frame), columns (x, z) [m].
     Matrix at(const Eigen::Ref<const Vector> & q);
 
+    /// The model's configuration size (for the bindings' shape checks).
+    Eigen::Index nq() const { return model_.nq; }
+
   private:
     Model model_;
     Data data_;
@@ -90,6 +93,10 @@ namespace bipedctl
     long unconverged_steps = 0;
     double worst_residual = 0.0;
 
+    /// The model's configuration and velocity sizes (for the bindings' shape checks).
+    Eigen::Index nq() const { return model_.nq; }
+    Eigen::Index nv() const { return model_.nv; }
+
   private:
     Model model_;
     Data data_;
@@ -137,6 +144,10 @@ namespace bipedctl
     Matrix point_forces;  // P × 2 at the step's start [N]
     Vector foot_moments;  // (left, right), of λ at the last RK4 stage [N·m]
 
+    /// The model's configuration and velocity sizes (for the bindings' shape checks).
+    Eigen::Index nq() const { return model_.nq; }
+    Eigen::Index nv() const { return model_.nv; }
+
   private:
     const Vector & acceleration(const Vector & q, const Vector & v, const Vector & tau);
     Model model_;
@@ -177,6 +188,9 @@ namespace bipedctl
     Reduced evaluate(const Eigen::Ref<const Vector> & theta, const Eigen::Ref<const Vector> & dtheta);
     CenterOfMass center_of_mass(
       const Eigen::Ref<const Vector> & theta, const Eigen::Ref<const Vector> & dtheta);
+
+    /// The paper coordinates' count, θ's size (for the bindings' shape checks).
+    Eigen::Index coordinates() const { return L_.cols(); }
 
   private:
     Model model_;

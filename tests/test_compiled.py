@@ -337,3 +337,22 @@ def test_a_layer_qp_that_is_not_positive_definite_falls_back_as_the_python_path_
     assert got.feasibility.status == expected.feasibility.status
     assert got.feasibility.binding == expected.feasibility.binding
     _close("violation", got.feasibility.violation, expected.feasibility.violation, worst)
+
+
+def test_a_wrong_shape_at_the_boundary_raises_value_error_naming_it(
+    layer_actuation: tuple[Any, Actuation, CompiledActuation],
+) -> None:
+    """Out-of-range sizes and rows fail with ValueError, not an out-of-bounds read or write."""
+    assert CORE is not None
+    setup, _, compiled = layer_actuation
+    rooted = CompiledStanceCoordinates(setup.nominal, "left", CORE).rooted_model
+    with pytest.raises(ValueError, match=r"theta has shape \(3,\), expected \(5,\)"):
+        rooted.evaluate(np.zeros(3), np.zeros(3))
+    with pytest.raises(ValueError, match="n is 4"):
+        CORE.write_row(np.zeros((4, 2)), 4, [np.zeros(2)])
+    plan_id, _ = compiled._register(Phase.SSP, "left", ())
+    q, v = np.zeros(setup.nominal.model.nq), np.zeros(setup.nominal.model.nv)
+    zero5 = np.zeros(5)
+    with pytest.raises(ValueError, match=r"D has shape \(3, 3\), expected \(5, 5\)"):
+        compiled._core.actuate(True, 0, plan_id, np.eye(3), zero5, np.zeros((2, 5)), np.zeros(2),
+                               zero5, zero5, zero5, q, v)  # fmt: skip
