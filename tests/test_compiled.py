@@ -356,3 +356,12 @@ def test_a_wrong_shape_at_the_boundary_raises_value_error_naming_it(
     with pytest.raises(ValueError, match=r"D has shape \(3, 3\), expected \(5, 5\)"):
         compiled._core.actuate(True, 0, plan_id, np.eye(3), zero5, np.zeros((2, 5)), np.zeros(2),
                                zero5, zero5, zero5, q, v)  # fmt: skip
+
+
+@pytest.mark.parametrize("backend", ["compiled", "python"])
+def test_a_run_records_what_stepped_its_plant(backend: str) -> None:
+    """The frictional plant steps on the path asked for (the core is built here)."""
+    scenario = bc.load_scenario("paper-walk-physical")
+    simulation = dataclasses.replace(scenario.simulation, backend=backend, max_time_s=0.01)
+    traj = bc.Simulator(dataclasses.replace(scenario, simulation=simulation)).run()
+    assert traj.record.plant.backend == backend

@@ -12,6 +12,7 @@ rate) balance them at every step, and a standing robot's floor carries its weigh
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.util
 import sys
 
@@ -360,3 +361,12 @@ def test_the_paper_walk_on_a_physical_floor_walks_its_ten_steps_on_mujoco():
     forces = traj.contact_point_forces_N
     assert (forces[..., 1] >= 0.0).all()
     assert (np.abs(forces[..., 0]) <= mu * forces[..., 1] * (1 + 1e-9) + 1e-9).all()
+
+
+def test_a_mujoco_run_records_mujoco_as_what_stepped_its_plant():
+    """MuJoCo steps its plant on the compiled path too: the record says so, not "compiled"."""
+    scenario = bc.load_scenario("paper-walk-physical").on_plant("mujoco")
+    for backend in ("compiled", "python"):
+        simulation = dataclasses.replace(scenario.simulation, backend=backend, max_time_s=0.01)
+        traj = bc.Simulator(dataclasses.replace(scenario, simulation=simulation)).run()
+        assert traj.record.plant.backend == "mujoco"

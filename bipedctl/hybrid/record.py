@@ -84,8 +84,9 @@ class PlantRecord:
             (``simulation.touchdown_debounce_s``) [s].
         control_rate_hz: Control rate [Hz].
         plant_dt_s: Plant step [s].
-        backend: What stepped the run: "compiled" (the C++ core) or "python" (the
-            reference path: asked for, or the core could not be used).
+        backend: What stepped the plant: "compiled" (its twin in the C++ core),
+            "python" (the reference path: asked for, the core could not be used, or a
+            contact model without a twin) or "mujoco" (MuJoCo's engine, on either path).
     """
 
     contact_model: str

@@ -196,14 +196,19 @@ class Simulator:
             step=header[:, 3].astype(np.int32),
             actuation_status=header[:, 4].astype(np.int8),
             actuation_binding=header[:, 5].astype(np.int16),
-            record=self.record(plant.robot.name),
+            record=self.record(plant.robot.name, plant.backend),
             result=result,
             internals=internals,
             events=list(machine.events),
         )
 
-    def record(self, plant_robot: str) -> RunRecord:
-        """What this simulator runs (``plant_robot``: the plant robot's name at the end)."""
+    def record(self, plant_robot: str, backend: str) -> RunRecord:
+        """What this simulator runs.
+
+        Args:
+            plant_robot: The plant robot's name at the end.
+            backend: What stepped the plant (:attr:`bipedctl.plant.Plant.backend`).
+        """
         setup = self.setup
         scenario, nominal = setup.scenario, setup.nominal
         sim, plant = scenario.simulation, scenario.plant
@@ -239,7 +244,7 @@ class Simulator:
                 sensing_time_s=sim.touchdown_debounce_s,
                 control_rate_hz=sim.control_rate_hz,
                 plant_dt_s=setup.plant_dt_s,
-                backend="python" if setup.core is None else "compiled",
+                backend=backend,
             ),
             gait=GaitRecord(
                 rule=scenario.gait_rule,

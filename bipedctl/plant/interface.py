@@ -280,6 +280,11 @@ class Plant(ABC):
     def lift(self, side: str) -> None:
         """The phase machine takes the foot on ``side`` off the ground (ideal: releases it)."""
 
+    @property
+    def backend(self) -> str:
+        """What steps this plant: "compiled" (its twin in the compiled core) or "python"."""
+        return "python" if self.core is None else "compiled"
+
     # -- forces --------------------------------------------------------------------
 
     def solver_record(self) -> SolverRecord | None:

@@ -517,6 +517,11 @@ class MujocoPlant(Plant):
         """The MuJoCo plant of ``robot`` with the scenario's μ and MuJoCo settings."""
         return cls(robot, cls.settings_from(options))
 
+    @property
+    def backend(self) -> str:
+        """MuJoCo's engine steps this plant, whichever path the rest of the run takes."""
+        return "mujoco"
+
     def solver_record(self) -> SolverRecord:
         """MuJoCo steps taken and those that reached the iteration limit.
 
