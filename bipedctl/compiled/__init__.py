@@ -54,9 +54,9 @@ def core() -> ModuleType | None:
 
 def _warn(problem: str) -> None:
     warnings.warn(
-        f"{problem}: running the Python path (same results, several times slower); to"
-        ' build it, reinstall bipedctl with pip (pip install ".[test]" in its source tree),'
-        ' or set simulation.backend = "python" to silence this',
+        f"{problem}: running the Python path (the same results to rounding, several times"
+        ' slower); to build it, reinstall bipedctl with pip (pip install ".[test]" in its'
+        ' source tree), or set simulation.backend = "python" to silence this',
         CompiledCoreWarning,
         stacklevel=3,
     )
