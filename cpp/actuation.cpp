@@ -120,16 +120,12 @@ namespace bipedctl
   }
 
   bool ActuationCore::double_support(
-    const StanceMaps & maps,
-    const std::vector<int> & free,
     const Matrix & kkt_base,
     const Matrix & torque_map,
     const Matrix & J,
     const Vector & target,
     Vector & u) const
   {
-    (void)maps;
-    (void)free;
     const double xx = J.row(0).dot(J.row(0)), xz = J.row(0).dot(J.row(1)),
                  zz = J.row(1).dot(J.row(1));
     if (!(xx * zz - xz * xz > 1e-12 * xx * zz && 1e-12 * xx * zz > 0.0))
@@ -179,9 +175,7 @@ namespace bipedctl
         swing_foot_drift, theta, dtheta, T, u_fixed);
     else if (!ssp)
     {
-      if (!double_support(
-            maps, maps.dsp_free, maps.dsp_kkt, maps.dsp_torque_map, swing_foot_jacobian, T,
-            result.u_command))
+      if (!double_support(maps.dsp_kkt, maps.dsp_torque_map, swing_foot_jacobian, T, result.u_command))
         result.defer = 1;
     }
     else if (!single_support(maps, T, swing_ankle, result.u_command))
@@ -307,8 +301,7 @@ namespace bipedctl
     else
     {
       const Vector target = T - B * u_fixed;
-      if (!double_support(
-            maps, plan.free, plan_kkt_[plan_index], plan_torque_map_[plan_index], J, target, exact))
+      if (!double_support(plan_kkt_[plan_index], plan_torque_map_[plan_index], J, target, exact))
       {
         result.defer = 1;
         return result;

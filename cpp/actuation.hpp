@@ -32,8 +32,7 @@ namespace bipedctl
     Matrix ssp_torque_map;      // 6 × 5: u = U Tθ in single support
     Vector ssp_swing_column;    // B's swing-ankle column
     int stance_ankle = 0, swing_ankle = 0;
-    std::vector<int> dsp_free;  // the paper's double-support actuators
-    Matrix dsp_kkt;             // 7 × 7 with B_F B_Fᵀ top left
+    Matrix dsp_kkt;             // 7 × 7 with B_F B_Fᵀ top left (F: the paper's DSP actuators)
     Matrix dsp_torque_map;      // 6 × 5
     double moving_mass_kg = 0.0;
     std::shared_ptr<RootedModel> rooted;  // for the center of mass
@@ -95,8 +94,6 @@ namespace bipedctl
   private:
     bool single_support(const StanceMaps & maps, const Vector & T, double swing_ankle, Vector & u) const;
     bool double_support(
-      const StanceMaps & maps,
-      const std::vector<int> & free,
       const Matrix & kkt_base,
       const Matrix & torque_map,
       const Matrix & J,

@@ -204,14 +204,14 @@ NB_MODULE(_core, m)
       "__init__",
       [](bipedctl::StanceMaps * self, const Matrix & B, const Matrix & ssp_torque_map,
          const Vector & ssp_swing_column, int stance_ankle, int swing_ankle,
-         const std::vector<int> & dsp_free, const Matrix & dsp_kkt, const Matrix & dsp_torque_map,
+         const Matrix & dsp_kkt, const Matrix & dsp_torque_map,
          double moving_mass_kg, std::shared_ptr<bipedctl::RootedModel> rooted) {
         new (self) bipedctl::StanceMaps{B, ssp_torque_map, ssp_swing_column, stance_ankle,
-                                        swing_ankle, dsp_free, dsp_kkt, dsp_torque_map,
+                                        swing_ankle, dsp_kkt, dsp_torque_map,
                                         moving_mass_kg, std::move(rooted)};
       },
       "B"_a, "ssp_torque_map"_a, "ssp_swing_column"_a, "stance_ankle"_a, "swing_ankle"_a,
-      "dsp_free"_a, "dsp_kkt"_a, "dsp_torque_map"_a, "moving_mass_kg"_a, "rooted"_a);
+      "dsp_kkt"_a, "dsp_torque_map"_a, "moving_mass_kg"_a, "rooted"_a);
 
   nb::class_<bipedctl::ActuationCore>(m, "ActuationCore")
     .def(

@@ -86,7 +86,6 @@ class StanceMaps:
         ssp_swing_column: Array,
         stance_ankle: int,
         swing_ankle: int,
-        dsp_free: list[int],
         dsp_kkt: Array,
         dsp_torque_map: Array,
         moving_mass_kg: float,

@@ -345,7 +345,7 @@ class CompiledActuation(Actuation):
             ssp, dsp = single_support_plan(maps), double_support_plan(maps)
             stances.append(core.StanceMaps(
                 maps.actuation_matrix, ssp.torque_map, ssp.swing_column, ssp.stance_ankle,
-                ssp.swing_ankle, dsp.free.tolist(), dsp.kkt, dsp.torque_map,
+                ssp.swing_ankle, dsp.kkt, dsp.torque_map,
                 maps.moving_mass_kg, maps.rooted_model,
             ))  # fmt: skip
         servo = foot_servo
