@@ -4,12 +4,13 @@ Each shipped scenario runs on the Python path (``simulation.backend = "python"``
 at every plant step, actuation and observation of that run, the compiled twin is
 given the same inputs (the frictional solver the same warm start) and must give the
 same answer to 1e-10 (relative to the quantity's largest entry, or 1): (q⁺, v⁺), each
-foot's force (and, held, its moment), each point's normal force and status, the
-landmarks; D, h, the swing foot and the center of mass; u_command, u, the layer's
-status, binding constraint and violation. The frictional solve must stop where the
-reference's does, at the scenario's tolerance and iteration limit: the same iterations,
-the same convergence, the same count of unconverged steps. The run goes on with the
-Python answers, so every state compared is one the reference visits.
+foot's force (and its moment: held, or on a sole through the ankle), each point's normal
+force and status, the landmarks; D, h, the swing foot and the center of mass;
+u_command, u, the layer's status, binding constraint and violation. The frictional
+solve must stop where the reference's does, at the scenario's tolerance and iteration
+limit: the same iterations, the same convergence, the same count of unconverged steps.
+The run goes on with the Python answers, so every state compared is one the reference
+visits.
 
 Two quantities are not determined to that precision by the problems themselves, in
 either implementation, and are checked for what is:
@@ -17,9 +18,12 @@ either implementation, and are checked for what is:
 * a sole resting on heel and toe shares its tangential force between them in any
   proportion (rigid contact): the solver's iterate picks one, and 1e-16 changes of its
   input move it. The feet's forces and the points' normal forces are determined and
-  compared; the points' tangential forces are not, nor, on a floor, the feet's moments
-  about the ankle, which hold that split wherever heel and toe are at different heights
-  (the imported humanoids' soles).
+  compared; the points' tangential forces are not. The feet's moments about the ankle
+  are compared where the feet are held, and on a floor where heel and toe are at the
+  ankle's height (the paper robot's soles: the moment is then fixed by the normal
+  forces); a sole a height h below the ankle (the imported humanoids') adds h F_x, and
+  F_x agrees to 1e-10 of the foot's force (mostly its weight), which h times exceeds
+  1e-10 of a small moment (1.5e-10 measured on simple_humanoid-walk).
 * in double support the feasibility layer's QP fixes the split of the ground reaction
   between the feet (the motion map's 2-3 null directions) by its effort term alone,
   ε = 1e-6 of the objective's scale, so rounding of 1e-16 in the problem moves u along
@@ -57,6 +61,17 @@ def _close(
     error = float(np.abs(compiled - reference).max(initial=0.0)) / scale
     worst[name] = max(worst.get(name, 0.0), error)
     assert error <= tolerance, f"{name}: compiled and Python differ by {error:.3g} (relative)"
+
+
+def _sole_through_ankle(plant: Plant) -> bool:
+    """Whether the sole's heel and toe are at the ankle's height (the paper robot's soles).
+
+    A foot's moment about its ankle is Σ r_z f_x − r_x f_z over its points. With heel and
+    toe at the ankle's height r_z = 0 on a level sole, so it is −Σ r_x f_z, fixed by the
+    normal forces (compared). A sole below the ankle (the imported humanoids') adds
+    r_z F_x, with F_x only as close as the foot's force (module docstring).
+    """
+    return plant.robot.spec.sole.height_m == 0.0
 
 
 def _on_python(scenario: bc.Scenario, seconds: float | None) -> bc.Scenario:
@@ -124,7 +139,7 @@ def shadow_run(
         _close("foot forces", twin.foot_forces_N(), plant.foot_forces_N(), worst)
         _close("normal forces", twin.point_forces_N[:, 1], plant.point_forces_N[:, 1], worst)
         assert np.array_equal(twin.point_status, plant.point_status), "point status"
-        if plant.holds_feet:  # on a floor its tangential part is the split (module docstring)
+        if plant.holds_feet or _sole_through_ankle(plant):  # else the split shows (docstring)
             _close("foot moments", twin.foot_moments_Nm(), plant.foot_moments_Nm(), worst)
         _close("landmarks", twin.landmarks_m(q_next), plant.landmarks_m(q_next), worst)
         return q_next, v_next
@@ -222,8 +237,19 @@ def test_the_compiled_core_equals_the_python_path_on_every_floor_scenario(name: 
     shadow_run(bc.load_scenario(name))
 
 
+IDEAL = [name for name in sorted(bc.shipped_scenarios()) if name not in FLOOR]
+
+
+def test_every_shipped_ideal_scenario_is_covered() -> None:
+    """The ideal-plant scenarios compared below are every other shipped one."""
+    assert {"paper", "paper-walk", "rabbit-hzd", "rabbit-walk", "bolt-hzd", "bolt-walk"} <= set(
+        IDEAL
+    )
+    assert all(bc.load_scenario(name).plant.contact == "ideal" for name in IDEAL)
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["paper", "paper-walk", "rabbit-hzd", "bolt-hzd"])
+@pytest.mark.parametrize("name", IDEAL)
 def test_the_compiled_core_equals_the_python_path_on_the_ideal_plant(name: str) -> None:
     shadow_run(bc.load_scenario(name))
 
