@@ -13,9 +13,6 @@ namespace bipedctl
 {
   namespace
   {
-    constexpr double kFeasibleSlack = 1e-9;     // _FEASIBLE_SLACK
-    constexpr double kInfeasibleSlack = 1e-6;   // _INFEASIBLE_SLACK_N
-
     /// LAPACK gesv's answer (LU, partial pivoting); false for an exactly singular a.
     bool lu_solve(const Eigen::MatrixXd & a, const Eigen::MatrixXd & rhs, Eigen::MatrixXd & x)
     {
@@ -68,7 +65,8 @@ namespace bipedctl
     const Vector & limits,
     bool has_layer,
     double effort_weight,
-    double total_weight_N)
+    double total_weight_N,
+    const ActuationTolerances & tolerances)
   : stances_(std::move(stances))
   , ankle_actuated_(ankle_actuated)
   , has_servo_(has_servo)
@@ -82,6 +80,7 @@ namespace bipedctl
   , has_layer_(has_layer)
   , effort_weight_(effort_weight)
   , total_weight_N_(total_weight_N)
+  , tolerances_(tolerances)
   {
   }
 
@@ -113,7 +112,9 @@ namespace bipedctl
       u = maps.ssp_torque_map * T;
     if (ankle_actuated_)
       return true;
-    if (std::abs(u[maps.stance_ankle]) > 1e-9 * std::max(1.0, T.cwiseAbs().maxCoeff()))
+    if (
+      std::abs(u[maps.stance_ankle])
+      > tolerances_.ankle * std::max(1.0, T.cwiseAbs().maxCoeff()))
       return false;  // the Python path raises ActuationError
     u[maps.stance_ankle] = 0.0;
     return true;
@@ -128,7 +129,8 @@ namespace bipedctl
   {
     const double xx = J.row(0).dot(J.row(0)), xz = J.row(0).dot(J.row(1)),
                  zz = J.row(1).dot(J.row(1));
-    if (!(xx * zz - xz * xz > 1e-12 * xx * zz && 1e-12 * xx * zz > 0.0))
+    const double floor = tolerances_.row_rank * xx * zz;
+    if (!(xx * zz - xz * xz > floor && floor > 0.0))
       return false;  // degenerate J: the Python path's null-space allocation
     Eigen::MatrixXd kkt = kkt_base;
     kkt.topRightCorner(5, 2) = J.transpose();
@@ -310,7 +312,7 @@ namespace bipedctl
     }
     Eigen::VectorXd x = entries(exact, plan.free);
     if (
-      (C * x - b).minCoeff() >= -kFeasibleSlack
+      (C * x - b).minCoeff() >= -tolerances_.feasible_slack
       && (plan.upper - x.cwiseAbs()).minCoeff() >= 0.0)
     {
       result.u_command = exact;
@@ -321,7 +323,7 @@ namespace bipedctl
     const Eigen::VectorXd singular = svd.singularValues();
     Eigen::Index rank = 0;
     for (Eigen::Index i = 0; i < singular.size(); ++i)
-      if (singular[i] > 1e-10 * singular.maxCoeff())
+      if (singular[i] > tolerances_.rank * singular.maxCoeff())
         ++rank;
     if (n - rank > 0)
     {
@@ -413,7 +415,7 @@ namespace bipedctl
       const Eigen::Index worst = argmax(violation);
       result.binding = static_cast<int>(worst);
       result.violation = violation[worst];
-      result.status = result.violation > kInfeasibleSlack ? 2 : 1;
+      result.status = result.violation > tolerances_.infeasible_slack_N ? 2 : 1;
     }
     for (Eigen::Index i = 0; i < n; ++i)
       u[plan.free[static_cast<std::size_t>(i)]] = x[i];

@@ -49,6 +49,16 @@ namespace bipedctl
     int defer = 0;
   };
 
+  /// The Python reference's tolerances, handed over so that one definition serves both.
+  struct ActuationTolerances
+  {
+    double feasible_slack;      // feasibility_layer.FEASIBLE_SLACK
+    double infeasible_slack_N;  // feasibility_layer.INFEASIBLE_SLACK_N
+    double rank;                // feasibility_layer.RANK_TOLERANCE
+    double ankle;               // torque_maps.ANKLE_TOLERANCE
+    double row_rank;            // torque_maps.ROW_RANK_TOLERANCE
+  };
+
   class ActuationCore
   {
   public:
@@ -65,7 +75,8 @@ namespace bipedctl
       const Vector & limits,
       bool has_layer,
       double effort_weight,
-      double total_weight_N);
+      double total_weight_N,
+      const ActuationTolerances & tolerances);
 
     /// Register a feasibility-layer plan; returns its id.
     int add_plan(const LayerPlan & plan);
@@ -120,6 +131,7 @@ namespace bipedctl
     Vector limits_;
     bool has_layer_;
     double effort_weight_, total_weight_N_;
+    ActuationTolerances tolerances_;
     std::vector<LayerPlan> plans_;
     // Per plan and actuator count: the DSP allocation's KKT base and torque map for its free set.
     std::vector<Matrix> plan_kkt_, plan_torque_map_;

@@ -112,9 +112,9 @@ NB_MODULE(_core, m)
   nb::class_<bipedctl::CoulombStepper>(m, "CoulombStepper")
     .def(
       nb::init<const std::string &, const std::vector<int> &, const Matrix &, double, double, int,
-               double, double>(),
+               double, double, double>(),
       "model_text"_a, "joints"_a, "local_points"_a, "friction_coefficient"_a, "tolerance_Ns"_a,
-      "max_iterations"_a, "damping"_a, "slip_speed_mps"_a)
+      "max_iterations"_a, "damping"_a, "slip_speed_mps"_a, "loaded_tolerances"_a)
     .def(
       "step",
       [](bipedctl::CoulombStepper & self, const Eigen::Ref<const Vector> & q, const Eigen::Ref<const Vector> & v,
@@ -156,7 +156,9 @@ NB_MODULE(_core, m)
     .def_rw("worst_residual", &bipedctl::CoulombStepper::worst_residual);
 
   nb::class_<bipedctl::IdealStepper>(m, "IdealStepper")
-    .def(nb::init<const std::string &>(), "model_text"_a)
+    .def(
+      nb::init<const std::string &, double, double, double, int>(), "model_text"_a,
+      "absolute_accuracy"_a, "relative_accuracy"_a, "mu"_a, "max_iterations"_a)
     .def(
       "hold", &bipedctl::IdealStepper::hold, "flat"_a, "joints"_a, "placements"_a, "anchors"_a,
       "kp_per_s2"_a, "kd_per_s"_a, "force_map"_a, "moment_map"_a)
@@ -215,12 +217,25 @@ NB_MODULE(_core, m)
 
   nb::class_<bipedctl::ActuationCore>(m, "ActuationCore")
     .def(
-      nb::init<std::vector<bipedctl::StanceMaps>, bool, bool, const Matrix &, const Vector &,
-               const Vector &, const Vector &, const std::vector<int> &, bool, const Vector &,
-               bool, double, double>(),
+      "__init__",
+      [](bipedctl::ActuationCore * self, std::vector<bipedctl::StanceMaps> stances,
+         bool ankle_actuated, bool has_servo, const Matrix & servo_pitch_rows,
+         const Vector & servo_kp, const Vector & servo_kd, const Vector & servo_weight,
+         const std::vector<int> & servo_ankles, bool has_limits, const Vector & limits,
+         bool has_layer, double effort_weight, double total_weight_N, double feasible_slack,
+         double infeasible_slack_N, double rank_tolerance, double ankle_tolerance,
+         double row_rank_tolerance) {
+        new (self) bipedctl::ActuationCore(
+          std::move(stances), ankle_actuated, has_servo, servo_pitch_rows, servo_kp, servo_kd,
+          servo_weight, servo_ankles, has_limits, limits, has_layer, effort_weight,
+          total_weight_N,
+          {feasible_slack, infeasible_slack_N, rank_tolerance, ankle_tolerance,
+           row_rank_tolerance});
+      },
       "stances"_a, "ankle_actuated"_a, "has_servo"_a, "servo_pitch_rows"_a, "servo_kp"_a,
       "servo_kd"_a, "servo_weight"_a, "servo_ankles"_a, "has_limits"_a, "limits"_a,
-      "has_layer"_a, "effort_weight"_a, "total_weight_N"_a)
+      "has_layer"_a, "effort_weight"_a, "total_weight_N"_a, "feasible_slack"_a,
+      "infeasible_slack_N"_a, "rank_tolerance"_a, "ankle_tolerance"_a, "row_rank_tolerance"_a)
     .def(
       "add_plan",
       [](bipedctl::ActuationCore & self, bool ssp, int stance, const std::vector<int> & free,

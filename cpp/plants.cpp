@@ -73,13 +73,15 @@ namespace bipedctl
     double tolerance_Ns,
     int max_iterations,
     double damping,
-    double slip_speed_mps)
+    double slip_speed_mps,
+    double loaded_tolerances)
   : model_(model_from_text(model_text))
   , data_(model_)
   , solver_(3 * joints.size())
   , tolerance_(tolerance_Ns)
   , damping_(damping)
   , slip_speed_(slip_speed_mps)
+  , loaded_tolerances_(loaded_tolerances)
   , landmark_data_(model_)
   {
     const long P = static_cast<long>(joints.size());
@@ -177,7 +179,7 @@ namespace bipedctl
     impulses = next_impulses;
     free_velocity = v_free;
     point_velocities = jacobian * v_next;
-    const double loaded_Ns = 10.0 * tolerance_;
+    const double loaded_Ns = loaded_tolerances_ * tolerance_;
     for (long k = 0; k < P; ++k)
     {
       point_forces(k, 0) = impulses[3 * k] / dt_s;
@@ -229,10 +231,15 @@ namespace bipedctl
 
   // -- ideal ----------------------------------------------------------------------------
 
-  IdealStepper::IdealStepper(const std::string & model_text)
+  IdealStepper::IdealStepper(
+    const std::string & model_text,
+    double absolute_accuracy,
+    double relative_accuracy,
+    double mu,
+    int max_iterations)
   : model_(model_from_text(model_text))
   , data_(model_)
-  , proximal_(1e-14, 1e-10, 10)
+  , proximal_(absolute_accuracy, relative_accuracy, mu, max_iterations)
   , points_(0)
   {
   }

@@ -63,7 +63,8 @@ namespace bipedctl
       double tolerance_Ns,
       int max_iterations,
       double damping,
-      double slip_speed_mps);
+      double slip_speed_mps,
+      double loaded_tolerances);  // a point is loaded above this many tolerance_Ns
 
     /// (q⁺, v⁺) after dt_s with τ held; the point data below describe the step.
     std::pair<Vector, Vector> step(
@@ -110,7 +111,7 @@ namespace bipedctl
     Matrix positions_;                // P × 4
     std::vector<Matrix4> placements_; // per group, at the step's start
     Matrix local_;                    // P × 4 homogeneous
-    double tolerance_, damping_, slip_speed_;
+    double tolerance_, damping_, slip_speed_, loaded_tolerances_;
     Data landmark_data_;
     Matrix foot_of_point_, sole_of_group_;
     std::vector<int> landmark_frames_;
@@ -121,7 +122,14 @@ namespace bipedctl
   class IdealStepper
   {
   public:
-    explicit IdealStepper(const std::string & model_text);
+    /// ``proximal``: (absolute accuracy, relative accuracy, μ, iterations) of the
+    /// constraint solve (ideal.py's _PROXIMAL).
+    IdealStepper(
+      const std::string & model_text,
+      double absolute_accuracy,
+      double relative_accuracy,
+      double mu,
+      int max_iterations);
 
     /// Hold these feet: per foot (6D or 3D, the frame's parent joint and placement, the
     /// anchor); ``force_map`` (2P × Σ rows) and ``moment_map`` (2 × Σ rows) read λ.

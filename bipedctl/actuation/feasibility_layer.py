@@ -60,10 +60,12 @@ from bipedctl.model import SIDES, NominalModel, Robot, other_side
 from bipedctl.model.linalg import solve
 
 #: A command meeting every constraint to this slack [N, N·m] passes unchanged.
-_FEASIBLE_SLACK = 1e-9
+FEASIBLE_SLACK = 1e-9
 #: A least-violation answer violating no row by more than this counts as feasible [N]
 #: (quadprog can call a problem inconsistent on a constraint that is tight to rounding).
-_INFEASIBLE_SLACK_N = 1e-6
+INFEASIBLE_SLACK_N = 1e-6
+#: Singular values of the motion map below this fraction of the largest span its null space.
+RANK_TOLERANCE = 1e-10
 
 
 class FeasibilityStatus:
@@ -188,7 +190,7 @@ class FeasibilityLayer:
         plan, problem, C, b, u_fixed = self._problem(phase, model, T_theta, fixed)
         exact = self._exact(phase, model, T_theta, plan.free, u_fixed)
         x = exact[plan.free]
-        if (C.dot(x) - b).min() >= -_FEASIBLE_SLACK and (plan.upper - np.abs(x)).min() >= 0:
+        if (C.dot(x) - b).min() >= -FEASIBLE_SLACK and (plan.upper - np.abs(x)).min() >= 0:
             return FeasibleTorques(exact, FeasibilityStatus.EXACT, None, 0.0)
         same_motion = self._same_motion(plan, problem, C, b, x)
         if same_motion is not None:
@@ -346,7 +348,7 @@ class FeasibilityLayer:
         single support): the one of least norm among those meeting every row.
         """
         _, singular, vt = np.linalg.svd(problem.acceleration)
-        rank = int(np.sum(singular > 1e-10 * singular.max()))
+        rank = int(np.sum(singular > RANK_TOLERANCE * singular.max()))
         null = vt[rank:].T
         if null.shape[1] == 0:
             return None
@@ -380,7 +382,7 @@ class FeasibilityLayer:
         except ValueError:  # "constraints are inconsistent, no solution"
             x, name, violation = self._least_violation(plan, C, b, hessian, linear)
             u[plan.free] = x
-            status = (FeasibilityStatus.INFEASIBLE if violation > _INFEASIBLE_SLACK_N
+            status = (FeasibilityStatus.INFEASIBLE if violation > INFEASIBLE_SLACK_N
                       else FeasibilityStatus.MODIFIED)  # fmt: skip
             return FeasibleTorques(u, status, name, violation)
         binding = plan.names[int(np.argmax(multipliers))] if multipliers.max() > 0 else None

@@ -59,6 +59,10 @@ if TYPE_CHECKING:
 
 #: Relative residual above which Tθ is declared not realizable by the actuators.
 _RESIDUAL_TOLERANCE = 1e-9
+#: A stance-ankle torque without a motor above this fraction of max(1, |Tθ|) is refused.
+ANKLE_TOLERANCE = 1e-9
+#: J's rows count as independent when sin² of their angle exceeds this.
+ROW_RANK_TOLERANCE = 1e-12
 
 
 def single_support_torques(
@@ -87,7 +91,7 @@ def single_support_torques(
     if plan.ankle_actuated:
         return u
     ankle = u[plan.stance_ankle]
-    if abs(ankle) > 1e-9 * max(1.0, abs(T_theta).max()):
+    if abs(ankle) > ANKLE_TOLERANCE * max(1.0, abs(T_theta).max()):
         robot = coords.robot
         raise ActuationError(
             f"robot '{robot.name}' has no ankle motor (spec ankle_actuated = false) but"
@@ -173,9 +177,9 @@ def allocate_double_support(
 
 
 def _full_row_rank(jacobian: np.ndarray) -> bool:
-    """Whether the two rows of J are independent (sin² of their angle above 1e-12)."""
+    """Whether the two rows of J are independent (sin² of their angle above the tolerance)."""
     (xx, xz), (_, zz) = jacobian.dot(jacobian.T).tolist()
-    return xx * zz - xz * xz > 1e-12 * xx * zz > 0.0
+    return xx * zz - xz * xz > ROW_RANK_TOLERANCE * xx * zz > 0.0
 
 
 def _least_norm_in_null_space(plan: _Plan, jacobian: np.ndarray, T_theta: np.ndarray) -> np.ndarray:

@@ -23,6 +23,7 @@ class CoulombStepper:
         max_iterations: int,
         damping: float,
         slip_speed_mps: float,
+        loaded_tolerances: float,
     ) -> None: ...
     def step(self, q: Array, v: Array, tau: Array, dt_s: float) -> tuple[Array, Array]: ...
     def step_and_report(
@@ -53,7 +54,14 @@ class CoulombStepper:
     worst_residual: float
 
 class IdealStepper:
-    def __init__(self, model_text: str) -> None: ...
+    def __init__(
+        self,
+        model_text: str,
+        absolute_accuracy: float,
+        relative_accuracy: float,
+        mu: float,
+        max_iterations: int,
+    ) -> None: ...
     def hold(
         self,
         flat: list[bool],
@@ -108,6 +116,11 @@ class ActuationCore:
         has_layer: bool,
         effort_weight: float,
         total_weight_N: float,
+        feasible_slack: float,
+        infeasible_slack_N: float,
+        rank_tolerance: float,
+        ankle_tolerance: float,
+        row_rank_tolerance: float,
     ) -> None: ...
     def add_plan(
         self,

@@ -36,9 +36,11 @@ from bipedctl.actuation import (
     FootServo,
     allocate_double_support,
     double_support_plan,
+    feasibility_layer,
     saturate,
     single_support_plan,
     single_support_torques,
+    torque_maps,
 )
 from bipedctl.controllers import Controller, Observation
 from bipedctl.errors import BipedctlError, ControllerError
@@ -362,6 +364,9 @@ class CompiledActuation(Actuation):
             0.0 if feasibility is None else feasibility.settings.effort_weight,
             0.0 if feasibility is None
             else feasibility.total_mass_kg * feasibility.gravity_mps2,
+            feasibility_layer.FEASIBLE_SLACK, feasibility_layer.INFEASIBLE_SLACK_N,
+            feasibility_layer.RANK_TOLERANCE, torque_maps.ANKLE_TOLERANCE,
+            torque_maps.ROW_RANK_TOLERANCE,
         )  # fmt: skip
         self._plan_ids: dict[tuple[Phase, str, tuple[int, ...]], tuple[int, list[str]]] = {}
 

@@ -56,6 +56,8 @@ from bipedctl.plant.registry import register_plant
 
 _XZ = slice(0, 3, 2)
 _STICK = int(ContactStatus.STICK)
+#: A point is loaded when its normal impulse exceeds this many solver tolerances.
+_LOADED_TOLERANCES = 10.0
 
 
 @dataclass(frozen=True)
@@ -232,11 +234,12 @@ class CoulombContacts:
     def _record(self, impulses: np.ndarray, dt_s: float) -> None:
         """Point forces (x, z) [N] and each point's status from its impulse and velocity.
 
-        A point is loaded when its normal impulse exceeds ten times the solver tolerance.
+        A point is loaded when its normal impulse exceeds ``_LOADED_TOLERANCES`` solver
+        tolerances.
         """
         per_point = impulses.reshape(-1, 3)
         self.point_forces_N = per_point[:, _XZ] / dt_s
-        loaded = per_point[:, 2] > 10.0 * self.settings.tolerance_Ns
+        loaded = per_point[:, 2] > _LOADED_TOLERANCES * self.settings.tolerance_Ns
         sliding = (
             np.abs(self.point_velocities_mps[self._tangent_rows]) > self.settings.slip_speed_mps
         )
@@ -277,7 +280,7 @@ class CompiledCoulombContacts:
             model.saveToString(), [point.joint_id for point in self.points],
             np.array([point.placement.translation for point in self.points]),
             settings.friction_coefficient, settings.tolerance_Ns, settings.max_iterations,
-            settings.damping, settings.slip_speed_mps,
+            settings.damping, settings.slip_speed_mps, _LOADED_TOLERANCES,
         )  # fmt: skip
         self.point_forces_N = np.zeros((len(self.points), 2))
         self.point_status = np.zeros(len(self.points), dtype=np.int8)

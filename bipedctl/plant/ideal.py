@@ -89,7 +89,10 @@ class IdealPlant(Plant):
     ) -> None:
         """Create workspaces for ``robot``; no foot is held until :meth:`hold`."""
         super().__init__(robot, core)
-        self._stepper = None if core is None else core.IdealStepper(self.model.saveToString())
+        self._stepper = None if core is None else core.IdealStepper(
+            self.model.saveToString(), _PROXIMAL.absolute_accuracy, _PROXIMAL.relative_accuracy,
+            _PROXIMAL.mu, _PROXIMAL.max_iter,
+        )  # fmt: skip
         self.baumgarte = baumgarte or BaumgarteGains()
         self._data = self.model.createData()
         #: The frame each foot is held by: the foot frame, or the sole frame of a foot body.
