@@ -59,6 +59,10 @@ if TYPE_CHECKING:
 
 #: Relative residual above which Tθ is declared not realizable by the actuators.
 _RESIDUAL_TOLERANCE = 1e-9
+#: A stance-ankle torque without a motor above this fraction of max(1, |Tθ|) is refused.
+ANKLE_TOLERANCE = 1e-9
+#: J's rows count as independent when sin² of their angle exceeds this.
+ROW_RANK_TOLERANCE = 1e-12
 
 
 def single_support_torques(
@@ -78,7 +82,7 @@ def single_support_torques(
     T_theta = np.asarray(T_theta, dtype=float)
     if T_theta.shape != (5,):
         raise ConfigurationError(f"Tθ has shape {T_theta.shape}, expected (5,)")
-    plan = _ssp_plan(coords)
+    plan = single_support_plan(coords)
     if swing_ankle_Nm:
         u = plan.torque_map.dot(T_theta - plan.swing_column * swing_ankle_Nm)
         u[plan.swing_ankle] = swing_ankle_Nm
@@ -87,7 +91,7 @@ def single_support_torques(
     if plan.ankle_actuated:
         return u
     ankle = u[plan.stance_ankle]
-    if abs(ankle) > 1e-9 * max(1.0, abs(T_theta).max()):
+    if abs(ankle) > ANKLE_TOLERANCE * max(1.0, abs(T_theta).max()):
         robot = coords.robot
         raise ActuationError(
             f"robot '{robot.name}' has no ankle motor (spec ankle_actuated = false) but"
@@ -111,7 +115,8 @@ class _SSPPlan(NamedTuple):
 _SSP_PLANS: weakref.WeakKeyDictionary[StanceCoordinates, _SSPPlan] = weakref.WeakKeyDictionary()
 
 
-def _ssp_plan(coords: StanceCoordinates) -> _SSPPlan:
+def single_support_plan(coords: StanceCoordinates) -> _SSPPlan:
+    """Single support's maps for one stance, built once: u = U Tθ, the swing ankle's column."""
     plan = _SSP_PLANS.get(coords)
     if plan is None:
         names = coords.robot.actuator_names
@@ -172,9 +177,9 @@ def allocate_double_support(
 
 
 def _full_row_rank(jacobian: np.ndarray) -> bool:
-    """Whether the two rows of J are independent (sin² of their angle above 1e-12)."""
+    """Whether the two rows of J are independent (sin² of their angle above the tolerance)."""
     (xx, xz), (_, zz) = jacobian.dot(jacobian.T).tolist()
-    return xx * zz - xz * xz > 1e-12 * xx * zz > 0.0
+    return xx * zz - xz * xz > ROW_RANK_TOLERANCE * xx * zz > 0.0
 
 
 def _least_norm_in_null_space(plan: _Plan, jacobian: np.ndarray, T_theta: np.ndarray) -> np.ndarray:
@@ -213,6 +218,11 @@ _PLANS: weakref.WeakKeyDictionary[StanceCoordinates, dict[tuple[int, ...] | None
     weakref.WeakKeyDictionary()
 )
 _ZERO_2 = np.zeros(2)
+
+
+def double_support_plan(coords: StanceCoordinates) -> _Plan:
+    """Double support's allocation for one stance over the paper's actuators, built once."""
+    return _plan(coords, None)
 
 
 def _plan(coords: StanceCoordinates, free: tuple[int, ...] | None) -> _Plan:

@@ -84,6 +84,9 @@ class PlantRecord:
             (``simulation.touchdown_debounce_s``) [s].
         control_rate_hz: Control rate [Hz].
         plant_dt_s: Plant step [s].
+        backend: What stepped the plant: "compiled" (its twin in the C++ core),
+            "python" (the reference path: asked for, the core could not be used, or a
+            contact model without a twin) or "mujoco" (MuJoCo's engine, on either path).
     """
 
     contact_model: str
@@ -95,6 +98,7 @@ class PlantRecord:
     sensing_time_s: float
     control_rate_hz: float
     plant_dt_s: float
+    backend: str = "python"
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,393 @@
+"""The compiled core equals its Python reference at the states the Python path records.
+
+Each shipped scenario runs on the Python path (``simulation.backend = "python"``);
+at every plant step, actuation and observation of that run, the compiled twin is
+given the same inputs (the frictional solver the same warm start) and must give the
+same answer to 1e-10 (relative to the quantity's largest entry, or 1): (q⁺, v⁺), each
+foot's force (and its moment: held, or on a sole through the ankle), each point's normal
+force and status, the landmarks; D, h, the swing foot and the center of mass;
+u_command, u, the layer's status, binding constraint and violation. The frictional
+solve must stop where the reference's does, at the scenario's tolerance and iteration
+limit: the same iterations, the same convergence, the same count of unconverged steps.
+The run goes on with the Python answers, so every state compared is one the reference
+visits.
+
+Two quantities are not determined to that precision by the problems themselves, in
+either implementation, and are checked for what is:
+
+* a sole resting on heel and toe shares its tangential force between them in any
+  proportion (rigid contact): the solver's iterate picks one, and 1e-16 changes of its
+  input move it. The feet's forces and the points' normal forces are determined and
+  compared; the points' tangential forces are not. The feet's moments about the ankle
+  are compared where the feet are held, and on a floor where heel and toe are at the
+  ankle's height (the paper robot's soles: the moment is then fixed by the normal
+  forces); a sole a height h below the ankle (the imported humanoids') adds h F_x, and
+  F_x agrees to 1e-10 of the foot's force (mostly its weight), which h times exceeds
+  1e-10 of a small moment (1.5e-10 measured on simple_humanoid-walk).
+* in double support the feasibility layer's QP fixes the split of the ground reaction
+  between the feet (the motion map's 2-3 null directions) by its effort term alone,
+  ε = 1e-6 of the objective's scale, so rounding of 1e-16 in the problem moves u along
+  them by about 1e-16/ε = 1e-10 relative. There the motion the torques give (θ̈, which
+  the objective fixes) is compared to 1e-10, and u to 1e-8.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import pytest
+
+import bipedctl as bc
+from bipedctl.actuation import FeasibilityStatus
+from bipedctl.compiled import core
+from bipedctl.hybrid.stages import Actuation, CompiledActuation
+from bipedctl.model import CompiledStanceCoordinates, Phase, StanceCoordinates
+from bipedctl.plant import FrictionalPlant, IdealPlant, Plant
+
+CORE = core()
+pytestmark = pytest.mark.skipif(CORE is None, reason="the compiled core is not built")
+TOLERANCE = 1e-10
+
+
+def _close(
+    name: str, compiled: Any, reference: Any, worst: dict[str, float], tolerance: float = TOLERANCE
+) -> None:
+    compiled, reference = np.asarray(compiled, dtype=float), np.asarray(reference, dtype=float)
+    assert compiled.shape == reference.shape, name
+    scale = max(1.0, float(np.abs(reference).max(initial=0.0)))
+    error = float(np.abs(compiled - reference).max(initial=0.0)) / scale
+    worst[name] = max(worst.get(name, 0.0), error)
+    assert error <= tolerance, f"{name}: compiled and Python differ by {error:.3g} (relative)"
+
+
+def _sole_through_ankle(plant: Plant) -> bool:
+    """Whether the sole's heel and toe are at the ankle's height (the paper robot's soles).
+
+    A foot's moment about its ankle is Σ r_z f_x − r_x f_z over its points. With heel and
+    toe at the ankle's height r_z = 0 on a level sole, so it is −Σ r_x f_z, fixed by the
+    normal forces (compared). A sole below the ankle (the imported humanoids') adds
+    r_z F_x, with F_x only as close as the foot's force (module docstring).
+    """
+    return plant.robot.spec.sole.height_m == 0.0
+
+
+def _on_python(scenario: bc.Scenario, seconds: float | None) -> bc.Scenario:
+    simulation = dataclasses.replace(scenario.simulation, backend="python")
+    if seconds is not None:
+        simulation = dataclasses.replace(simulation, max_time_s=seconds)
+    return dataclasses.replace(scenario, simulation=simulation)
+
+
+def shadow_run(
+    scenario: bc.Scenario, seconds: float | None = None, convergence: list[bool] | None = None
+) -> dict[str, float]:
+    """Run ``scenario`` on the Python path, checking every stage's compiled twin on the way.
+
+    Args:
+        scenario: The scenario.
+        seconds: Stop the run after this time [s] (None: the scenario's end).
+        convergence: Gets whether each frictional step's solve converged.
+
+    Returns:
+        The largest relative difference of each compared quantity.
+    """
+    assert CORE is not None
+    convergence = [] if convergence is None else convergence
+    simulator = bc.Simulator(_on_python(scenario, seconds))
+    loop = simulator.loop
+    worst: dict[str, float] = {}
+    twins: dict[int, Plant] = {}
+    setup = loop.setup
+    compiled_coords = {side: CompiledStanceCoordinates(setup.nominal, side, CORE)
+                       for side in ("left", "right")}  # fmt: skip
+    compiled_actuation = CompiledActuation(compiled_coords, setup.feasibility, setup.foot_servo,
+                                           setup.motor_limits_Nm, CORE)  # fmt: skip
+    plant_types = (FrictionalPlant, IdealPlant)
+    originals: dict[tuple[type, str], Callable[..., Any]] = {}
+
+    def twin_of(plant: Plant) -> Plant:
+        twin = twins.get(id(plant))
+        if twin is None or twin.robot is not plant.robot:
+            twin = twins[id(plant)] = plant.with_core(CORE)
+        return twin
+
+    def step(plant: Plant, q: np.ndarray, v: np.ndarray, tau: np.ndarray, dt: float) -> Any:
+        twin = twin_of(plant)
+        if isinstance(plant, FrictionalPlant):
+            twin.contacts.impulses_Ns = plant.contacts.impulses_Ns.copy()  # type: ignore[attr-defined]
+            twin.contacts.worst_residual = plant.contacts.worst_residual  # type: ignore[attr-defined]
+            unconverged_before = twin.contacts.unconverged_steps  # type: ignore[attr-defined]
+            reference_before = plant.contacts.unconverged_steps
+        if isinstance(plant, IdealPlant):
+            twin._build(dict(plant._anchors))
+        q_next, v_next = originals[(type(plant), "step")](plant, q, v, tau, dt)
+        q_twin, v_twin = originals[(type(twin), "step")](twin, q, v, tau, dt)
+        if isinstance(plant, FrictionalPlant):  # the same tolerance and limit, the same count
+            ours, theirs = twin.contacts, plant.contacts
+            assert (ours.converged, ours.iterations) == (theirs.converged, theirs.iterations)
+            assert ours.unconverged_steps - unconverged_before == (
+                theirs.unconverged_steps - reference_before
+            ), "unconverged steps"
+            if not theirs.converged:
+                _close("worst residual", ours.worst_residual, theirs.worst_residual, worst)
+            convergence.append(theirs.converged)
+        _close("q", q_twin, q_next, worst)
+        _close("v", v_twin, v_next, worst)
+        _close("foot forces", twin.foot_forces_N(), plant.foot_forces_N(), worst)
+        _close("normal forces", twin.point_forces_N[:, 1], plant.point_forces_N[:, 1], worst)
+        assert np.array_equal(twin.point_status, plant.point_status), "point status"
+        if plant.holds_feet or _sole_through_ankle(plant):  # else the split shows (docstring)
+            _close("foot moments", twin.foot_moments_Nm(), plant.foot_moments_Nm(), worst)
+        _close("landmarks", twin.landmarks_m(q_next), plant.landmarks_m(q_next), worst)
+        return q_next, v_next
+
+    def evaluate(coords: StanceCoordinates, theta: np.ndarray, dtheta: np.ndarray) -> Any:
+        state = originals[(StanceCoordinates, "evaluate")](coords, theta, dtheta)
+        twin = compiled_coords[coords.stance].evaluate(theta, dtheta)
+        for name, value in state._asdict().items():
+            _close(name, getattr(twin, name), value, worst)
+        return state
+
+    def center_of_mass(coords: StanceCoordinates, theta: np.ndarray, dtheta: np.ndarray) -> Any:
+        result = originals[(StanceCoordinates, "center_of_mass")](coords, theta, dtheta)
+        twin = compiled_coords[coords.stance].center_of_mass(theta, dtheta)
+        for name, value, reference in zip(("com", "com jacobian", "com drift"), twin, result,
+                                          strict=True):  # fmt: skip
+            _close(name, value, reference, worst)
+        return result
+
+    def actuate(actuation: Actuation, observation: Any, T_theta: Any, q: Any, v: Any) -> Any:
+        result = originals[(Actuation, "actuate")](actuation, observation, T_theta, q, v)
+        twin = compiled_actuation.actuate(observation, T_theta, q, v)
+        layer = actuation.feasibility
+        split_by_effort = (layer is not None and observation.phase is Phase.DSP
+                           and result.feasibility.status != FeasibilityStatus.EXACT)  # fmt: skip
+        if split_by_effort:
+            plan, problem, *_ = layer._problem("dsp", observation.model, T_theta, None)
+
+            def motion(u: np.ndarray) -> np.ndarray:
+                return problem.acceleration.dot(u[plan.free]) + problem.acceleration_0
+
+            _close("DSP QP motion", motion(twin.u_command), motion(result.u_command), worst)
+            _close("DSP QP u", twin.u_command, result.u_command, worst, 1e-8)
+        else:
+            _close("u_command", twin.u_command, result.u_command, worst)
+            _close("u", twin.u, result.u, worst)
+        if result.feasibility is not None:
+            assert twin.feasibility is not None
+            assert twin.feasibility.status == result.feasibility.status, "layer status"
+            assert twin.feasibility.binding == result.feasibility.binding, "binding constraint"
+            _close("violation", twin.feasibility.violation, result.feasibility.violation, worst)
+        return result
+
+    patches = [(cls, "step", step) for cls in plant_types] + [
+        (StanceCoordinates, "evaluate", evaluate),
+        (StanceCoordinates, "center_of_mass", center_of_mass),
+        (Actuation, "actuate", actuate),
+    ]
+    for cls, name, function in patches:
+        originals[(cls, name)] = getattr(cls, name)
+        setattr(cls, name, function)
+    try:
+        simulator.run()
+    finally:
+        for (cls, name), function in originals.items():
+            setattr(cls, name, function)
+    assert worst, "nothing was compared"
+    return worst
+
+
+FLOOR = [name for name in sorted(bc.shipped_scenarios())
+         if bc.load_scenario(name).plant.contact == "frictional"]  # fmt: skip
+
+
+def test_every_shipped_floor_scenario_is_covered() -> None:
+    """The frictional scenarios compared below are all that ship (a new one joins the list)."""
+    assert {"paper-walk-physical", "paper-physical", "talos-walk"} <= set(FLOOR)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["paper-walk-physical", "paper-walk"])
+def test_the_compiled_core_equals_the_python_path_over_a_step(name: str) -> None:
+    """The first 0.8 s: a single support, a touchdown, a double support, a swap."""
+    worst = shadow_run(bc.load_scenario(name), seconds=0.8)
+    assert {"q", "v", "u", "D", "foot forces", "landmarks"} <= set(worst)
+
+
+@pytest.mark.slow
+def test_the_compiled_solver_keeps_the_scenarios_tolerance_and_iteration_limit() -> None:
+    """1e-6 N·s in at most 15 iterations: the same steps stop unconverged, counted the same.
+
+    (11 of the 301 steps do; each step's iteration count is compared too.)
+    """
+    scenario = bc.load_scenario("paper-walk-physical")
+    settings = {"tolerance_Ns": 1e-6, "max_iterations": 15}
+    plant = dataclasses.replace(scenario.plant, settings=settings)
+    convergence: list[bool] = []
+    shadow_run(dataclasses.replace(scenario, plant=plant), seconds=0.3, convergence=convergence)
+    assert 0 < convergence.count(False) < len(convergence)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", FLOOR)
+def test_the_compiled_core_equals_the_python_path_on_every_floor_scenario(name: str) -> None:
+    shadow_run(bc.load_scenario(name))
+
+
+IDEAL = [name for name in sorted(bc.shipped_scenarios()) if name not in FLOOR]
+
+
+def test_every_shipped_ideal_scenario_is_covered() -> None:
+    """The ideal-plant scenarios compared below are every other shipped one."""
+    assert {"paper", "paper-walk", "rabbit-hzd", "rabbit-walk", "bolt-hzd", "bolt-walk"} <= set(
+        IDEAL
+    )
+    assert all(bc.load_scenario(name).plant.contact == "ideal" for name in IDEAL)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", IDEAL)
+def test_the_compiled_core_equals_the_python_path_on_the_ideal_plant(name: str) -> None:
+    shadow_run(bc.load_scenario(name))
+
+
+def test_the_qp_solver_matches_quadprog_on_random_problems(rng: np.random.Generator) -> None:
+    """The layer's QP sizes: the same x and multipliers, the same verdict on infeasibility."""
+    import quadprog
+
+    assert CORE is not None
+    infeasible = 0
+    for _ in range(300):
+        n = int(rng.integers(2, 7))
+        m = int(rng.integers(1, 3 * n + 4))
+        root = rng.normal(size=(n, n))
+        G = root @ root.T + 1e-3 * np.eye(n)
+        a, C, b = rng.normal(size=n), rng.normal(size=(n, m)), rng.normal(size=m)
+        status, x, multipliers = CORE.solve_qp(G, a, C, b)
+        try:
+            x_ref, _, _, _, multipliers_ref, _ = quadprog.solve_qp(G, a, C, b)
+        except ValueError:
+            infeasible += 1
+            assert status == "inconsistent"
+            continue
+        assert status == "solved"
+        scale = max(1.0, float(np.abs(x_ref).max()))
+        assert np.abs(x - x_ref).max() <= 1e-9 * scale
+        assert np.abs(multipliers - multipliers_ref).max() <= 1e-8 * max(
+            1.0, float(np.abs(multipliers_ref).max())
+        )
+    assert 0 < infeasible < 300
+
+
+@pytest.fixture(scope="module")
+def layer_actuation() -> tuple[Any, Actuation, CompiledActuation]:
+    """paper-walk-physical's setup, its actuation stage (layer, servo, limits) and the twin."""
+    assert CORE is not None
+    setup = bc.Simulator(bc.load_scenario("paper-walk-physical")).loop.setup
+    assert setup.feasibility is not None
+    coords = {side: CompiledStanceCoordinates(setup.nominal, side, CORE)
+              for side in ("left", "right")}  # fmt: skip
+    reference = Actuation(dict(setup.coords), setup.feasibility, setup.foot_servo,
+                          setup.motor_limits_Nm)  # fmt: skip
+    compiled = CompiledActuation(coords, setup.feasibility, setup.foot_servo,
+                                 setup.motor_limits_Nm, CORE)  # fmt: skip
+    return setup, reference, compiled
+
+
+def _observation(setup: Any, phase: Phase, theta: np.ndarray, **replaced: Any) -> Any:
+    """An observation at (θ, θ̇ = 0) whose reduced model has the ``replaced`` entries."""
+    from bipedctl.controllers.observation import Observation
+    from bipedctl.model.nominal import NominalModel
+
+    model = NominalModel(setup.coords["left"], theta, np.zeros(5))
+    model._reduced = model.reduced._replace(**replaced)
+    zero = np.zeros(5)
+    return Observation(0.0, phase, "left", theta, zero, theta, zero, zero, model)
+
+
+@pytest.mark.parametrize("phase", [Phase.SSP, Phase.DSP])
+def test_a_singular_inertia_matrix_is_refused_as_the_python_path_refuses_it(
+    layer_actuation: tuple[Any, Actuation, CompiledActuation], phase: Phase
+) -> None:
+    """D = 0 (the layer's D or KKT solve singular): both paths raise LinAlgError."""
+    setup, reference, compiled = layer_actuation
+    theta = np.array([0.2, -0.3, 0.1, 0.4, -0.2])
+    observation = _observation(setup, phase, theta, D=np.zeros((5, 5)))
+    q, v = np.zeros(setup.nominal.model.nq), np.zeros(setup.nominal.model.nv)
+    for actuation in (reference, compiled):
+        with pytest.raises(np.linalg.LinAlgError):
+            actuation.actuate(observation, np.ones(5), q, v)
+    plan_id = next(entry[0] for key, entry in compiled._plan_ids.items() if key[0] is phase)
+    state = observation.model.reduced
+    answer = compiled._core.actuate(
+        phase is Phase.SSP, 0, plan_id, state.D, state.h, state.swing_foot_jacobian,
+        state.swing_foot_drift, theta, np.zeros(5), np.ones(5), q, v,
+    )  # fmt: skip
+    assert answer[0] is None, "the compiled core answered a singular problem"
+
+
+def test_the_qp_solver_refuses_a_hessian_that_is_not_positive_definite() -> None:
+    """G = −I has no Cholesky factor: quadprog's other ValueError, the core's status."""
+    import quadprog
+
+    assert CORE is not None
+    G, a, C, b = -np.eye(3), np.ones(3), np.eye(3), np.zeros(3)
+    with pytest.raises(ValueError, match="positive definite"):
+        quadprog.solve_qp(G, a, C, b)
+    assert CORE.solve_qp(G, a, C, b)[0] == "not positive definite"
+
+
+def test_a_layer_qp_that_is_not_positive_definite_falls_back_as_the_python_path_does(
+    layer_actuation: tuple[Any, Actuation, CompiledActuation],
+) -> None:
+    """D = −I: the same torques, status, binding row and violation on both paths.
+
+    The layer's Hessian GᵀDG is then negative definite: quadprog raises in ``_solve`` and
+    the least-violation answer is taken (its second QP failing too).
+    """
+    setup, reference, compiled = layer_actuation
+    theta = np.array([0.2, -0.3, 0.1, 0.4, -0.2])
+    observation = _observation(setup, Phase.SSP, theta, D=-np.eye(5))
+    q, v = np.zeros(setup.nominal.model.nq), np.zeros(setup.nominal.model.nv)
+    T_theta = np.full(5, 400.0)  # beyond the 150 N·m motors: the exact torques are refused
+    expected = reference.actuate(observation, T_theta, q, v)
+    got = compiled.actuate(observation, T_theta, q, v)
+    assert expected.feasibility is not None and got.feasibility is not None
+    assert expected.feasibility.status != FeasibilityStatus.EXACT
+    worst: dict[str, float] = {}
+    _close("u_command", got.u_command, expected.u_command, worst)
+    _close("u", got.u, expected.u, worst)
+    assert got.feasibility.status == expected.feasibility.status
+    assert got.feasibility.binding == expected.feasibility.binding
+    _close("violation", got.feasibility.violation, expected.feasibility.violation, worst)
+
+
+def test_a_wrong_shape_at_the_boundary_raises_value_error_naming_it(
+    layer_actuation: tuple[Any, Actuation, CompiledActuation],
+) -> None:
+    """Out-of-range sizes and rows fail with ValueError, not an out-of-bounds read or write."""
+    assert CORE is not None
+    setup, _, compiled = layer_actuation
+    rooted = CompiledStanceCoordinates(setup.nominal, "left", CORE).rooted_model
+    with pytest.raises(ValueError, match=r"theta has shape \(3,\), expected \(5,\)"):
+        rooted.evaluate(np.zeros(3), np.zeros(3))
+    with pytest.raises(ValueError, match="n is 4"):
+        CORE.write_row(np.zeros((4, 2)), 4, [np.zeros(2)])
+    plan_id, _ = compiled._register(Phase.SSP, "left", ())
+    q, v = np.zeros(setup.nominal.model.nq), np.zeros(setup.nominal.model.nv)
+    zero5 = np.zeros(5)
+    with pytest.raises(ValueError, match=r"D has shape \(3, 3\), expected \(5, 5\)"):
+        compiled._core.actuate(True, 0, plan_id, np.eye(3), zero5, np.zeros((2, 5)), np.zeros(2),
+                               zero5, zero5, zero5, q, v)  # fmt: skip
+
+
+@pytest.mark.parametrize("backend", ["compiled", "python"])
+def test_a_run_records_what_stepped_its_plant(backend: str) -> None:
+    """The frictional plant steps on the path asked for (the core is built here)."""
+    scenario = bc.load_scenario("paper-walk-physical")
+    simulation = dataclasses.replace(scenario.simulation, backend=backend, max_time_s=0.01)
+    traj = bc.Simulator(dataclasses.replace(scenario, simulation=simulation)).run()
+    assert traj.record.plant.backend == backend
