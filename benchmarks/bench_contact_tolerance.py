@@ -43,7 +43,12 @@ def _on_floor(name: str, tolerance: float) -> bc.Scenario:
     if scenario.plant.contact != "frictional":
         scenario = scenario.on_plant("frictional")
     settings = {**scenario.plant.settings, "tolerance_Ns": tolerance}
-    return scenario.with_changes(plant=dataclasses.replace(scenario.plant, settings=settings))
+    # The Python path: the shadow solvers replay its CoulombContacts.step (the compiled
+    # twin solves the same problem to 1e-10, tests/test_compiled.py).
+    simulation = dataclasses.replace(scenario.simulation, backend="python")
+    return scenario.with_changes(
+        plant=dataclasses.replace(scenario.plant, settings=settings), simulation=simulation
+    )
 
 
 def _per_body(contacts: CoulombContacts) -> np.ndarray:
