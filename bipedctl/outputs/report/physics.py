@@ -16,28 +16,25 @@ BY_CONSTRUCTION = (
 )
 
 
-def _value(check: Check) -> str:
-    if check.value is None:
+def _quantity(x: float | None, unit: str, mm_format: str, other_format: str) -> str:
+    """A check's number in its unit: metres as mm, seconds as ms, a share in %."""
+    if x is None:
         return "—"
-    if check.unit == "m":
-        return f"{check.value * 1e3:.2f} mm"
-    if check.unit == "s":
-        return f"{check.value * 1e3:.0f} ms"
-    if check.unit == "of samples":
-        return percent(100 * check.value)
-    return f"{check.value:.3g} {check.unit}"
+    if unit == "m":
+        return f"{x * 1e3:{mm_format}} mm"
+    if unit == "s":
+        return f"{x * 1e3:.0f} ms"
+    if unit == "of samples":
+        return percent(100 * x)
+    return f"{x:{other_format}} {unit}"
+
+
+def _value(check: Check) -> str:
+    return _quantity(check.value, check.unit, ".2f", ".3g")
 
 
 def _limit(check: Check) -> str:
-    if check.limit is None:
-        return "—"
-    if check.unit == "m":
-        return f"{check.limit * 1e3:g} mm"
-    if check.unit == "s":
-        return f"{check.limit * 1e3:.0f} ms"
-    if check.unit == "of samples":
-        return percent(100 * check.limit)
-    return f"{check.limit:g} {check.unit}"
+    return _quantity(check.limit, check.unit, "g", "g")
 
 
 def _result(check: Check) -> str:
