@@ -39,7 +39,8 @@ execute_process(
 # plant step (Pinocchio's templates and the ADMM solve, instantiated here) took 84 µs a
 # paper-walk-physical sample instead of 56 (benchmarks/bench_sample_cost.py --budget).
 nanobind_add_module(_core NB_STATIC NOMINSIZE
-                    cpp/module.cpp cpp/plants.cpp cpp/qp.cpp cpp/actuation.cpp)
+                    cpp/module.cpp cpp/plants.cpp cpp/qp.cpp cpp/actuation.cpp
+                    cpp/sliding.cpp)
 target_link_libraries(_core PRIVATE pinocchio::pinocchio_default)
 target_include_directories(_core PRIVATE "${NUMPY_INCLUDE}")
 # One rounding per operation, as NumPy's elementwise arithmetic in the Python path.

@@ -16,6 +16,7 @@
 #include "actuation.hpp"
 #include "plants.hpp"
 #include "qp.hpp"
+#include "sliding.hpp"
 
 namespace nb = nanobind;
 using namespace nb::literals;
@@ -336,4 +337,35 @@ NB_MODULE(_core, m)
     "quadprog's solve_qp(G, a, C, b) by the same dual method: (status, x, multipliers), the"
     " status \"solved\", \"inconsistent\", \"not positive definite\" (quadprog's two"
     " ValueErrors) or \"not terminated\".");
+
+  m.def(
+    "terminal_sliding_torque",
+    [](const Eigen::Ref<const Vector> & theta, const Eigen::Ref<const Vector> & theta_d,
+       const Eigen::Ref<const Vector> & dtheta, const Eigen::Ref<const Vector> & dtheta_d,
+       const Eigen::Ref<const Vector> & ddtheta_d, const Eigen::Ref<const Matrix> & D,
+       const Eigen::Ref<const Vector> & bias, double alpha, double beta, double w1, double w2,
+       double rate_floor, double error_floor, const Eigen::Ref<const Vector> & reaching_gain,
+       const Eigen::Ref<const Vector> & switching_gain, double boundary_layer) {
+      const Eigen::Index n = theta.size();
+      expect_size("theta_d", theta_d, n);
+      expect_size("dtheta", dtheta, n);
+      expect_size("dtheta_d", dtheta_d, n);
+      expect_size("ddtheta_d", ddtheta_d, n);
+      expect_shape("D", D, n, n);
+      expect_size("bias", bias, n);
+      expect_size("reaching_gain", reaching_gain, n);
+      expect_size("switching_gain", switching_gain, n);
+      const bipedctl::SlidingTorque r = bipedctl::terminal_sliding_torque(
+        theta, theta_d, dtheta, dtheta_d, ddtheta_d, D, bias,
+        {alpha, beta, w1, w2, rate_floor, error_floor}, reaching_gain, switching_gain,
+        boundary_layer);
+      return nb::make_tuple(
+        out(r.torque), out(r.surface), out(r.equivalent), out(r.auxiliary),
+        out(r.adaptation_drive), r.overflow_joint);
+    },
+    "theta"_a, "theta_d"_a, "dtheta"_a, "dtheta_d"_a, "ddtheta_d"_a, "D"_a, "bias"_a, "alpha"_a,
+    "beta"_a, "w1"_a, "w2"_a, "rate_floor"_a, "error_floor"_a, "reaching_gain"_a,
+    "switching_gain"_a, "boundary_layer"_a,
+    "terminal_sliding_torque of bipedctl.controllers.sliding: (Tθ, S, T_eq, T_au,"
+    " |S| |ė|^(β−1), the first joint whose power overflowed or -1); boundary_layer ≤ 0: sign(S).");
 }

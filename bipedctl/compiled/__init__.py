@@ -12,9 +12,12 @@ twins of the Python reference implementations, each tested against its reference
   (``RootedModel``: D, h, the swing foot, the center of mass);
 * the actuation stage (``ActuationCore``: the foot servo, the paper's maps, the
   feasibility layer with its QPs by the dual active-set method quadprog uses,
-  ``solve_qp``, and the motors' saturation).
+  ``solve_qp``, and the motors' saturation);
+* the terminal sliding torque (27)–(30) that ANFTSM and NFTSM share
+  (``terminal_sliding_torque``; tests/test_compiled_sliding.py), which a law uses when
+  its loop says so (:meth:`~bipedctl.controllers.Controller.use_compiled_core`).
 
-The law, the phase machine, metrics and reports stay Python. ``simulation.backend``
+The rest of the laws, the phase machine, metrics and reports stay Python. ``simulation.backend``
 selects the path; :func:`core` imports the module on first use (``import bipedctl``
 does not load it) and returns it, or None when it cannot be used: not
 built (a source tree run without installing), or built against another version of

@@ -42,6 +42,7 @@ from bipedctl.controllers.sliding import (
     check_boundary_layer,
     check_phase,
     phase_surfaces,
+    sliding_torque_function,
     terminal_sliding_torque,
 )
 from bipedctl.errors import ControllerError
@@ -132,6 +133,7 @@ class ANFTSM(Controller):
         self._eps_columns = {phase: gains[:, None] for phase, gains in self.eps.items()}
         self.shared_estimates = bool(shared_estimates)
         self.boundary_layer = check_boundary_layer(boundary_layer)
+        self._sliding_torque = terminal_sliding_torque
         self.reset()
 
     def reset(self) -> None:
@@ -172,7 +174,7 @@ class ANFTSM(Controller):
         np.square(observation.dtheta, out=regressor[2])
         # Column sums Σ_rows δ̂ ⊙ regressor as a product (.sum(axis=0) costs 60 % more).
         gain = _ONES_3.dot(estimate * regressor) + self.xi[phase]
-        result = terminal_sliding_torque(
+        result = self._sliding_torque(
             observation, surface, self.w[phase], gain, self.boundary_layer
         )
         rate = (self._eps_columns[phase] * regressor) * result.adaptation_drive
@@ -185,6 +187,10 @@ class ANFTSM(Controller):
             "T_au": result.auxiliary,
         }
         return result.torque
+
+    def use_compiled_core(self, enabled: bool) -> None:
+        """Compute (27)–(30) with their compiled twin when the loop runs on the compiled core."""
+        self._sliding_torque = sliding_torque_function(enabled)
 
     def internals(self) -> dict[str, np.ndarray]:
         """S, both estimates, the adaptation rate, the switching gain, T_eq and T_au."""

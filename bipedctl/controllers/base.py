@@ -73,6 +73,16 @@ class Controller(ABC):
         """Internal states to log each sample: fixed keys, fixed shapes. Default: none."""
         return {}
 
+    def use_compiled_core(self, enabled: bool) -> None:
+        """Whether the loop that runs this law runs on the compiled core (default: ignored).
+
+        The closed loop says it once it is built. A law whose arithmetic has a twin in
+        the compiled core (the terminal sliding laws) computes with the twin when
+        ``enabled`` and with its Python reference otherwise; the results agree to
+        rounding (tests/test_compiled.py).
+        """
+        return None
+
     def parameters(self) -> dict[str, object]:
         """The arguments the constructor was called with, defaults applied (a copy).
 

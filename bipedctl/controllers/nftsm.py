@@ -24,6 +24,7 @@ from bipedctl.controllers.sliding import (
     check_boundary_layer,
     check_phase,
     phase_surfaces,
+    sliding_torque_function,
     terminal_sliding_torque,
 )
 
@@ -91,6 +92,7 @@ class NFTSM(Controller):
         self.w = {"ssp": joint_gains(w_ssp, "w_ssp"), "dsp": joint_gains(w_dsp, "w_dsp")}
         self.k = {"ssp": joint_gains(k_ssp, "k_ssp"), "dsp": joint_gains(k_dsp, "k_dsp")}
         self.boundary_layer = check_boundary_layer(boundary_layer)
+        self._sliding_torque = terminal_sliding_torque
         self.reset()
 
     def reset(self) -> None:
@@ -100,11 +102,15 @@ class NFTSM(Controller):
     def compute(self, observation: Observation) -> np.ndarray:
         """Tθ = T_eq + T_au [N·m]."""
         phase = check_phase(observation.phase)
-        result = terminal_sliding_torque(
+        result = self._sliding_torque(
             observation, self.surfaces[phase], self.w[phase], self.k[phase], self.boundary_layer
         )
         self._internals = {"S": result.surface, "T_eq": result.equivalent, "T_au": result.auxiliary}
         return result.torque
+
+    def use_compiled_core(self, enabled: bool) -> None:
+        """Compute (27)–(30) with their compiled twin when the loop runs on the compiled core."""
+        self._sliding_torque = sliding_torque_function(enabled)
 
     def internals(self) -> dict[str, np.ndarray]:
         """S, T_eq and T_au of the last sample."""

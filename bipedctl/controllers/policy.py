@@ -301,6 +301,10 @@ class ResidualLaw(Controller):
         """The law's Tθ plus the residual [N·m]."""
         return self.law.compute(observation) + self.residual_Nm
 
+    def use_compiled_core(self, enabled: bool) -> None:
+        """Tell the law (the residual is Python either way)."""
+        self.law.use_compiled_core(enabled)
+
     def internals(self) -> dict[str, np.ndarray]:
         """The law's internals and ``residual_Nm``."""
         return {**self.law.internals(), "residual_Nm": np.array(self.residual_Nm, dtype=float)}

@@ -28,11 +28,12 @@ from __future__ import annotations
 import warnings
 from dataclasses import dataclass
 from math import copysign
-from typing import NamedTuple
+from typing import NamedTuple, Protocol
 
 import numpy as np
 
-from bipedctl.controllers.ctc import computed_torque
+from bipedctl.compiled import core
+from bipedctl.controllers.ctc import computed_torque, model_bias
 from bipedctl.controllers.observation import Observation, Phase
 from bipedctl.errors import ControllerError
 
@@ -122,6 +123,14 @@ class TerminalSurface:
                 stacklevel=4,
             )
 
+    def overflow(self, error_rad: float, rate_rad_per_s: float) -> ControllerError:
+        """The error for a power of (27)–(30) that overflows at e, ė: the state has diverged."""
+        return ControllerError(
+            f"{self.label} terminal law overflows at e = {error_rad:.3g} rad,"
+            f" ė = {rate_rad_per_s:.3g} rad/s",
+            "the state has diverged: lower the gains or check the reference",
+        )
+
     def law_terms(
         self,
         observation: Observation,
@@ -172,10 +181,7 @@ class TerminalSurface:
                 error_term = (abs_e if not abs_e < floor_error else floor_error) ** p_error
                 weight = (abs_r if not abs_r < floor_weight else floor_weight) ** p_weight
             except OverflowError:  # float ** raises where NumPy would return inf
-                raise ControllerError(
-                    f"{self.label} terminal law overflows at e = {e:.3g} rad, ė = {r:.3g} rad/s",
-                    "the state has diverged: lower the gains or check the reference",
-                ) from None
+                raise self.overflow(e, r) from None
             drive = rate_term * (1.0 + alpha_w1 * error_term)
             equivalent.append(acceleration_d + (to_equivalent * copysign(drive, r) if r else 0.0))
             if layer is None:
@@ -268,3 +274,50 @@ def terminal_sliding_torque(
     return SlidingTorque(
         equivalent + auxiliary, terms.value, equivalent, auxiliary, terms.adaptation_drive
     )
+
+
+class SlidingTorqueFunction(Protocol):
+    """:func:`terminal_sliding_torque` or its compiled twin."""
+
+    def __call__(
+        self,
+        observation: Observation,
+        surface: TerminalSurface,
+        reaching_gain: np.ndarray,
+        switching_gain: np.ndarray,
+        boundary_layer: float | None,
+    ) -> SlidingTorque:
+        """Tθ and its parts at ``observation`` (see :func:`terminal_sliding_torque`)."""
+        ...
+
+
+def compiled_sliding_torque(
+    observation: Observation,
+    surface: TerminalSurface,
+    reaching_gain: np.ndarray,
+    switching_gain: np.ndarray,
+    boundary_layer: float | None,
+) -> SlidingTorque:
+    """:func:`terminal_sliding_torque` in the compiled core (``cpp/sliding.cpp``), the same terms.
+
+    Raises:
+        ControllerError: A power overflows (the state has diverged), as the reference does.
+    """
+    compiled = core()
+    assert compiled is not None, "use_compiled_core(True) is said only by a compiled loop"
+    obs = observation
+    torque, value, equivalent, auxiliary, drive, overflow_joint = compiled.terminal_sliding_torque(
+        obs.theta, obs.theta_d, obs.dtheta, obs.dtheta_d, obs.ddtheta_d, obs.model.D,
+        model_bias(obs), surface.alpha, surface.beta, surface.w1, surface.w2,
+        surface.rate_floor, surface.error_floor, reaching_gain, switching_gain,
+        0.0 if boundary_layer is None else boundary_layer,
+    )  # fmt: skip
+    if overflow_joint >= 0:
+        i = overflow_joint
+        raise surface.overflow(obs.theta[i] - obs.theta_d[i], obs.dtheta[i] - obs.dtheta_d[i])
+    return SlidingTorque(torque, value, equivalent, auxiliary, drive)
+
+
+def sliding_torque_function(compiled: bool) -> SlidingTorqueFunction:
+    """:func:`compiled_sliding_torque` when ``compiled``, else the reference."""
+    return compiled_sliding_torque if compiled else terminal_sliding_torque

@@ -161,6 +161,7 @@ class ClosedLoop:
         )
         self.observer = Observer(setup.coords)
         self.law = Law(controller)
+        controller.use_compiled_core(setup.core is not None)
         self.actuation = (
             Actuation(setup.coords, setup.feasibility, setup.foot_servo, setup.motor_limits_Nm)
             if setup.core is None
