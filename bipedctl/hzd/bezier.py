@@ -20,6 +20,7 @@ runs slightly long keeps a smooth command).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cache
 from math import comb
 
 import numpy as np
@@ -29,9 +30,18 @@ from bipedctl.errors import ConfigurationError
 
 def bernstein(degree: int, s: float) -> np.ndarray:
     """The Bernstein basis B_{k,M}(s) = C(M, k) s^k (1 − s)^(M−k), k = 0 … M."""
+    binomials, k, rest = _basis_terms(degree)
+    return binomials * s**k * (1.0 - s) ** rest
+
+
+@cache
+def _basis_terms(degree: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """C(M, k) [float], k and M − k for k = 0 … M: the same at every s, built once per M."""
     k = np.arange(degree + 1)
-    binomials = np.array([comb(degree, i) for i in k], dtype=float)
-    return binomials * s**k * (1.0 - s) ** (degree - k)
+    terms = (np.array([comb(degree, i) for i in k], dtype=float), k, degree - k)
+    for array in terms:
+        array.setflags(write=False)
+    return terms
 
 
 @dataclass(frozen=True)
@@ -53,8 +63,13 @@ class Bezier:
                 f"{bool(np.isfinite(alpha).all())}) are not an outputs × (M + 1) matrix, M ≥ 3",
                 "give one row of M + 1 ≥ 4 finite coefficients per output",
             )
-        alpha.setflags(write=False)
+        # The differences of b' and b'' are taken once: the law evaluates both every sample.
+        first, second = np.diff(alpha, axis=1), np.diff(alpha, n=2, axis=1)
+        for array in (alpha, first, second):
+            array.setflags(write=False)
         object.__setattr__(self, "alpha", alpha)
+        object.__setattr__(self, "_first_differences", first)
+        object.__setattr__(self, "_second_differences", second)
 
     @property
     def degree(self) -> int:
@@ -68,9 +83,10 @@ class Bezier:
     def derivative(self, s: float) -> np.ndarray:
         """b'(s) = db/ds."""
         m = self.degree
-        return m * np.diff(self.alpha, axis=1).dot(bernstein(m - 1, s))
+        return m * self._first_differences.dot(bernstein(m - 1, s))  # type: ignore[attr-defined]
 
     def second_derivative(self, s: float) -> np.ndarray:
         """b''(s) = d²b/ds²."""
         m = self.degree
-        return m * (m - 1) * np.diff(self.alpha, n=2, axis=1).dot(bernstein(m - 2, s))
+        differences = self._second_differences  # type: ignore[attr-defined]
+        return m * (m - 1) * differences.dot(bernstein(m - 2, s))

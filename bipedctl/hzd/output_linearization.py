@@ -14,6 +14,7 @@ law (:mod:`bipedctl.controllers.hzd`) and the full-order Poincaré map
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -54,7 +55,7 @@ def hzd_torque(
     """
     out = constraints.outputs(theta, dtheta)
     decoupling = out.jacobian.dot(solve(D, actuated))
-    condition = float(np.linalg.cond(decoupling))
+    condition = _condition_number(decoupling)
     if not condition <= max_condition:
         raise ControllerError(
             f"hzd: the decoupling matrix is singular at s = {out.s:.3f} (condition number"
@@ -66,3 +67,13 @@ def hzd_torque(
     v = -kp_per_s2 * out.y - kd_per_s * out.dy
     u = np.linalg.solve(decoupling, v + out.jacobian.dot(solve(D, h)) - out.drift)
     return actuated.dot(u), out.y, out.dy, condition
+
+
+def _condition_number(matrix: np.ndarray) -> float:
+    """cond₂ = σ_max/σ_min, as ``np.linalg.cond`` computes it, without its per-call overhead.
+
+    The same singular values (``svd``) and the same division; σ_min = 0 gives ∞, as there.
+    """
+    singular_values = np.linalg.svd(matrix, compute_uv=False)
+    smallest = float(singular_values[-1])
+    return float(singular_values[0]) / smallest if smallest > 0.0 else math.inf

@@ -121,7 +121,8 @@ class VirtualConstraints:
         s = self.phase(theta)
         ds = float(self.phase_weights.dot(dtheta) / delta)
         slope = self.bezier.derivative(s)
-        jacobian = self.output_matrix - np.outer(slope, self.phase_weights) / delta
+        # slope ⊗ c by broadcasting: np.outer's products, without its per-call overhead
+        jacobian = self.output_matrix - slope[:, None] * self.phase_weights / delta
         y = self.output_matrix.dot(theta) - self.bezier.value(s)
         drift = -self.bezier.second_derivative(s) * ds**2
         return Outputs(y, jacobian.dot(dtheta), jacobian, drift, s, ds)
