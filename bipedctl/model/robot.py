@@ -27,6 +27,7 @@ import pinocchio as pin
 from bipedctl.errors import ConfigurationError, RobotNotFoundError, SpecError, URDFError
 from bipedctl.robot.collada import up_axis_rotation
 from bipedctl.robot.frames import turn_root_body, world_axis
+from bipedctl.robot.meshes import mesh_loader
 from bipedctl.robot.rounding import snapped_urdf
 from bipedctl.robot.spec import SIDES, FootSpec, RobotSpec, load_spec
 from bipedctl.robot.urdf_parser import model_from_xml
@@ -380,7 +381,7 @@ class Robot:
     # -- geometry -----------------------------------------------------------------
 
     def visual_model(self) -> pin.GeometryModel:
-        """The URDF's visual geometry for this model (built on each call).
+        """The URDF's visual geometry for this model (built on each call, each mesh read once).
 
         Raises:
             URDFError: A mesh named by the URDF cannot be found.
@@ -392,6 +393,7 @@ class Robot:
                 urdf_xml(self._spec),
                 pin.GeometryType.VISUAL,
                 package_dirs=list(self._package_dirs),
+                mesh_loader=mesh_loader(),
             )
         except ValueError as exc:
             raise URDFError(

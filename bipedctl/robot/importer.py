@@ -52,6 +52,7 @@ from bipedctl.config import mapping_toml
 from bipedctl.errors import RobotNotFoundError, SpecError, URDFError
 from bipedctl.robot.collada import up_axis_rotation
 from bipedctl.robot.frames import turn_root_body, world_axis
+from bipedctl.robot.meshes import mesh_loader
 from bipedctl.robot.packages import package_robots_dir
 from bipedctl.robot.rounding import snapped_urdf
 from bipedctl.robot.spec import SIDES
@@ -789,8 +790,9 @@ class _Planarizer:
         try:
             with native_stderr():  # the mesh loaders' warnings: the error below says what failed
                 return pin.buildGeomFromUrdfString(
-                    self.model, self.xml, geometry_type, package_dirs=list(self.source.package_dirs)
-                )
+                    self.model, self.xml, geometry_type,
+                    package_dirs=list(self.source.package_dirs), mesh_loader=mesh_loader(),
+                )  # fmt: skip
         except ValueError as exc:
             raise URDFError(
                 f"cannot load the geometry of '{self.source.path}': {exc}",
