@@ -11,7 +11,9 @@ from __future__ import annotations
 import dataclasses
 import sys
 import tomllib
+from collections.abc import Callable
 from dataclasses import replace
+from functools import cache
 from pathlib import Path
 from xml.etree import ElementTree
 
@@ -28,12 +30,19 @@ from bipedctl.model.robot import build_robot, urdf_xml
 from bipedctl.robot.collada import up_axis_rotation
 from bipedctl.robot.frames import world_axis
 from bipedctl.robot.importer import EXAMPLE_ROBOTS, import_robot
+from bipedctl.robot.meshes import mesh_loader
 from bipedctl.robot.rounding import snapped_urdf
 from bipedctl.robot.spec import load_spec
 from bipedctl.scenarios.scenario import ControllerConfig
 
 #: The humanoids shipped as planarized robots, each with its `<name>-walk` scenario.
 HUMANOIDS = ("talos", "g1", "icub", "simple_humanoid")
+
+
+@pytest.fixture(scope="module")
+def shipped() -> Callable[[str], bc.Robot]:
+    """The shipped robots by name, each loaded once for the module (a Robot is immutable)."""
+    return cache(bc.load_robot)
 
 
 def _free_flyer_model(robot: bc.Robot) -> pin.Model:
@@ -65,9 +74,9 @@ def _lift(robot: bc.Robot, full: pin.Model, q: np.ndarray) -> tuple[np.ndarray, 
 
 
 @pytest.mark.parametrize("name", HUMANOIDS)
-def test_the_planar_model_is_the_3d_model_with_the_locked_joints_held(name):
+def test_the_planar_model_is_the_3d_model_with_the_locked_joints_held(shipped, name):
     """M = Jᵀ M₃ J and g = Jᵀ g₃ at random postures, to 1e-12 of their size."""
-    robot = bc.load_robot(name)
+    robot = shipped(name)
     full = _free_flyer_model(robot)
     data, full_data = robot.model.createData(), full.createData()
     rng = np.random.default_rng(0)
@@ -93,10 +102,10 @@ def test_snapping_makes_rounded_right_angles_exact_and_leaves_the_rest():
     assert 'rpy="0.3 1.5707 0"' in snapped  # 9.6e-5 from π/2: not a rounding at 1e-5
 
 
-def test_icub_as_written_tilts_its_hinges_and_snapped_is_exactly_planar():
+def test_icub_as_written_tilts_its_hinges_and_snapped_is_exactly_planar(shipped):
     """The iCub URDF's 1.5708 and 3.14159 tilt its hinges by µrad; snapping removes it all."""
-    shipped = bc.load_robot("icub")
-    as_written = build_robot(replace(shipped.spec, snap_angles_rad=0.0))
+    icub = shipped("icub")
+    as_written = build_robot(replace(icub.spec, snap_angles_rad=0.0))
 
     def largest_tilt_rad(robot: bc.Robot) -> float:
         data = robot.model.createData()
@@ -105,7 +114,7 @@ def test_icub_as_written_tilts_its_hinges_and_snapped_is_exactly_planar():
         return max(float(np.hypot(axis[0], axis[2])) for axis in axes)
 
     assert 1e-6 < largest_tilt_rad(as_written) < 1e-5
-    assert largest_tilt_rad(shipped) < 1e-15
+    assert largest_tilt_rad(icub) < 1e-15
 
 
 def _urdf(robot: bc.Robot) -> ElementTree.Element:
@@ -113,9 +122,9 @@ def _urdf(robot: bc.Robot) -> ElementTree.Element:
 
 
 @pytest.mark.parametrize("name", HUMANOIDS)
-def test_the_feet_and_limits_are_the_urdfs(name):
+def test_the_feet_and_limits_are_the_urdfs(shipped, name):
     """Foot mass = the links below the ankle; limits = the kept joints' <limit effort>."""
-    robot = bc.load_robot(name)
+    robot = shipped(name)
     root = _urdf(robot)
     children: dict[str, list[str]] = {}
     child_of_joint = {}
@@ -148,12 +157,12 @@ def test_the_feet_and_limits_are_the_urdfs(name):
 
 
 @pytest.mark.parametrize("name", HUMANOIDS)
-def test_the_sole_frame_is_level_at_the_ankle_and_the_foot_is_the_3d_models(name):
+def test_the_sole_frame_is_level_at_the_ankle_and_the_foot_is_the_3d_models(shipped, name):
     """The sole frame: on the ankle axis, level at the zero posture; the foot in it is 3-D.
 
     The foot's mass, COM and y inertia in it are those of the 3-D model's foot links.
     """
-    robot = bc.load_robot(name)
+    robot = shipped(name)
     data = robot.model.createData()
     pin.framesForwardKinematics(robot.model, data, robot.neutral_configuration())
     full = _free_flyer_model(robot)
@@ -179,12 +188,12 @@ def test_the_sole_frame_is_level_at_the_ankle_and_the_foot_is_the_3d_models(name
         assert foot.inertia_kgm2 == pytest.approx(in_sole.inertia[1, 1], rel=1e-10)
 
 
-def test_the_talos_sole_lies_on_its_sole_link():
+def test_the_talos_sole_lies_on_its_sole_link(shipped):
     """The measured sole plane is within 0.5 mm of Talos' left_sole_link.
 
     The URDF puts that link 0.107 m below the ankle (leg_left_sole_fix_joint).
     """
-    assert bc.load_robot("talos").spec.sole.height_m == pytest.approx(-0.107, abs=5e-4)
+    assert shipped("talos").spec.sole.height_m == pytest.approx(-0.107, abs=5e-4)
 
 
 def _overrides(text: str) -> set[str]:
@@ -198,9 +207,9 @@ def _overrides(text: str) -> set[str]:
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", HUMANOIDS)
-def test_import_reproduces_the_shipped_spec(name):
+def test_import_reproduces_the_shipped_spec(shipped, name):
     """The same file, or the same spec but for the keys whose override it documents."""
-    source = Path(bc.load_robot(name).spec.source)
+    source = Path(shipped(name).spec.source)
     shipped = load_spec(source)
     imported = import_robot(name)
     text = imported.toml(f"bipedctl robots import {name} --out {name}.toml")
@@ -222,7 +231,7 @@ def test_import_reproduces_the_shipped_spec(name):
     assert all(any(hinge in guess for guess in imported.guesses) for hinge in hinges)
 
 
-def test_icub_is_turned_to_face_x_and_its_collada_feet_stand_up():
+def test_icub_is_turned_to_face_x_and_its_collada_feet_stand_up(shipped):
     """The iCub URDF faces −x and its meshes are Y_UP COLLADA: the import turns both.
 
     The sole it measures lies on the URDF's own ``l_sole`` frame (0.041 m below the
@@ -231,7 +240,7 @@ def test_icub_is_turned_to_face_x_and_its_collada_feet_stand_up():
     imported = import_robot("icub")
     assert imported.table["base_yaw_rad"] == pytest.approx(np.pi)
     assert imported.table["legs"]["left"]["hip_joint"] == "l_hip_pitch"
-    robot = bc.load_robot("icub")
+    robot = shipped("icub")
     data = robot.model.createData()
     pin.framesForwardKinematics(robot.model, data, robot.neutral_configuration())
     left = robot.leg("left")
@@ -243,10 +252,10 @@ def test_icub_is_turned_to_face_x_and_its_collada_feet_stand_up():
 
 
 @pytest.mark.slow
-def test_the_import_command_writes_a_spec_that_loads(tmp_path, capsys):
+def test_the_import_command_writes_a_spec_that_loads(shipped, tmp_path, capsys):
     out = tmp_path / "g1.toml"
     assert main(["robots", "import", "g1", "--out", str(out)]) == 0
-    assert out.read_text() == Path(bc.load_robot("g1").spec.source).read_text()
+    assert out.read_text() == Path(shipped("g1").spec.source).read_text()
     printed = capsys.readouterr().out
     assert "9 DOF" in printed and "left_ankle_pitch_joint" in printed
     assert main(["robots", "import", "g1", "--out", str(out)]) == 2  # no --overwrite
@@ -254,9 +263,9 @@ def test_the_import_command_writes_a_spec_that_loads(tmp_path, capsys):
 
 
 @pytest.mark.slow
-def test_a_urdf_path_imports_with_its_mesh_packages(tmp_path):
+def test_a_urdf_path_imports_with_its_mesh_packages(shipped, tmp_path):
     """Talos by path: the same legs, soles and locks as by name, meshes found above it."""
-    by_name = bc.load_robot("talos")
+    by_name = shipped("talos")
     known = EXAMPLE_ROBOTS["talos"]
     robots = by_name.urdf_path.parents[2]  # .../robots/talos_data/robots/x.urdf
     out = tmp_path / "talos.toml"
@@ -280,9 +289,9 @@ def test_a_urdf_path_imports_with_its_mesh_packages(tmp_path):
 
 
 @pytest.mark.slow
-def test_a_urdf_outside_packages_is_named_from_the_spec_and_moves_with_it(tmp_path):
+def test_a_urdf_outside_packages_is_named_from_the_spec_and_moves_with_it(shipped, tmp_path):
     """A URDF beside its meshes' package tree: relative paths, valid wherever both go."""
-    robots = bc.load_robot("talos").urdf_path.parents[2]
+    robots = shipped("talos").urdf_path.parents[2]
     tree = tmp_path / "mine" / "example-robot-data" / "robots" / "talos_data"
     (tree / "robots").mkdir(parents=True)
     (tree / "meshes").symlink_to(robots / "talos_data" / "meshes")
@@ -303,8 +312,8 @@ def test_cassie_fails_naming_its_closed_chain():
     assert "left-pitch-rod-joint" in str(e.value) and "fix:" in str(e.value)
 
 
-def _talos_spec(tmp_path: Path, edit) -> Path:
-    spec = tomllib.loads(Path(bc.load_robot("talos").spec.source).read_text())
+def _talos_spec(talos: bc.Robot, tmp_path: Path, edit) -> Path:
+    spec = tomllib.loads(Path(talos.spec.source).read_text())
     edit(spec)
     path = tmp_path / "talos.toml"
     path.write_text(mapping_toml(spec))
@@ -348,9 +357,9 @@ def _lock_a_knee(spec):
     ids=["lock-tilts-the-leg", "two-kinds-of-foot", "position-of-a-kept-joint",
          "foot-table-with-urdf-feet", "ankle-limit-with-urdf-feet", "locked-knee"],
 )  # fmt: skip
-def test_a_bad_planarization_spec_names_the_item(tmp_path, edit, error, needles):
+def test_a_bad_planarization_spec_names_the_item(shipped, tmp_path, edit, error, needles):
     with pytest.raises(error) as info:
-        bc.load_robot(_talos_spec(tmp_path, edit))
+        bc.load_robot(_talos_spec(shipped("talos"), tmp_path, edit))
     for needle in needles:
         assert needle in str(info.value)
     assert "fix:" in str(info.value)
@@ -406,15 +415,15 @@ def test_import_of_a_planar_urdf_gives_point_feet():
     assert imported.table["locked_joints"] == []
 
 
-def test_the_gait_check_holds_urdf_ankles_to_their_range(tmp_path):
+def test_the_gait_check_holds_urdf_ankles_to_their_range(shipped, tmp_path):
     """A Talos whose ankles may turn only ±0.05 rad cannot keep its feet level on the gait."""
 
     def narrow(spec):
         spec["joint_limits_rad"] = {"leg_left_5_joint": [-0.05, 0.05]}
 
-    robot = bc.load_robot(_talos_spec(tmp_path, narrow))
+    robot = bc.load_robot(_talos_spec(shipped("talos"), tmp_path, narrow))
     assert "leg_left_5_joint" in robot.limited_joints()
-    parameters = gait_parameters_for(bc.load_robot("talos"))
+    parameters = gait_parameters_for(shipped("talos"))
     given = {k: v for k, v in dataclasses.asdict(parameters).items() if v is not None}
     with pytest.raises(bc.GaitInfeasible, match="leg_left_5_joint"):
         PaperGait(robot, **given).check()
@@ -423,7 +432,7 @@ def test_the_gait_check_holds_urdf_ankles_to_their_range(tmp_path):
 @pytest.mark.slow
 @pytest.mark.parametrize("law", ["ctc", "anftsm"])
 @pytest.mark.parametrize("name", HUMANOIDS)
-def test_the_humanoid_walks_ten_steps_and_its_verdict_is_the_trajectorys(name, law):
+def test_the_humanoid_walks_ten_steps_and_its_verdict_is_the_trajectorys(shipped, name, law):
     """`<name>-walk`: 10 steps on the frictional plant, torques within the URDF's.
 
     The plan verdict is recomputed here from the trajectory: the share of samples the
@@ -437,7 +446,7 @@ def test_the_humanoid_walks_ten_steps_and_its_verdict_is_the_trajectorys(name, l
     summary = bc.summarize(traj)
     assert summary.outcome == "walked" and summary.steps_completed == 10
     assert summary.physics_respected  # a floor: by construction
-    limits = bc.load_robot(name).torque_limits_Nm()
+    limits = shipped(name).torque_limits_Nm()
     assert np.all(np.abs(traj.u).max(axis=0) <= limits + 1e-9)
     assert summary.max_friction_ratio <= scenario.plant.friction_coefficient * (1 + 1e-9)
     at_limit = (np.abs(traj.u) >= limits - 1e-6) & (limits > 0)
@@ -452,19 +461,21 @@ def test_the_humanoid_walks_ten_steps_and_its_verdict_is_the_trajectorys(name, l
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", HUMANOIDS)
-def test_the_replay_draws_every_urdf_visual_where_the_3d_model_puts_it(name):
+def test_the_replay_draws_every_urdf_visual_where_the_3d_model_puts_it(shipped, name):
     """The animation's meshes: all of the URDF's visuals, the locked ones at the posture.
 
     Each visual's world placement on the planar model equals the 3-D free-flyer
     model's at the lifted configuration (a COLLADA mesh that is not Z-up carries its
-    up-axis turn on the right, bipedctl.robot.collada).
+    up-axis turn on the right, bipedctl.robot.collada). The 3-D model reads its meshes
+    through the cache the planar one filled (bipedctl.robot.meshes): the same files.
     """
-    robot = bc.load_robot(name)
+    robot = shipped(name)
     full = _free_flyer_model(robot)
     planar_geometry = robot.visual_model()
     full_geometry = pin.buildGeomFromUrdfString(full, urdf_xml(robot.spec),
                                                 pin.GeometryType.VISUAL,
-                                                package_dirs=list(robot.package_dirs))  # fmt: skip
+                                                package_dirs=list(robot.package_dirs),
+                                                mesh_loader=mesh_loader())  # fmt: skip
     urdf_visuals = len(_urdf(robot).findall("link/visual"))
     q = np.random.default_rng(1).uniform(-0.5, 0.5, robot.model.nq)
     if urdf_visuals == 0:

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import dataclasses
 import shlex
+from collections.abc import Callable
+from functools import cache
 
 import numpy as np
 import pytest
@@ -32,12 +34,24 @@ from bipedctl.hzd.impact import ImpactMap, invariant_constraints
 from bipedctl.hzd.output_linearization import hzd_torque
 from bipedctl.hzd.poincare import FullOrderMap, stability
 from bipedctl.hzd.virtual_constraints import VirtualConstraints
-from bipedctl.hzd.zero_dynamics import NoPeriodicWalk, actuated_columns, unactuated_row
+from bipedctl.hzd.zero_dynamics import NoPeriodicWalk, Orbit, actuated_columns, unactuated_row
 
 
 @pytest.fixture(scope="module")
-def rabbit():
-    return bc.load_robot("rabbit")
+def robots() -> Callable[[str], bc.Robot]:
+    """The shipped robots by name, each loaded once for the module (a Robot is immutable)."""
+    return cache(bc.load_robot)
+
+
+@pytest.fixture(scope="module")
+def orbits(robots) -> Callable[[str], Orbit]:
+    """The orbit of each robot's shipped gait, computed once for the module."""
+    return cache(lambda name: load_gait(name).orbit(robots(name)))
+
+
+@pytest.fixture(scope="module")
+def rabbit(robots):
+    return robots("rabbit")
 
 
 @pytest.fixture(scope="module")
@@ -46,8 +60,8 @@ def gait():
 
 
 @pytest.fixture(scope="module")
-def orbit(rabbit, gait):
-    return gait.orbit(rabbit)
+def orbit(orbits):
+    return orbits("rabbit")
 
 
 def test_bezier_derivatives_match_finite_differences_and_end_conditions():
@@ -215,9 +229,9 @@ def test_an_unreachable_step_fails_naming_the_violated_constraints(rabbit):
 
 
 @pytest.mark.slow
-def test_the_shipped_gait_is_a_solution_of_its_nlp():
+def test_the_shipped_gait_is_a_solution_of_its_nlp(robots):
     """SLSQP started at the shipped Bolt gait stops there: a local optimum of the stated NLP."""
-    robot, shipped = bc.load_robot("bolt"), load_gait("bolt")
+    robot, shipped = robots("bolt"), load_gait("bolt")
     settings = DesignSettings(**shipped.design["settings"])
     again = design_gait(robot, settings, start=shipped.constraints)
     assert again.design["iterations"] <= 2
@@ -261,9 +275,9 @@ def test_singular_decoupling_matrix_is_refused(rabbit, gait):
         controller.compute(observation)
 
 
-def test_gait_for_another_robot_is_refused(gait):
+def test_gait_for_another_robot_is_refused(robots, gait):
     with pytest.raises(GaitFileError, match="designed for robot 'rabbit', not 'bolt'"):
-        gait.orbit(bc.load_robot("bolt"))
+        gait.orbit(robots("bolt"))
 
 
 def test_a_gait_whose_phase_stalls_is_refused(rabbit, gait):
@@ -314,11 +328,10 @@ def test_hzd_scenario_walks_20_steps_physically_valid_on_a_frictional_floor(robo
 
 @pytest.mark.slow
 @pytest.mark.parametrize("robot_name", ["rabbit", "bolt"])
-def test_hzd_scenario_walks_20_steps_physically_valid_on_point_feet(robot_name):
+def test_hzd_scenario_walks_20_steps_physically_valid_on_point_feet(robots, orbits, robot_name):
     """Ideal plant, no virtual ankle: walked, valid, ankles exactly 0, converging at λ_zd."""
     scenario = bc.load_scenario(f"{robot_name}-hzd")
-    robot = bc.load_robot(robot_name)
-    orbit = load_gait(robot_name).orbit(robot)
+    robot, orbit = robots(robot_name), orbits(robot_name)
     sim = scenario.simulation
     # the start is the gait's post-impact state, torso +0.02 rad, every rate +10 %
     assert np.allclose(sim.initial_theta_rad, orbit.theta_plus + [0, 0, 0.02, 0, 0], atol=1e-12)
@@ -345,15 +358,14 @@ def test_hzd_scenario_walks_20_steps_physically_valid_on_point_feet(robot_name):
 
 
 @pytest.mark.slow
-def test_the_simulator_walks_the_designed_step_to_first_order_in_the_hold_period():
+def test_the_simulator_walks_the_designed_step_to_first_order_in_the_hold_period(orbits):
     """The simulator's first step from the designed fixed point takes the designed time.
 
     Up to an error proportional to the control period (the law is held between
     samples; the floating-base plant, Baumgarte contacts and localised impact add
     nothing visible), with the designed impulse.
     """
-    robot = bc.load_robot("bolt")
-    orbit = load_gait("bolt").orbit(robot)
+    orbit = orbits("bolt")
     scenario = bc.load_scenario("bolt-hzd")
     errors, impulses = [], []
     for rate_hz in (1000.0, 4000.0):
@@ -406,9 +418,7 @@ def test_cli_refuses_a_gait_for_another_robot_and_a_bad_speed(capsys):
     assert "--speed -1.0 is not a positive speed" in capsys.readouterr().err
 
 
-def test_auto_gait_on_a_robot_without_one_says_what_to_do():
-    observation = bc.controllers.contract.contract_observations(
-        bc.load_robot("rabbit").with_virtual_ankles()
-    )[0]
+def test_auto_gait_on_a_robot_without_one_says_what_to_do(rabbit):
+    observation = bc.controllers.contract.contract_observations(rabbit.with_virtual_ankles())[0]
     with pytest.raises(ControllerError, match="no shipped HZD gait for robot 'rabbit\\[virtual"):
         make_controller("hzd").compute(observation)
