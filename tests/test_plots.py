@@ -12,6 +12,7 @@ import pytest
 from matplotlib import colormaps
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.colors import Normalize
+from matplotlib.figure import Figure
 
 import bipedctl as bc
 import bipedctl.controllers
@@ -25,6 +26,24 @@ from bipedctl.outputs import metrics, plots
 def paper_run() -> tuple[bc.Trajectory, bc.Robot]:
     traj = bc.simulate(bc.load_scenario("paper"))
     return traj, run_robot(traj)
+
+
+@pytest.fixture(scope="module")
+def new_figures(paper_run) -> dict[str, Figure]:
+    """Every figure of the paper run, each a new Figure (no pool), built once.
+
+    The tests read their artists or draw them; drawing changes no artist they read.
+    """
+    traj, robot = paper_run
+    return dict(plots.figures(traj, robot))
+
+
+@pytest.fixture(scope="module")
+def serial_files(paper_run, tmp_path_factory) -> dict[str, bytes]:
+    """File name → bytes of the PNG files ``write_all`` writes in this process alone."""
+    traj, robot = paper_run
+    paths = plots.write_all(traj, robot, tmp_path_factory.mktemp("serial"), parallel=False)
+    return {path.name: path.read_bytes() for path in paths}
 
 
 def _lines(ax):
@@ -61,10 +80,10 @@ def _assert_dsp_bands(fig, traj):
 
 
 @pytest.mark.slow
-def test_every_figure_plots_the_trajectory(paper_run):
+def test_every_figure_plots_the_trajectory(paper_run, new_figures):
     traj, robot = paper_run
     assert len(traj) <= plots.MAX_POINTS_PER_LINE  # paper's lines are drawn sample for sample
-    figures = dict(plots.figures(traj, robot))
+    figures = new_figures
     assert set(figures) == {
         "fig2_joint_angles.png", "fig3_tracking_errors.png", "fig4_angular_velocities.png",
         "fig6_hip_tracking.png", "fig7_swing_foot_tracking.png", "fig9_torques.png",
@@ -222,20 +241,23 @@ def test_overlay_plots_each_controllers_errors(paper_run):
 
 
 @pytest.mark.slow
-def test_reused_figures_draw_exactly_as_new_ones(paper_run):
+def test_reused_figures_draw_exactly_as_new_ones(paper_run, new_figures, serial_files, tmp_path):
+    """write_all draws from a FigurePool: a Figure it hands out again is written as a new one.
+
+    The figures the pool hands out for the first time are new Figures of their layout;
+    those of a layout met before are redrawn ones, each compared with a new Figure
+    byte for byte (equal PNG files, equal pixels).
+    """
     traj, robot = paper_run
-
-    def pixels(fig):
-        canvas = FigureCanvasAgg(fig)
-        fig.set_dpi(plots.DPI)
-        canvas.draw()
-        return np.asarray(canvas.buffer_rgba()).copy()
-
-    fresh = {name: pixels(fig) for name, fig in plots.figures(traj, robot)}
-    pooled = {name: pixels(fig) for name, fig in plots.figures(traj, robot, plots.FigurePool())}
-    assert fresh.keys() == pooled.keys()
-    for name in fresh:
-        assert np.array_equal(fresh[name], pooled[name]), name
+    pool, handed_out, reused = plots.FigurePool(), set(), []
+    for name, fig in plots.figures(traj, robot, pool):
+        if id(fig) in handed_out:
+            reused.append(name)
+        handed_out.add(id(fig))
+    assert reused, "the paper's figures share layouts"
+    for name in reused:
+        new = plots.save(new_figures[name], tmp_path / name)
+        assert new.read_bytes() == serial_files[name], name
 
 
 def test_decimation_keeps_samples_and_every_runs_extremes():
@@ -290,34 +312,34 @@ def test_long_runs_are_drawn_through_their_extremes(paper_run):
 
 
 @pytest.mark.slow
-def test_parallel_writing_gives_the_serial_files(paper_run, tmp_path, monkeypatch):
+def test_parallel_writing_gives_the_serial_files(paper_run, serial_files, tmp_path, monkeypatch):
     traj, robot = paper_run
     if not plots._can_fork():
         pytest.skip("no forked writer on this platform")
     monkeypatch.setattr(plots, "_cpu_to_spare", lambda: True)  # fork whatever the load
-    serial = plots.write_all(traj, robot, tmp_path / "serial", parallel=False)
     written_here = _record_writes(monkeypatch)
     parallel = plots.write_all(traj, robot, tmp_path / "parallel")
     assert written_here and set(plots.FORKED_FIGURES).isdisjoint(written_here)  # the fork did
-    assert [p.name for p in serial] == [p.name for p in parallel]
-    assert set(plots.FORKED_FIGURES) <= {p.name for p in serial}
-    for a, b in zip(serial, parallel, strict=True):
-        assert a.read_bytes() == b.read_bytes(), a.name
+    assert list(serial_files) == [p.name for p in parallel]
+    assert set(plots.FORKED_FIGURES) <= set(serial_files)
+    for path in parallel:
+        assert path.read_bytes() == serial_files[path.name], path.name
 
 
 @pytest.mark.slow
 def test_figures_a_failed_forked_writer_owed_are_written_here(paper_run, tmp_path, monkeypatch):
+    """Which process writes each file is checked, not its drawing: the files are left empty."""
     traj, robot = paper_run
     if not plots._can_fork():
         pytest.skip("no forked writer on this platform")
     monkeypatch.setattr(plots, "_cpu_to_spare", lambda: True)
     parent = os.getpid()
-    save = plots.save
 
     def save_failing_in_the_child(fig, path):
         if os.getpid() != parent:
             raise RuntimeError("the forked writer fails")
-        return save(fig, path)
+        path.write_bytes(b"")
+        return path
 
     monkeypatch.setattr(plots, "save", save_failing_in_the_child)
     written_here = _record_writes(monkeypatch)
