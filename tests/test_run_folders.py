@@ -40,6 +40,12 @@ def _snapshot(folder: Path) -> dict[str, bytes]:
     return {str(p.relative_to(folder)): p.read_bytes() for p in folder.rglob("*") if p.is_file()}
 
 
+@pytest.fixture(scope="module")
+def paper_traj() -> bc.Trajectory:
+    """The paper scenario's run, for the tests that only read it."""
+    return bc.simulate(bc.load_scenario("paper"))
+
+
 def _old_run(tmp_path: Path) -> Path:
     out = tmp_path / "run"
     out.mkdir()
@@ -217,8 +223,8 @@ def test_metrics_json_is_strict_and_follows_the_shipped_schema(tmp_path, capsys,
         assert None in summary["torque_limits"]  # type: ignore[index]
 
 
-def test_the_schema_rejects_what_strict_json_forbids():
-    summary = dict(bc.summarize(bc.simulate(bc.load_scenario("paper"))))
+def test_the_schema_rejects_what_strict_json_forbids(paper_traj):
+    summary = dict(bc.summarize(paper_traj))
     summary["wall_time"] = "fast"
     with pytest.raises(jsonschema.ValidationError):
         jsonschema.validate(_strict(artifacts.strict_json(summary)), SCHEMA)
@@ -327,12 +333,22 @@ def _verdicts(comparison_md: str) -> dict[str, str]:
 
 
 @pytest.mark.slow
-def test_the_verdict_is_told_before_any_figure_and_is_what_metrics_json_holds(tmp_path):
+def test_the_verdict_is_told_before_any_figure_and_is_what_metrics_json_holds(
+    paper_traj, tmp_path, monkeypatch
+):
     """write_run tells the summary first, then each slow part as it starts.
 
-    The folder is the same as one written without listeners.
+    The folder is the same as one written without listeners. When each figure file
+    appears is checked, not its drawing: the figures are built and left as empty files.
     """
-    traj = bc.simulate(bc.load_scenario("paper"))
+    from bipedctl.outputs import plots
+
+    def undrawn(fig, path):
+        path.touch()
+        return path
+
+    monkeypatch.setattr(plots, "save", undrawn)
+    traj = paper_traj
     heard: list[tuple[str, object, set[str]]] = []
 
     def files_so_far() -> set[str]:
