@@ -71,7 +71,15 @@ def test_bad_input_returns_2_with_the_problem(capsys):
 
 
 @pytest.mark.slow
-def test_run_writes_metrics_report_and_figures(tmp_path, capsys):
+def test_run_writes_metrics_report_and_figures(tmp_path, capsys, monkeypatch):
+    """Which figures the run writes is checked, not their drawing: they are left empty."""
+    from bipedctl.outputs import plots
+
+    def undrawn(fig, path):
+        path.touch()
+        return path
+
+    monkeypatch.setattr(plots, "save", undrawn)
     out = tmp_path / "run"
     assert main(["run", "paper", "--out", str(out), "--controller", "ctc", "--no-animation"]) == 0
     printed = capsys.readouterr().out
@@ -207,8 +215,19 @@ def test_gait_on_another_robot_uses_its_legs_and_says_what_it_assumes(capsys):
     assert main(["gait", "--robot", "bolt"]) == 1
 
 
+@pytest.fixture(scope="module")
+def new_user_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """`bipedctl run` with no argument, from an empty folder: the run folder it writes."""
+    here = tmp_path_factory.mktemp("new-user")
+    with pytest.MonkeyPatch.context() as monkeypatch:
+        monkeypatch.chdir(here)
+        assert main(["run"]) == 0
+    (out,) = (here / "runs").iterdir()
+    return out
+
+
 @pytest.mark.slow
-def test_readme_main_command_as_a_new_user_produces_every_listed_file(tmp_path, monkeypatch):
+def test_readme_main_command_as_a_new_user_produces_every_listed_file(new_user_run):
     """`bipedctl run` with no argument, from an empty folder, writes what the README lists."""
     listed = re.findall(r"^\* `([^`]+)`", README.read_text().split("## Command line")[0], re.M)
     assert {
@@ -219,9 +238,7 @@ def test_readme_main_command_as_a_new_user_produces_every_listed_file(tmp_path, 
         "animation.html",
         "physical/",
     } <= set(listed)
-    monkeypatch.chdir(tmp_path)
-    assert main(["run"]) == 0
-    (out,) = (tmp_path / "runs").iterdir()
+    out = new_user_run
     assert out.name.startswith("paper-")
     for name in listed:
         path = out / name
@@ -255,11 +272,9 @@ def test_default_output_folders_never_overwrite_a_previous_run(tmp_path, monkeyp
 
 
 @pytest.mark.slow
-def test_report_tables_keep_their_columns(tmp_path):
+def test_report_tables_keep_their_columns(new_user_run):
     """Every row of a Markdown table in report.md has as many cells as its header."""
-    out = tmp_path / "run"
-    assert main(["run", "paper", "--out", str(out), "--no-animation", "--no-figures"]) == 0
-    report = (out / "report.md").read_text()
+    report = (new_user_run / "report.md").read_text()
     for table in re.findall(r"((?:^\|.*\|$\n?)+)", report, re.M):
         rows = [re.split(r"(?<!\\)\|", line)[1:-1] for line in table.strip().splitlines()]
         assert len({len(row) for row in rows}) == 1, table
