@@ -242,8 +242,14 @@ def launch_chromium(profile: Path) -> tuple[subprocess.Popen[bytes], str]:
 
 
 @pytest.fixture(scope="module")
-def page_url(tmp_path_factory: pytest.TempPathFactory) -> str:
-    traj = bc.simulate(bc.load_scenario("paper"))
+def paper_traj() -> bc.Trajectory:
+    """The paper scenario's run: the page's animation and the live viewer's run folder."""
+    return bc.simulate(bc.load_scenario("paper"))
+
+
+@pytest.fixture(scope="module")
+def page_url(paper_traj: bc.Trajectory, tmp_path_factory: pytest.TempPathFactory) -> str:
+    traj = paper_traj
     robot = bc.load_robot(traj.record.robot.source)
     path = write_html(robot, traj, tmp_path_factory.mktemp("html") / "animation.html")
     return path.resolve().as_uri()
@@ -442,9 +448,9 @@ def stop_view(proc: subprocess.Popen[str], output: LineReader, signum: int) -> N
 
 
 @pytest.fixture(scope="module")
-def run_folder(tmp_path_factory: pytest.TempPathFactory) -> Path:
+def run_folder(paper_traj: bc.Trajectory, tmp_path_factory: pytest.TempPathFactory) -> Path:
     folder = tmp_path_factory.mktemp("run")
-    bc.simulate(bc.load_scenario("paper")).save(folder / "trajectory.npz")
+    paper_traj.save(folder / "trajectory.npz")
     return folder
 
 
