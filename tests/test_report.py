@@ -47,7 +47,7 @@ def test_the_papers_experiment_is_reported_against_the_paper():
 
 @pytest.mark.slow
 def test_an_hzd_walk_is_reported_against_its_orbit_not_the_paper():
-    traj, summary = _short("rabbit-hzd", 4)
+    traj, summary = _short("rabbit-hzd", 3)  # a mean step length over two steps
     text = report.render(summary, traj, _figures(traj))
     for part in PAPER_ONLY:
         assert part not in text, part
