@@ -70,9 +70,9 @@ def test_bad_input_returns_2_with_the_problem(capsys):
     assert info.value.code == 2
 
 
-@pytest.mark.slow
-def test_run_writes_metrics_report_and_figures(tmp_path, capsys, monkeypatch):
-    """Which figures the run writes is checked, not their drawing: they are left empty."""
+@pytest.fixture
+def undrawn_figures(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Figures built but written as empty files, for a test that checks which are written."""
     from bipedctl.outputs import plots
 
     def undrawn(fig, path):
@@ -80,6 +80,10 @@ def test_run_writes_metrics_report_and_figures(tmp_path, capsys, monkeypatch):
         return path
 
     monkeypatch.setattr(plots, "save", undrawn)
+
+
+@pytest.mark.slow
+def test_run_writes_metrics_report_and_figures(tmp_path, capsys, undrawn_figures):
     out = tmp_path / "run"
     assert main(["run", "paper", "--out", str(out), "--controller", "ctc", "--no-animation"]) == 0
     printed = capsys.readouterr().out
@@ -149,7 +153,7 @@ def test_metrics_files_are_standard_json_without_infinity():
 
 
 @pytest.mark.slow
-def test_compare_writes_one_table_for_all_controllers(tmp_path, capsys):
+def test_compare_writes_one_table_for_all_controllers(tmp_path, capsys, undrawn_figures):
     out = tmp_path / "cmp"
     assert main(["compare", "paper", "--controllers", "ctc,pd", "--out", str(out)]) == 0
     printed = capsys.readouterr().out
@@ -179,7 +183,9 @@ def test_compare_writes_one_table_for_all_controllers(tmp_path, capsys):
             assert line[a:b] == line[a:b].rjust(b - a) and line[b - 1] != " "
 
 
-def test_compare_on_a_physical_floor_says_why_a_controller_failed(tmp_path, capsys):
+def test_compare_on_a_physical_floor_says_why_a_controller_failed(
+    tmp_path, capsys, undrawn_figures
+):
     out = tmp_path / "cmp"
     code = main(["compare", "paper", "--plant", "frictional", "--out", str(out),
                  "--controllers", "ctc,plugin_controller:MyController"])  # fmt: skip

@@ -46,6 +46,18 @@ def paper_traj() -> bc.Trajectory:
     return bc.simulate(bc.load_scenario("paper"))
 
 
+@pytest.fixture
+def undrawn_figures(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Figures built but written as empty files, for a test that checks which are written."""
+    from bipedctl.outputs import plots
+
+    def undrawn(fig, path):
+        path.touch()
+        return path
+
+    monkeypatch.setattr(plots, "save", undrawn)
+
+
 def _old_run(tmp_path: Path) -> Path:
     out = tmp_path / "run"
     out.mkdir()
@@ -313,7 +325,7 @@ def test_compare_records_a_failing_controller_and_goes_on(tmp_path, capsys):
 
 
 @pytest.mark.slow
-def test_ctrl_c_during_compare_keeps_the_runs_done(tmp_path, capsys):
+def test_ctrl_c_during_compare_keeps_the_runs_done(tmp_path, capsys, undrawn_figures):
     out = tmp_path / "cmp"
     code = main(["compare", "paper", "--controllers", "ctc,failing_controller:Interrupting,pd",
                  "--out", str(out)])  # fmt: skip
@@ -334,20 +346,12 @@ def _verdicts(comparison_md: str) -> dict[str, str]:
 
 @pytest.mark.slow
 def test_the_verdict_is_told_before_any_figure_and_is_what_metrics_json_holds(
-    paper_traj, tmp_path, monkeypatch
+    paper_traj, tmp_path, undrawn_figures
 ):
     """write_run tells the summary first, then each slow part as it starts.
 
-    The folder is the same as one written without listeners. When each figure file
-    appears is checked, not its drawing: the figures are built and left as empty files.
+    The folder is the same as one written without listeners.
     """
-    from bipedctl.outputs import plots
-
-    def undrawn(fig, path):
-        path.touch()
-        return path
-
-    monkeypatch.setattr(plots, "save", undrawn)
     traj = paper_traj
     heard: list[tuple[str, object, set[str]]] = []
 
