@@ -33,7 +33,8 @@ def test_new_controller_installs_passes_its_own_test_and_is_listed(tmp_path, cap
     env = {**os.environ, "PYTHONPATH": str(site)}
     test = subprocess.run(
         [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", str(package / "tests")],
-        capture_output=True, text=True, timeout=300, env=env, cwd=tmp_path,
+        capture_output=True, text=True, timeout=300, cwd=tmp_path,
+        env={**env, "PYTEST_DISABLE_PLUGIN_AUTOLOAD": "1"},  # its tests use none of ours
     )  # fmt: skip
     assert test.returncode == 0 and "2 passed" in test.stdout, test.stdout + test.stderr
     listed = subprocess.run(
