@@ -183,10 +183,14 @@ class DevTools:
         assert "exceptionDetails" not in result, result
         return result["result"].get("value")
 
-    def open(self, url: str) -> None:
-        """Load ``url`` as a new document and wait for its load event and a rendered frame."""
+    def blank(self) -> None:
+        """Leave the page for about:blank (a page left open renders on; a playing one, a core)."""
         self.call("Page.navigate", url="about:blank")
         self.wait_event("Page.loadEventFired")
+
+    def open(self, url: str) -> None:
+        """Load ``url`` as a new document and wait for its load event and a rendered frame."""
+        self.blank()
         self.call("Page.navigate", url=url)
         self.wait_event("Page.loadEventFired")
         self.next_frames()
@@ -294,6 +298,7 @@ def shots(browser: DevTools, page_url: str, tmp_path_factory: pytest.TempPathFac
     browser.evaluate(f"viewer.animator.seek({DSP_TIME_S})")
     browser.next_frames()
     dsp = browser.screenshot(folder / "dsp.png")
+    browser.blank()
     if os.environ.get("BIPEDCTL_WRITE_DOCS_SCREENSHOT") == "1":
         DOCS_IMAGE.parent.mkdir(parents=True, exist_ok=True)
         shutil.copyfile(folder / "dsp.png", DOCS_IMAGE)
@@ -360,23 +365,30 @@ def test_contact_soles_light_up_with_the_contact_log(shots: dict[str, Any]) -> N
     assert two > 1.6 * one, (one, two)
 
 
+@pytest.fixture
+def page(browser: DevTools) -> Iterator[DevTools]:
+    """The browser, left on about:blank after the test."""
+    yield browser
+    browser.blank()
+
+
 @pytest.mark.slow
-def test_animation_plays_by_itself_at_real_speed(browser: DevTools, page_url: str) -> None:
-    browser.open(page_url)
-    assert browser.evaluate("viewer.animator.playing") is True
+def test_animation_plays_by_itself_at_real_speed(page: DevTools, page_url: str) -> None:
+    page.open(page_url)
+    assert page.evaluate("viewer.animator.playing") is True
     # Restart it, then compare animation time with wall-clock time over 0.25 s, read
     # in an animation frame (after the viewer's own update of that frame).
-    ratio = browser.evaluate(
+    ratio = page.evaluate(
         "new Promise(resolve => {"
         " viewer.animator.reset(); viewer.animator.play(); const start = performance.now();"
         " setTimeout(() => requestAnimationFrame(() => resolve(viewer.animator.actions[0].time"
         " / ((performance.now() - start) / 1000))), 250); })"
     )
     assert 0.7 < ratio < 1.2, ratio
-    first = browser.screenshot()
+    first = page.screenshot()
     time.sleep(0.2)
-    browser.next_frames()
-    second = browser.screenshot()
+    page.next_frames()
+    second = page.screenshot()
     assert (np.abs(first - second).max(axis=-1) > 30).sum() > 500
 
 
