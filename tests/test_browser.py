@@ -183,10 +183,14 @@ class DevTools:
         assert "exceptionDetails" not in result, result
         return result["result"].get("value")
 
-    def open(self, url: str) -> None:
-        """Load ``url`` as a new document and wait for its load event and a rendered frame."""
+    def blank(self) -> None:
+        """Leave the page for about:blank (a page left open renders on; a playing one, a core)."""
         self.call("Page.navigate", url="about:blank")
         self.wait_event("Page.loadEventFired")
+
+    def open(self, url: str) -> None:
+        """Load ``url`` as a new document and wait for its load event and a rendered frame."""
+        self.blank()
         self.call("Page.navigate", url=url)
         self.wait_event("Page.loadEventFired")
         self.next_frames()
@@ -242,8 +246,14 @@ def launch_chromium(profile: Path) -> tuple[subprocess.Popen[bytes], str]:
 
 
 @pytest.fixture(scope="module")
-def page_url(tmp_path_factory: pytest.TempPathFactory) -> str:
-    traj = bc.simulate(bc.load_scenario("paper"))
+def paper_traj() -> bc.Trajectory:
+    """The paper scenario's run: the page's animation and the live viewer's run folder."""
+    return bc.simulate(bc.load_scenario("paper"))
+
+
+@pytest.fixture(scope="module")
+def page_url(paper_traj: bc.Trajectory, tmp_path_factory: pytest.TempPathFactory) -> str:
+    traj = paper_traj
     robot = bc.load_robot(traj.record.robot.source)
     path = write_html(robot, traj, tmp_path_factory.mktemp("html") / "animation.html")
     return path.resolve().as_uri()
@@ -288,6 +298,7 @@ def shots(browser: DevTools, page_url: str, tmp_path_factory: pytest.TempPathFac
     browser.evaluate(f"viewer.animator.seek({DSP_TIME_S})")
     browser.next_frames()
     dsp = browser.screenshot(folder / "dsp.png")
+    browser.blank()
     if os.environ.get("BIPEDCTL_WRITE_DOCS_SCREENSHOT") == "1":
         DOCS_IMAGE.parent.mkdir(parents=True, exist_ok=True)
         shutil.copyfile(folder / "dsp.png", DOCS_IMAGE)
@@ -354,23 +365,30 @@ def test_contact_soles_light_up_with_the_contact_log(shots: dict[str, Any]) -> N
     assert two > 1.6 * one, (one, two)
 
 
+@pytest.fixture
+def page(browser: DevTools) -> Iterator[DevTools]:
+    """The browser, left on about:blank after the test."""
+    yield browser
+    browser.blank()
+
+
 @pytest.mark.slow
-def test_animation_plays_by_itself_at_real_speed(browser: DevTools, page_url: str) -> None:
-    browser.open(page_url)
-    assert browser.evaluate("viewer.animator.playing") is True
+def test_animation_plays_by_itself_at_real_speed(page: DevTools, page_url: str) -> None:
+    page.open(page_url)
+    assert page.evaluate("viewer.animator.playing") is True
     # Restart it, then compare animation time with wall-clock time over 0.25 s, read
     # in an animation frame (after the viewer's own update of that frame).
-    ratio = browser.evaluate(
+    ratio = page.evaluate(
         "new Promise(resolve => {"
         " viewer.animator.reset(); viewer.animator.play(); const start = performance.now();"
         " setTimeout(() => requestAnimationFrame(() => resolve(viewer.animator.actions[0].time"
         " / ((performance.now() - start) / 1000))), 250); })"
     )
     assert 0.7 < ratio < 1.2, ratio
-    first = browser.screenshot()
+    first = page.screenshot()
     time.sleep(0.2)
-    browser.next_frames()
-    second = browser.screenshot()
+    page.next_frames()
+    second = page.screenshot()
     assert (np.abs(first - second).max(axis=-1) > 30).sum() > 500
 
 
@@ -442,9 +460,9 @@ def stop_view(proc: subprocess.Popen[str], output: LineReader, signum: int) -> N
 
 
 @pytest.fixture(scope="module")
-def run_folder(tmp_path_factory: pytest.TempPathFactory) -> Path:
+def run_folder(paper_traj: bc.Trajectory, tmp_path_factory: pytest.TempPathFactory) -> Path:
     folder = tmp_path_factory.mktemp("run")
-    bc.simulate(bc.load_scenario("paper")).save(folder / "trajectory.npz")
+    paper_traj.save(folder / "trajectory.npz")
     return folder
 
 

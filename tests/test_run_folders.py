@@ -40,6 +40,24 @@ def _snapshot(folder: Path) -> dict[str, bytes]:
     return {str(p.relative_to(folder)): p.read_bytes() for p in folder.rglob("*") if p.is_file()}
 
 
+@pytest.fixture(scope="module")
+def paper_traj() -> bc.Trajectory:
+    """The paper scenario's run, for the tests that only read it."""
+    return bc.simulate(bc.load_scenario("paper"))
+
+
+@pytest.fixture
+def undrawn_figures(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Figures built but written as empty files, for a test that checks which are written."""
+    from bipedctl.outputs import plots
+
+    def undrawn(fig, path):
+        path.touch()
+        return path
+
+    monkeypatch.setattr(plots, "save", undrawn)
+
+
 def _old_run(tmp_path: Path) -> Path:
     out = tmp_path / "run"
     out.mkdir()
@@ -217,8 +235,8 @@ def test_metrics_json_is_strict_and_follows_the_shipped_schema(tmp_path, capsys,
         assert None in summary["torque_limits"]  # type: ignore[index]
 
 
-def test_the_schema_rejects_what_strict_json_forbids():
-    summary = dict(bc.summarize(bc.simulate(bc.load_scenario("paper"))))
+def test_the_schema_rejects_what_strict_json_forbids(paper_traj):
+    summary = dict(bc.summarize(paper_traj))
     summary["wall_time"] = "fast"
     with pytest.raises(jsonschema.ValidationError):
         jsonschema.validate(_strict(artifacts.strict_json(summary)), SCHEMA)
@@ -307,7 +325,7 @@ def test_compare_records_a_failing_controller_and_goes_on(tmp_path, capsys):
 
 
 @pytest.mark.slow
-def test_ctrl_c_during_compare_keeps_the_runs_done(tmp_path, capsys):
+def test_ctrl_c_during_compare_keeps_the_runs_done(tmp_path, capsys, undrawn_figures):
     out = tmp_path / "cmp"
     code = main(["compare", "paper", "--controllers", "ctc,failing_controller:Interrupting,pd",
                  "--out", str(out)])  # fmt: skip
@@ -327,12 +345,14 @@ def _verdicts(comparison_md: str) -> dict[str, str]:
 
 
 @pytest.mark.slow
-def test_the_verdict_is_told_before_any_figure_and_is_what_metrics_json_holds(tmp_path):
+def test_the_verdict_is_told_before_any_figure_and_is_what_metrics_json_holds(
+    paper_traj, tmp_path, undrawn_figures
+):
     """write_run tells the summary first, then each slow part as it starts.
 
     The folder is the same as one written without listeners.
     """
-    traj = bc.simulate(bc.load_scenario("paper"))
+    traj = paper_traj
     heard: list[tuple[str, object, set[str]]] = []
 
     def files_so_far() -> set[str]:
