@@ -26,3 +26,15 @@ def random_state(rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
     theta = THETA_PAPER_0 + rng.uniform(-0.4, 0.4, 5)
     dtheta = rng.uniform(-2.0, 2.0, 5)
     return theta, dtheta
+
+
+@pytest.fixture
+def undrawn_figures(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Figures built but written as empty files, for a test that checks which are written."""
+    from bipedctl.outputs import plots
+
+    def undrawn(fig, path):
+        path.touch()
+        return path
+
+    monkeypatch.setattr(plots, "save", undrawn)

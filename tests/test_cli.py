@@ -70,18 +70,6 @@ def test_bad_input_returns_2_with_the_problem(capsys):
     assert info.value.code == 2
 
 
-@pytest.fixture
-def undrawn_figures(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Figures built but written as empty files, for a test that checks which are written."""
-    from bipedctl.outputs import plots
-
-    def undrawn(fig, path):
-        path.touch()
-        return path
-
-    monkeypatch.setattr(plots, "save", undrawn)
-
-
 @pytest.mark.slow
 def test_run_writes_metrics_report_and_figures(tmp_path, capsys, undrawn_figures):
     out = tmp_path / "run"

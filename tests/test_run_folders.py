@@ -46,18 +46,6 @@ def paper_traj() -> bc.Trajectory:
     return bc.simulate(bc.load_scenario("paper"))
 
 
-@pytest.fixture
-def undrawn_figures(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Figures built but written as empty files, for a test that checks which are written."""
-    from bipedctl.outputs import plots
-
-    def undrawn(fig, path):
-        path.touch()
-        return path
-
-    monkeypatch.setattr(plots, "save", undrawn)
-
-
 def _old_run(tmp_path: Path) -> Path:
     out = tmp_path / "run"
     out.mkdir()
