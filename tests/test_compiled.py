@@ -35,7 +35,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import pytest
@@ -52,15 +52,54 @@ pytestmark = pytest.mark.skipif(CORE is None, reason="the compiled core is not b
 TOLERANCE = 1e-10
 
 
-def _close(
-    name: str, compiled: Any, reference: Any, worst: dict[str, float], tolerance: float = TOLERANCE
-) -> None:
-    compiled, reference = np.asarray(compiled, dtype=float), np.asarray(reference, dtype=float)
-    assert compiled.shape == reference.shape, name
-    scale = max(1.0, float(np.abs(reference).max(initial=0.0)))
-    error = float(np.abs(compiled - reference).max(initial=0.0)) / scale
-    worst[name] = max(worst.get(name, 0.0), error)
-    assert error <= tolerance, f"{name}: compiled and Python differ by {error:.3g} (relative)"
+class Comparisons:
+    """Every (compiled, reference) pair of a run, kept as it comes and checked at its end.
+
+    Checked one by one, a pair of a few entries costs more NumPy calls than the compiled
+    call it checks; stacked, all the pairs of one quantity are checked by a few array
+    operations. The run goes on with the Python answers either way, so the pairs are
+    the same; a failure names the quantity and the time of its first bad pair.
+
+    Args:
+        clock: The run's current sample time [s].
+    """
+
+    def __init__(self, clock: Callable[[], float]) -> None:
+        """No pairs yet."""
+        self._clock = clock
+        self._pairs: dict[tuple[str, float, tuple[int, ...]], list[tuple[Any, ...]]] = {}
+
+    def close(self, name: str, compiled: Any, reference: Any, tolerance: float = TOLERANCE) -> None:
+        """``compiled`` must equal ``reference`` to ``tolerance`` of max(1, its largest entry)."""
+        compiled, reference = np.array(compiled, dtype=float), np.array(reference, dtype=float)
+        assert compiled.shape == reference.shape, name
+        key = (name, tolerance, reference.shape)
+        self._pairs.setdefault(key, []).append((self._clock(), compiled, reference))
+
+    def equal(self, name: str, compiled: np.ndarray, reference: np.ndarray) -> None:
+        """``compiled`` must equal ``reference`` exactly (integer codes)."""
+        self.close(name, compiled, reference, tolerance=0.0)
+
+    def check(self) -> dict[str, float]:
+        """Assert every pair within its tolerance.
+
+        Returns:
+            The largest relative difference of each compared quantity.
+        """
+        worst: dict[str, float] = {}
+        for (name, tolerance, _), pairs in self._pairs.items():
+            times_s, compiled, reference = (np.array(column) for column in zip(*pairs, strict=True))
+            compiled, reference = (a.reshape(len(pairs), -1) for a in (compiled, reference))
+            scale = np.maximum(1.0, np.abs(reference).max(axis=1, initial=0.0))
+            errors = np.abs(compiled - reference).max(axis=1, initial=0.0) / scale
+            bad = np.flatnonzero(~(errors <= tolerance))  # NaN is bad too
+            assert not bad.size, (
+                f"{name}: compiled and Python differ by {errors.max():.3g} (relative), first at"
+                f" t = {times_s[bad[0]]:.4f} s (by {errors[bad[0]]:.3g})"
+            )
+            worst[name] = max(worst.get(name, 0.0), float(errors.max()))
+        assert worst, "nothing was compared"
+        return worst
 
 
 def _sole_through_ankle(plant: Plant) -> bool:
@@ -81,25 +120,36 @@ def _on_python(scenario: bc.Scenario, seconds: float | None) -> bc.Scenario:
     return dataclasses.replace(scenario, simulation=simulation)
 
 
-def shadow_run(
-    scenario: bc.Scenario, seconds: float | None = None, convergence: list[bool] | None = None
-) -> dict[str, float]:
+class ShadowRun(NamedTuple):
+    """What :func:`shadow_run` found.
+
+    Attributes:
+        worst: The largest relative difference of each compared quantity.
+        trajectory: The Python path's run.
+        convergence: Whether each frictional step's solve converged.
+    """
+
+    worst: dict[str, float]
+    trajectory: bc.Trajectory
+    convergence: list[bool]
+
+
+def shadow_run(scenario: bc.Scenario, seconds: float | None = None) -> ShadowRun:
     """Run ``scenario`` on the Python path, checking every stage's compiled twin on the way.
 
     Args:
         scenario: The scenario.
         seconds: Stop the run after this time [s] (None: the scenario's end).
-        convergence: Gets whether each frictional step's solve converged.
-
-    Returns:
-        The largest relative difference of each compared quantity.
     """
     assert CORE is not None
-    convergence = [] if convergence is None else convergence
+    convergence: list[bool] = []
     simulator = bc.Simulator(_on_python(scenario, seconds))
     loop = simulator.loop
-    worst: dict[str, float] = {}
+    compare = Comparisons(lambda: loop.t_s)
     twins: dict[int, Plant] = {}
+    #: The anchors each ideal twin holds its feet at: the reference's dict, which it
+    #: replaces at each hold and lift (``IdealPlant._build``).
+    anchored: dict[int, dict[str, Any]] = {}
     setup = loop.setup
     compiled_coords = {side: CompiledStanceCoordinates(setup.nominal, side, CORE)
                        for side in ("left", "right")}  # fmt: skip
@@ -112,6 +162,10 @@ def shadow_run(
         twin = twins.get(id(plant))
         if twin is None or twin.robot is not plant.robot:
             twin = twins[id(plant)] = plant.with_core(CORE)
+        elif isinstance(plant, IdealPlant) and anchored[id(plant)] is not plant._anchors:
+            twin._build(dict(plant._anchors))
+        if isinstance(plant, IdealPlant):
+            anchored[id(plant)] = plant._anchors
         return twin
 
     def step(plant: Plant, q: np.ndarray, v: np.ndarray, tau: np.ndarray, dt: float) -> Any:
@@ -121,8 +175,6 @@ def shadow_run(
             twin.contacts.worst_residual = plant.contacts.worst_residual  # type: ignore[attr-defined]
             unconverged_before = twin.contacts.unconverged_steps  # type: ignore[attr-defined]
             reference_before = plant.contacts.unconverged_steps
-        if isinstance(plant, IdealPlant):
-            twin._build(dict(plant._anchors))
         q_next, v_next = originals[(type(plant), "step")](plant, q, v, tau, dt)
         q_twin, v_twin = originals[(type(twin), "step")](twin, q, v, tau, dt)
         if isinstance(plant, FrictionalPlant):  # the same tolerance and limit, the same count
@@ -132,23 +184,23 @@ def shadow_run(
                 theirs.unconverged_steps - reference_before
             ), "unconverged steps"
             if not theirs.converged:
-                _close("worst residual", ours.worst_residual, theirs.worst_residual, worst)
+                compare.close("worst residual", ours.worst_residual, theirs.worst_residual)
             convergence.append(theirs.converged)
-        _close("q", q_twin, q_next, worst)
-        _close("v", v_twin, v_next, worst)
-        _close("foot forces", twin.foot_forces_N(), plant.foot_forces_N(), worst)
-        _close("normal forces", twin.point_forces_N[:, 1], plant.point_forces_N[:, 1], worst)
-        assert np.array_equal(twin.point_status, plant.point_status), "point status"
+        compare.close("q", q_twin, q_next)
+        compare.close("v", v_twin, v_next)
+        compare.close("foot forces", twin.foot_forces_N(), plant.foot_forces_N())
+        compare.close("normal forces", twin.point_forces_N[:, 1], plant.point_forces_N[:, 1])
+        compare.equal("point status", twin.point_status, plant.point_status)
         if plant.holds_feet or _sole_through_ankle(plant):  # else the split shows (docstring)
-            _close("foot moments", twin.foot_moments_Nm(), plant.foot_moments_Nm(), worst)
-        _close("landmarks", twin.landmarks_m(q_next), plant.landmarks_m(q_next), worst)
+            compare.close("foot moments", twin.foot_moments_Nm(), plant.foot_moments_Nm())
+        compare.close("landmarks", twin.landmarks_m(q_next), plant.landmarks_m(q_next))
         return q_next, v_next
 
     def evaluate(coords: StanceCoordinates, theta: np.ndarray, dtheta: np.ndarray) -> Any:
         state = originals[(StanceCoordinates, "evaluate")](coords, theta, dtheta)
         twin = compiled_coords[coords.stance].evaluate(theta, dtheta)
         for name, value in state._asdict().items():
-            _close(name, getattr(twin, name), value, worst)
+            compare.close(name, getattr(twin, name), value)
         return state
 
     def center_of_mass(coords: StanceCoordinates, theta: np.ndarray, dtheta: np.ndarray) -> Any:
@@ -156,7 +208,7 @@ def shadow_run(
         twin = compiled_coords[coords.stance].center_of_mass(theta, dtheta)
         for name, value, reference in zip(("com", "com jacobian", "com drift"), twin, result,
                                           strict=True):  # fmt: skip
-            _close(name, value, reference, worst)
+            compare.close(name, value, reference)
         return result
 
     def actuate(actuation: Actuation, observation: Any, T_theta: Any, q: Any, v: Any) -> Any:
@@ -171,16 +223,16 @@ def shadow_run(
             def motion(u: np.ndarray) -> np.ndarray:
                 return problem.acceleration.dot(u[plan.free]) + problem.acceleration_0
 
-            _close("DSP QP motion", motion(twin.u_command), motion(result.u_command), worst)
-            _close("DSP QP u", twin.u_command, result.u_command, worst, 1e-8)
+            compare.close("DSP QP motion", motion(twin.u_command), motion(result.u_command))
+            compare.close("DSP QP u", twin.u_command, result.u_command, 1e-8)
         else:
-            _close("u_command", twin.u_command, result.u_command, worst)
-            _close("u", twin.u, result.u, worst)
+            compare.close("u_command", twin.u_command, result.u_command)
+            compare.close("u", twin.u, result.u)
         if result.feasibility is not None:
             assert twin.feasibility is not None
             assert twin.feasibility.status == result.feasibility.status, "layer status"
             assert twin.feasibility.binding == result.feasibility.binding, "binding constraint"
-            _close("violation", twin.feasibility.violation, result.feasibility.violation, worst)
+            compare.close("violation", twin.feasibility.violation, result.feasibility.violation)
         return result
 
     patches = [(cls, "step", step) for cls in plant_types] + [
@@ -192,12 +244,11 @@ def shadow_run(
         originals[(cls, name)] = getattr(cls, name)
         setattr(cls, name, function)
     try:
-        simulator.run()
+        trajectory = simulator.run()
     finally:
         for (cls, name), function in originals.items():
             setattr(cls, name, function)
-    assert worst, "nothing was compared"
-    return worst
+    return ShadowRun(compare.check(), trajectory, convergence)
 
 
 FLOOR = [name for name in sorted(bc.shipped_scenarios())
@@ -213,7 +264,7 @@ def test_every_shipped_floor_scenario_is_covered() -> None:
 @pytest.mark.parametrize("name", ["paper-walk-physical", "paper-walk"])
 def test_the_compiled_core_equals_the_python_path_over_a_step(name: str) -> None:
     """The first 0.8 s: a single support, a touchdown, a double support, a swap."""
-    worst = shadow_run(bc.load_scenario(name), seconds=0.8)
+    worst = shadow_run(bc.load_scenario(name), seconds=0.8).worst
     assert {"q", "v", "u", "D", "foot forces", "landmarks"} <= set(worst)
 
 
@@ -226,8 +277,7 @@ def test_the_compiled_solver_keeps_the_scenarios_tolerance_and_iteration_limit()
     scenario = bc.load_scenario("paper-walk-physical")
     settings = {"tolerance_Ns": 1e-6, "max_iterations": 15}
     plant = dataclasses.replace(scenario.plant, settings=settings)
-    convergence: list[bool] = []
-    shadow_run(dataclasses.replace(scenario, plant=plant), seconds=0.3, convergence=convergence)
+    convergence = shadow_run(dataclasses.replace(scenario, plant=plant), seconds=0.3).convergence
     assert 0 < convergence.count(False) < len(convergence)
 
 
@@ -357,12 +407,13 @@ def test_a_layer_qp_that_is_not_positive_definite_falls_back_as_the_python_path_
     got = compiled.actuate(observation, T_theta, q, v)
     assert expected.feasibility is not None and got.feasibility is not None
     assert expected.feasibility.status != FeasibilityStatus.EXACT
-    worst: dict[str, float] = {}
-    _close("u_command", got.u_command, expected.u_command, worst)
-    _close("u", got.u, expected.u, worst)
+    compare = Comparisons(lambda: 0.0)
+    compare.close("u_command", got.u_command, expected.u_command)
+    compare.close("u", got.u, expected.u)
     assert got.feasibility.status == expected.feasibility.status
     assert got.feasibility.binding == expected.feasibility.binding
-    _close("violation", got.feasibility.violation, expected.feasibility.violation, worst)
+    compare.close("violation", got.feasibility.violation, expected.feasibility.violation)
+    compare.check()
 
 
 def test_a_wrong_shape_at_the_boundary_raises_value_error_naming_it(
