@@ -6,7 +6,8 @@ given the same inputs (the frictional solver the same warm start) and must give 
 same answer to 1e-10 (relative to the quantity's largest entry, or 1): (q⁺, v⁺), each
 foot's force (and its moment: held, or on a sole through the ankle), each point's normal
 force and status, the landmarks; D, h, the swing foot and the center of mass;
-u_command, u, the layer's status, binding constraint and violation. The frictional
+u_command, u, the layer's status, binding constraint and violation (the pairs are
+checked at the run's end, :class:`Comparisons`). The frictional
 solve must stop where the reference's does, at the scenario's tolerance and iteration
 limit: the same iterations, the same convergence, the same count of unconverged steps.
 The run goes on with the Python answers, so every state compared is one the reference
@@ -56,25 +57,38 @@ class Comparisons:
     """Every (compiled, reference) pair of a run, kept as it comes and checked at its end.
 
     Checked one by one, a pair of a few entries costs more NumPy calls than the compiled
-    call it checks; stacked, all the pairs of one quantity are checked by a few array
-    operations. The run goes on with the Python answers either way, so the pairs are
-    the same; a failure names the quantity and the time of its first bad pair.
+    call it checks; copied into the next row of its quantity's table, all of them are
+    checked by a few array operations. The run goes on with the Python answers either
+    way, so the pairs are the same; a failure names the quantity, the time of its first
+    bad pair and both values.
 
-    Args:
-        clock: The run's current sample time [s].
+    Attributes:
+        t_s: The time of the sample being compared [s], which the caller keeps.
     """
 
-    def __init__(self, clock: Callable[[], float]) -> None:
+    def __init__(self) -> None:
         """No pairs yet."""
-        self._clock = clock
-        self._pairs: dict[tuple[str, float, tuple[int, ...]], list[tuple[Any, ...]]] = {}
+        self.t_s = 0.0
+        self._tables: dict[str, _Table] = {}
 
     def close(self, name: str, compiled: Any, reference: Any, tolerance: float = TOLERANCE) -> None:
-        """``compiled`` must equal ``reference`` to ``tolerance`` of max(1, its largest entry)."""
-        compiled, reference = np.array(compiled, dtype=float), np.array(reference, dtype=float)
-        assert compiled.shape == reference.shape, name
-        key = (name, tolerance, reference.shape)
-        self._pairs.setdefault(key, []).append((self._clock(), compiled, reference))
+        """``compiled`` must equal ``reference`` to ``tolerance`` of max(1, its largest entry).
+
+        A quantity keeps the tolerance and the shape of its first pair: a pair whose two
+        values differ in shape, or do not fit that shape, fails at once.
+        """
+        table = self._tables.get(name)
+        if table is None:
+            table = self._tables[name] = _Table(np.shape(reference), tolerance)
+        n = len(table.times_s)
+        if n == len(table.rows):
+            table.rows = np.concatenate((table.rows, np.empty_like(table.rows)))
+        try:  # a copy, as the values' buffers may be reused
+            table.rows[n] = (compiled, reference)
+        except ValueError:
+            shapes = f"{np.shape(compiled)} compiled, {np.shape(reference)} Python"
+            raise AssertionError(f"{name}: {shapes}, {table.rows.shape[2:]} earlier") from None
+        table.times_s.append(self.t_s)
 
     def equal(self, name: str, compiled: np.ndarray, reference: np.ndarray) -> None:
         """``compiled`` must equal ``reference`` exactly (integer codes)."""
@@ -87,19 +101,32 @@ class Comparisons:
             The largest relative difference of each compared quantity.
         """
         worst: dict[str, float] = {}
-        for (name, tolerance, _), pairs in self._pairs.items():
-            times_s, compiled, reference = (np.array(column) for column in zip(*pairs, strict=True))
-            compiled, reference = (a.reshape(len(pairs), -1) for a in (compiled, reference))
+        for name, table in self._tables.items():
+            count = len(table.times_s)
+            pairs = table.rows[:count].reshape(count, 2, -1)
+            compiled, reference = pairs[:, 0], pairs[:, 1]
             scale = np.maximum(1.0, np.abs(reference).max(axis=1, initial=0.0))
             errors = np.abs(compiled - reference).max(axis=1, initial=0.0) / scale
-            bad = np.flatnonzero(~(errors <= tolerance))  # NaN is bad too
-            assert not bad.size, (
-                f"{name}: compiled and Python differ by {errors.max():.3g} (relative), first at"
-                f" t = {times_s[bad[0]]:.4f} s (by {errors[bad[0]]:.3g})"
-            )
-            worst[name] = max(worst.get(name, 0.0), float(errors.max()))
+            bad = np.flatnonzero(~(errors <= table.tolerance))  # NaN is bad too
+            if bad.size:
+                k = bad[0]
+                raise AssertionError(
+                    f"{name}: compiled and Python differ by {errors.max():.3g} (relative), first"
+                    f" at t = {table.times_s[k]:.4f} s by {errors[k]:.3g}: {compiled[k]} compiled,"
+                    f" {reference[k]} Python"
+                )
+            worst[name] = float(errors.max())
         assert worst, "nothing was compared"
         return worst
+
+
+class _Table:
+    """One quantity's pairs: a row (compiled, reference) each, grown by doubling, their times."""
+
+    def __init__(self, shape: tuple[int, ...], tolerance: float) -> None:
+        self.rows = np.empty((256, 2, *shape))
+        self.times_s: list[float] = []
+        self.tolerance = tolerance
 
 
 def _sole_through_ankle(plant: Plant) -> bool:
@@ -145,7 +172,7 @@ def shadow_run(scenario: bc.Scenario, seconds: float | None = None) -> ShadowRun
     convergence: list[bool] = []
     simulator = bc.Simulator(_on_python(scenario, seconds))
     loop = simulator.loop
-    compare = Comparisons(lambda: loop.t_s)
+    compare = Comparisons()
     twins: dict[int, Plant] = {}
     #: The anchors each ideal twin holds its feet at: the reference's dict, which it
     #: replaces at each hold and lift (``IdealPlant._build``).
@@ -169,6 +196,7 @@ def shadow_run(scenario: bc.Scenario, seconds: float | None = None) -> ShadowRun
         return twin
 
     def step(plant: Plant, q: np.ndarray, v: np.ndarray, tau: np.ndarray, dt: float) -> Any:
+        compare.t_s = loop.t_s
         twin = twin_of(plant)
         if isinstance(plant, FrictionalPlant):
             twin.contacts.impulses_Ns = plant.contacts.impulses_Ns.copy()  # type: ignore[attr-defined]
@@ -197,13 +225,15 @@ def shadow_run(scenario: bc.Scenario, seconds: float | None = None) -> ShadowRun
         return q_next, v_next
 
     def evaluate(coords: StanceCoordinates, theta: np.ndarray, dtheta: np.ndarray) -> Any:
+        compare.t_s = loop.t_s
         state = originals[(StanceCoordinates, "evaluate")](coords, theta, dtheta)
         twin = compiled_coords[coords.stance].evaluate(theta, dtheta)
-        for name, value in state._asdict().items():
-            compare.close(name, getattr(twin, name), value)
+        for name, value, reference in zip(state._fields, twin, state, strict=True):
+            compare.close(name, value, reference)
         return state
 
     def center_of_mass(coords: StanceCoordinates, theta: np.ndarray, dtheta: np.ndarray) -> Any:
+        compare.t_s = loop.t_s
         result = originals[(StanceCoordinates, "center_of_mass")](coords, theta, dtheta)
         twin = compiled_coords[coords.stance].center_of_mass(theta, dtheta)
         for name, value, reference in zip(("com", "com jacobian", "com drift"), twin, result,
@@ -212,6 +242,7 @@ def shadow_run(scenario: bc.Scenario, seconds: float | None = None) -> ShadowRun
         return result
 
     def actuate(actuation: Actuation, observation: Any, T_theta: Any, q: Any, v: Any) -> Any:
+        compare.t_s = loop.t_s
         result = originals[(Actuation, "actuate")](actuation, observation, T_theta, q, v)
         twin = compiled_actuation.actuate(observation, T_theta, q, v)
         layer = actuation.feasibility
@@ -407,7 +438,7 @@ def test_a_layer_qp_that_is_not_positive_definite_falls_back_as_the_python_path_
     got = compiled.actuate(observation, T_theta, q, v)
     assert expected.feasibility is not None and got.feasibility is not None
     assert expected.feasibility.status != FeasibilityStatus.EXACT
-    compare = Comparisons(lambda: 0.0)
+    compare = Comparisons()
     compare.close("u_command", got.u_command, expected.u_command)
     compare.close("u", got.u, expected.u)
     assert got.feasibility.status == expected.feasibility.status
