@@ -1,13 +1,14 @@
 """The compiled core equals its Python reference at the states the Python path records.
 
-Each shipped scenario runs on the Python path (``simulation.backend = "python"``);
-at every plant step, actuation and observation of that run, the compiled twin is
-given the same inputs (the frictional solver the same warm start) and must give the
-same answer to 1e-10 (relative to the quantity's largest entry, or 1): (q⁺, v⁺), each
-foot's force (and its moment: held, or on a sole through the ankle), each point's normal
-force and status, the landmarks; D, h, the swing foot and the center of mass;
-u_command, u, the layer's status, binding constraint and violation (the pairs are
-checked at the run's end, :class:`Comparisons`). The frictional
+Each shipped scenario runs on the Python path (``simulation.backend = "python"``): a
+floor scenario whole, an ideal-plant one over its first two steps (all its run crosses,
+that test says why). At every plant step, actuation and observation of that run, the
+compiled twin is given the same inputs (the frictional solver the same warm start) and
+must give the same answer to 1e-10 (relative to the quantity's largest entry, or 1):
+(q⁺, v⁺), each foot's force (and its moment: held, or on a sole through the ankle),
+each point's normal force and status, the landmarks; D, h, the swing foot and the
+center of mass; u_command, u, the layer's status, binding constraint and violation.
+The pairs are checked at the run's end (:class:`Comparisons`). The frictional
 solve must stop where the reference's does, at the scenario's tolerance and iteration
 limit: the same iterations, the same convergence, the same count of unconverged steps.
 The run goes on with the Python answers, so every state compared is one the reference
@@ -44,7 +45,9 @@ import pytest
 import bipedctl as bc
 from bipedctl.actuation import FeasibilityStatus
 from bipedctl.compiled import core
+from bipedctl.hybrid.events import Swap, Touchdown
 from bipedctl.hybrid.stages import Actuation, CompiledActuation
+from bipedctl.hybrid.trajectory import PHASE_CODES
 from bipedctl.model import CompiledStanceCoordinates, Phase, StanceCoordinates
 from bipedctl.plant import FrictionalPlant, IdealPlant, Plant
 
@@ -332,7 +335,24 @@ def test_every_shipped_ideal_scenario_is_covered() -> None:
 @pytest.mark.slow
 @pytest.mark.parametrize("name", IDEAL)
 def test_the_compiled_core_equals_the_python_path_on_the_ideal_plant(name: str) -> None:
-    shadow_run(bc.load_scenario(name))
+    """Over the scenario's first two steps (its one step, if it walks one).
+
+    The issue asks for whole runs on the floors only. On held feet the later steps
+    cross nothing the first two do not: single support on each stance, the impact,
+    the double support where the gait has one, the swap, and the paper scenarios'
+    torque and payload (a new robot, so a new twin) before the first touchdown; every
+    shipped ideal run has no other event, phase or layer status (checked when the runs
+    were shortened; the two steps are the whole run's first samples bit for bit).
+    """
+    scenario = bc.load_scenario(name)
+    steps = min(2, scenario.simulation.steps)
+    simulation = dataclasses.replace(scenario.simulation, steps=steps)
+    trajectory = shadow_run(dataclasses.replace(scenario, simulation=simulation)).trajectory
+    kinds = [type(event) for event in trajectory.events]
+    assert kinds.count(Touchdown) == kinds.count(Swap) == steps
+    assert len(set(trajectory.stance.tolist())) == steps
+    has_dsp = scenario.simulation.double_support != "none"
+    assert (PHASE_CODES["dsp"] in trajectory.phase) == has_dsp
 
 
 def test_the_qp_solver_matches_quadprog_on_random_problems(rng: np.random.Generator) -> None:
