@@ -1,12 +1,14 @@
 """The compiled core equals its Python reference at the states the Python path records.
 
-Each shipped scenario runs on the Python path (``simulation.backend = "python"``);
-at every plant step, actuation and observation of that run, the compiled twin is
-given the same inputs (the frictional solver the same warm start) and must give the
-same answer to 1e-10 (relative to the quantity's largest entry, or 1): (q⁺, v⁺), each
-foot's force (and its moment: held, or on a sole through the ankle), each point's normal
-force and status, the landmarks; D, h, the swing foot and the center of mass;
-u_command, u, the layer's status, binding constraint and violation. The frictional
+Each shipped scenario runs on the Python path (``simulation.backend = "python"``): a
+floor scenario whole, an ideal-plant one over its first two steps (all its run crosses,
+that test says why). At every plant step, actuation and observation of that run, the
+compiled twin is given the same inputs (the frictional solver the same warm start) and
+must give the same answer to 1e-10 (relative to the quantity's largest entry, or 1):
+(q⁺, v⁺), each foot's force (and its moment: held, or on a sole through the ankle),
+each point's normal force and status, the landmarks; D, h, the swing foot and the
+center of mass; u_command, u, the layer's status, binding constraint and violation.
+The pairs are checked at the run's end (:class:`Comparisons`). The frictional
 solve must stop where the reference's does, at the scenario's tolerance and iteration
 limit: the same iterations, the same convergence, the same count of unconverged steps.
 The run goes on with the Python answers, so every state compared is one the reference
@@ -35,7 +37,7 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import pytest
@@ -43,7 +45,9 @@ import pytest
 import bipedctl as bc
 from bipedctl.actuation import FeasibilityStatus
 from bipedctl.compiled import core
+from bipedctl.hybrid.events import Swap, Touchdown
 from bipedctl.hybrid.stages import Actuation, CompiledActuation
+from bipedctl.hybrid.trajectory import PHASE_CODES
 from bipedctl.model import CompiledStanceCoordinates, Phase, StanceCoordinates
 from bipedctl.plant import FrictionalPlant, IdealPlant, Plant
 
@@ -52,15 +56,80 @@ pytestmark = pytest.mark.skipif(CORE is None, reason="the compiled core is not b
 TOLERANCE = 1e-10
 
 
-def _close(
-    name: str, compiled: Any, reference: Any, worst: dict[str, float], tolerance: float = TOLERANCE
-) -> None:
-    compiled, reference = np.asarray(compiled, dtype=float), np.asarray(reference, dtype=float)
-    assert compiled.shape == reference.shape, name
-    scale = max(1.0, float(np.abs(reference).max(initial=0.0)))
-    error = float(np.abs(compiled - reference).max(initial=0.0)) / scale
-    worst[name] = max(worst.get(name, 0.0), error)
-    assert error <= tolerance, f"{name}: compiled and Python differ by {error:.3g} (relative)"
+class Comparisons:
+    """Every (compiled, reference) pair of a run, kept as it comes and checked at its end.
+
+    Checked one by one, a pair of a few entries costs more NumPy calls than the compiled
+    call it checks; copied into the next row of its quantity's table, all of them are
+    checked by a few array operations. The run goes on with the Python answers either
+    way, so the pairs are the same; a failure names the quantity, the time of its first
+    bad pair and both values.
+
+    Attributes:
+        t_s: The time of the sample being compared [s], which the caller keeps.
+    """
+
+    def __init__(self) -> None:
+        """No pairs yet."""
+        self.t_s = 0.0
+        self._tables: dict[str, _Table] = {}
+
+    def close(self, name: str, compiled: Any, reference: Any, tolerance: float = TOLERANCE) -> None:
+        """``compiled`` must equal ``reference`` to ``tolerance`` of max(1, its largest entry).
+
+        A quantity keeps the tolerance and the shape of its first pair: a pair whose two
+        values differ in shape, or do not fit that shape, fails at once.
+        """
+        table = self._tables.get(name)
+        if table is None:
+            table = self._tables[name] = _Table(np.shape(reference), tolerance)
+        n = len(table.times_s)
+        if n == len(table.rows):
+            table.rows = np.concatenate((table.rows, np.empty_like(table.rows)))
+        try:  # a copy, as the values' buffers may be reused
+            table.rows[n] = (compiled, reference)
+        except ValueError:
+            shapes = f"{np.shape(compiled)} compiled, {np.shape(reference)} Python"
+            raise AssertionError(f"{name}: {shapes}, {table.rows.shape[2:]} earlier") from None
+        table.times_s.append(self.t_s)
+
+    def equal(self, name: str, compiled: np.ndarray, reference: np.ndarray) -> None:
+        """``compiled`` must equal ``reference`` exactly (integer codes)."""
+        self.close(name, compiled, reference, tolerance=0.0)
+
+    def check(self) -> dict[str, float]:
+        """Assert every pair within its tolerance.
+
+        Returns:
+            The largest relative difference of each compared quantity.
+        """
+        worst: dict[str, float] = {}
+        for name, table in self._tables.items():
+            count = len(table.times_s)
+            pairs = table.rows[:count].reshape(count, 2, -1)
+            compiled, reference = pairs[:, 0], pairs[:, 1]
+            scale = np.maximum(1.0, np.abs(reference).max(axis=1, initial=0.0))
+            errors = np.abs(compiled - reference).max(axis=1, initial=0.0) / scale
+            bad = np.flatnonzero(~(errors <= table.tolerance))  # NaN is bad too
+            if bad.size:
+                k = bad[0]
+                raise AssertionError(
+                    f"{name}: compiled and Python differ by {errors.max():.3g} (relative), first"
+                    f" at t = {table.times_s[k]:.4f} s by {errors[k]:.3g}: {compiled[k]} compiled,"
+                    f" {reference[k]} Python"
+                )
+            worst[name] = float(errors.max())
+        assert worst, "nothing was compared"
+        return worst
+
+
+class _Table:
+    """One quantity's pairs: a row (compiled, reference) each, grown by doubling, their times."""
+
+    def __init__(self, shape: tuple[int, ...], tolerance: float) -> None:
+        self.rows = np.empty((256, 2, *shape))
+        self.times_s: list[float] = []
+        self.tolerance = tolerance
 
 
 def _sole_through_ankle(plant: Plant) -> bool:
@@ -81,25 +150,36 @@ def _on_python(scenario: bc.Scenario, seconds: float | None) -> bc.Scenario:
     return dataclasses.replace(scenario, simulation=simulation)
 
 
-def shadow_run(
-    scenario: bc.Scenario, seconds: float | None = None, convergence: list[bool] | None = None
-) -> dict[str, float]:
+class ShadowRun(NamedTuple):
+    """What :func:`shadow_run` found.
+
+    Attributes:
+        worst: The largest relative difference of each compared quantity.
+        trajectory: The Python path's run.
+        convergence: Whether each frictional step's solve converged.
+    """
+
+    worst: dict[str, float]
+    trajectory: bc.Trajectory
+    convergence: list[bool]
+
+
+def shadow_run(scenario: bc.Scenario, seconds: float | None = None) -> ShadowRun:
     """Run ``scenario`` on the Python path, checking every stage's compiled twin on the way.
 
     Args:
         scenario: The scenario.
         seconds: Stop the run after this time [s] (None: the scenario's end).
-        convergence: Gets whether each frictional step's solve converged.
-
-    Returns:
-        The largest relative difference of each compared quantity.
     """
     assert CORE is not None
-    convergence = [] if convergence is None else convergence
+    convergence: list[bool] = []
     simulator = bc.Simulator(_on_python(scenario, seconds))
     loop = simulator.loop
-    worst: dict[str, float] = {}
+    compare = Comparisons()
     twins: dict[int, Plant] = {}
+    #: The anchors each ideal twin holds its feet at: the reference's dict, which it
+    #: replaces at each hold and lift (``IdealPlant._build``).
+    anchored: dict[int, dict[str, Any]] = {}
     setup = loop.setup
     compiled_coords = {side: CompiledStanceCoordinates(setup.nominal, side, CORE)
                        for side in ("left", "right")}  # fmt: skip
@@ -112,17 +192,20 @@ def shadow_run(
         twin = twins.get(id(plant))
         if twin is None or twin.robot is not plant.robot:
             twin = twins[id(plant)] = plant.with_core(CORE)
+        elif isinstance(plant, IdealPlant) and anchored[id(plant)] is not plant._anchors:
+            twin._build(dict(plant._anchors))
+        if isinstance(plant, IdealPlant):
+            anchored[id(plant)] = plant._anchors
         return twin
 
     def step(plant: Plant, q: np.ndarray, v: np.ndarray, tau: np.ndarray, dt: float) -> Any:
+        compare.t_s = loop.t_s
         twin = twin_of(plant)
         if isinstance(plant, FrictionalPlant):
             twin.contacts.impulses_Ns = plant.contacts.impulses_Ns.copy()  # type: ignore[attr-defined]
             twin.contacts.worst_residual = plant.contacts.worst_residual  # type: ignore[attr-defined]
             unconverged_before = twin.contacts.unconverged_steps  # type: ignore[attr-defined]
             reference_before = plant.contacts.unconverged_steps
-        if isinstance(plant, IdealPlant):
-            twin._build(dict(plant._anchors))
         q_next, v_next = originals[(type(plant), "step")](plant, q, v, tau, dt)
         q_twin, v_twin = originals[(type(twin), "step")](twin, q, v, tau, dt)
         if isinstance(plant, FrictionalPlant):  # the same tolerance and limit, the same count
@@ -132,34 +215,37 @@ def shadow_run(
                 theirs.unconverged_steps - reference_before
             ), "unconverged steps"
             if not theirs.converged:
-                _close("worst residual", ours.worst_residual, theirs.worst_residual, worst)
+                compare.close("worst residual", ours.worst_residual, theirs.worst_residual)
             convergence.append(theirs.converged)
-        _close("q", q_twin, q_next, worst)
-        _close("v", v_twin, v_next, worst)
-        _close("foot forces", twin.foot_forces_N(), plant.foot_forces_N(), worst)
-        _close("normal forces", twin.point_forces_N[:, 1], plant.point_forces_N[:, 1], worst)
-        assert np.array_equal(twin.point_status, plant.point_status), "point status"
+        compare.close("q", q_twin, q_next)
+        compare.close("v", v_twin, v_next)
+        compare.close("foot forces", twin.foot_forces_N(), plant.foot_forces_N())
+        compare.close("normal forces", twin.point_forces_N[:, 1], plant.point_forces_N[:, 1])
+        compare.equal("point status", twin.point_status, plant.point_status)
         if plant.holds_feet or _sole_through_ankle(plant):  # else the split shows (docstring)
-            _close("foot moments", twin.foot_moments_Nm(), plant.foot_moments_Nm(), worst)
-        _close("landmarks", twin.landmarks_m(q_next), plant.landmarks_m(q_next), worst)
+            compare.close("foot moments", twin.foot_moments_Nm(), plant.foot_moments_Nm())
+        compare.close("landmarks", twin.landmarks_m(q_next), plant.landmarks_m(q_next))
         return q_next, v_next
 
     def evaluate(coords: StanceCoordinates, theta: np.ndarray, dtheta: np.ndarray) -> Any:
+        compare.t_s = loop.t_s
         state = originals[(StanceCoordinates, "evaluate")](coords, theta, dtheta)
         twin = compiled_coords[coords.stance].evaluate(theta, dtheta)
-        for name, value in state._asdict().items():
-            _close(name, getattr(twin, name), value, worst)
+        for name, value, reference in zip(state._fields, twin, state, strict=True):
+            compare.close(name, value, reference)
         return state
 
     def center_of_mass(coords: StanceCoordinates, theta: np.ndarray, dtheta: np.ndarray) -> Any:
+        compare.t_s = loop.t_s
         result = originals[(StanceCoordinates, "center_of_mass")](coords, theta, dtheta)
         twin = compiled_coords[coords.stance].center_of_mass(theta, dtheta)
         for name, value, reference in zip(("com", "com jacobian", "com drift"), twin, result,
                                           strict=True):  # fmt: skip
-            _close(name, value, reference, worst)
+            compare.close(name, value, reference)
         return result
 
     def actuate(actuation: Actuation, observation: Any, T_theta: Any, q: Any, v: Any) -> Any:
+        compare.t_s = loop.t_s
         result = originals[(Actuation, "actuate")](actuation, observation, T_theta, q, v)
         twin = compiled_actuation.actuate(observation, T_theta, q, v)
         layer = actuation.feasibility
@@ -171,16 +257,16 @@ def shadow_run(
             def motion(u: np.ndarray) -> np.ndarray:
                 return problem.acceleration.dot(u[plan.free]) + problem.acceleration_0
 
-            _close("DSP QP motion", motion(twin.u_command), motion(result.u_command), worst)
-            _close("DSP QP u", twin.u_command, result.u_command, worst, 1e-8)
+            compare.close("DSP QP motion", motion(twin.u_command), motion(result.u_command))
+            compare.close("DSP QP u", twin.u_command, result.u_command, 1e-8)
         else:
-            _close("u_command", twin.u_command, result.u_command, worst)
-            _close("u", twin.u, result.u, worst)
+            compare.close("u_command", twin.u_command, result.u_command)
+            compare.close("u", twin.u, result.u)
         if result.feasibility is not None:
             assert twin.feasibility is not None
             assert twin.feasibility.status == result.feasibility.status, "layer status"
             assert twin.feasibility.binding == result.feasibility.binding, "binding constraint"
-            _close("violation", twin.feasibility.violation, result.feasibility.violation, worst)
+            compare.close("violation", twin.feasibility.violation, result.feasibility.violation)
         return result
 
     patches = [(cls, "step", step) for cls in plant_types] + [
@@ -192,12 +278,11 @@ def shadow_run(
         originals[(cls, name)] = getattr(cls, name)
         setattr(cls, name, function)
     try:
-        simulator.run()
+        trajectory = simulator.run()
     finally:
         for (cls, name), function in originals.items():
             setattr(cls, name, function)
-    assert worst, "nothing was compared"
-    return worst
+    return ShadowRun(compare.check(), trajectory, convergence)
 
 
 FLOOR = [name for name in sorted(bc.shipped_scenarios())
@@ -213,7 +298,7 @@ def test_every_shipped_floor_scenario_is_covered() -> None:
 @pytest.mark.parametrize("name", ["paper-walk-physical", "paper-walk"])
 def test_the_compiled_core_equals_the_python_path_over_a_step(name: str) -> None:
     """The first 0.8 s: a single support, a touchdown, a double support, a swap."""
-    worst = shadow_run(bc.load_scenario(name), seconds=0.8)
+    worst = shadow_run(bc.load_scenario(name), seconds=0.8).worst
     assert {"q", "v", "u", "D", "foot forces", "landmarks"} <= set(worst)
 
 
@@ -226,8 +311,7 @@ def test_the_compiled_solver_keeps_the_scenarios_tolerance_and_iteration_limit()
     scenario = bc.load_scenario("paper-walk-physical")
     settings = {"tolerance_Ns": 1e-6, "max_iterations": 15}
     plant = dataclasses.replace(scenario.plant, settings=settings)
-    convergence: list[bool] = []
-    shadow_run(dataclasses.replace(scenario, plant=plant), seconds=0.3, convergence=convergence)
+    convergence = shadow_run(dataclasses.replace(scenario, plant=plant), seconds=0.3).convergence
     assert 0 < convergence.count(False) < len(convergence)
 
 
@@ -251,7 +335,24 @@ def test_every_shipped_ideal_scenario_is_covered() -> None:
 @pytest.mark.slow
 @pytest.mark.parametrize("name", IDEAL)
 def test_the_compiled_core_equals_the_python_path_on_the_ideal_plant(name: str) -> None:
-    shadow_run(bc.load_scenario(name))
+    """Over the scenario's first two steps (its one step, if it walks one).
+
+    The issue asks for whole runs on the floors only. On held feet the later steps
+    cross nothing the first two do not: single support on each stance, the impact,
+    the double support where the gait has one, the swap, and the paper scenarios'
+    torque and payload (a new robot, so a new twin) before the first touchdown; every
+    shipped ideal run has no other event, phase or layer status (checked when the runs
+    were shortened; the two steps are the whole run's first samples bit for bit).
+    """
+    scenario = bc.load_scenario(name)
+    steps = min(2, scenario.simulation.steps)
+    simulation = dataclasses.replace(scenario.simulation, steps=steps)
+    trajectory = shadow_run(dataclasses.replace(scenario, simulation=simulation)).trajectory
+    kinds = [type(event) for event in trajectory.events]
+    assert kinds.count(Touchdown) == kinds.count(Swap) == steps
+    assert len(set(trajectory.stance.tolist())) == steps
+    has_dsp = scenario.simulation.double_support != "none"
+    assert (PHASE_CODES["dsp"] in trajectory.phase) == has_dsp
 
 
 def test_the_qp_solver_matches_quadprog_on_random_problems(rng: np.random.Generator) -> None:
@@ -357,12 +458,13 @@ def test_a_layer_qp_that_is_not_positive_definite_falls_back_as_the_python_path_
     got = compiled.actuate(observation, T_theta, q, v)
     assert expected.feasibility is not None and got.feasibility is not None
     assert expected.feasibility.status != FeasibilityStatus.EXACT
-    worst: dict[str, float] = {}
-    _close("u_command", got.u_command, expected.u_command, worst)
-    _close("u", got.u, expected.u, worst)
+    compare = Comparisons()
+    compare.close("u_command", got.u_command, expected.u_command)
+    compare.close("u", got.u, expected.u)
     assert got.feasibility.status == expected.feasibility.status
     assert got.feasibility.binding == expected.feasibility.binding
-    _close("violation", got.feasibility.violation, expected.feasibility.violation, worst)
+    compare.close("violation", got.feasibility.violation, expected.feasibility.violation)
+    compare.check()
 
 
 def test_a_wrong_shape_at_the_boundary_raises_value_error_naming_it(
