@@ -398,6 +398,9 @@ def local_cluster(workers: int | None) -> Any:
             threads_per_worker=1,
             processes=True,
             dashboard_address=None,
+            # No dashboard, but the scheduler's HTTP server (health, metrics) is always
+            # started, by default on port 8787: two sweeps on one machine would compete.
+            scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
             silence_logs=logging.CRITICAL,  # a worker's heartbeat at shutdown is no error
             preload=[__name__],  # dask_setup: the workers leave Ctrl-C to the client
         )
