@@ -2,6 +2,11 @@
 
 The sweeps here are small (a few runs of the one-step paper scenario) so that
 each test takes seconds; the 1000-sample study is ``benchmarks/bench_sweep.py``.
+Starting a cluster's worker processes costs more than such a sweep's runs: the
+tests that run on a local cluster share one (:func:`scheduler`), except those
+of the command line's and ``bc.sweep``'s own cluster. Tests of the bookkeeping
+(the command line, resumes, damaged parts, errors) keep one metric, which makes
+their reports' figures one panel.
 """
 
 from __future__ import annotations
@@ -15,7 +20,9 @@ import sys
 import threading
 import time
 import tomllib
+from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pyarrow as pa
@@ -48,8 +55,27 @@ SMALL = {
     ],
     "trajectories": {"falls": True, "outliers": 1, "outlier_metric": "ise_total"},
 }  # fmt: skip
+#: A one-run sweep for the tests of bookkeeping: one metric, so a one-panel figure.
+ONE_RUN = {"samples": 1, "controllers": ["pd"], "metrics": ["ise_total"]}
 #: Columns that measure this machine, not the run.
 TIMINGS = ("run_s", "simulate_s")
+
+
+@pytest.fixture(scope="module")
+def local_cluster() -> Iterator[Any]:
+    """A local cluster of two workers, built as a sweep builds its own, for this module."""
+    cluster = sweep_runner.local_cluster(2)
+    try:
+        yield cluster
+    finally:
+        cluster.close()
+
+
+@pytest.fixture
+def scheduler(local_cluster: Any) -> str:
+    """The shared cluster's address once both its workers run (a test kills one)."""
+    local_cluster.wait_for_workers(2, timeout=120)
+    return local_cluster.scheduler_address
 
 
 def _sweep_file(tmp_path: Path, **changes: object) -> Path:
@@ -71,9 +97,10 @@ def test_draws_do_not_depend_on_the_sample_count(tmp_path):
 
 
 @pytest.mark.slow
-def test_a_local_cluster_sweep_equals_serial_simulate_calls_bitwise(tmp_path):
+def test_a_local_cluster_sweep_equals_serial_simulate_calls_bitwise(tmp_path, scheduler):
     spec = load_sweep(_sweep_file(tmp_path))
-    table = sweep_runner.execute(spec, tmp_path / "out", workers=2, progress=False).table()
+    table = sweep_runner.execute(spec, tmp_path / "out", scheduler=scheduler,
+                                 progress=False).table()  # fmt: skip
     assert table.column("run_id").to_pylist() == list(range(6))
     base = load_base(spec)
     columns = table.to_pydict()
@@ -98,7 +125,9 @@ def test_a_local_cluster_sweep_equals_serial_simulate_calls_bitwise(tmp_path):
 
 
 @pytest.mark.slow
-def test_an_interrupted_sweep_resumes_running_only_the_missing_runs(tmp_path, monkeypatch):
+def test_an_interrupted_sweep_resumes_running_only_the_missing_runs(
+    tmp_path, monkeypatch, scheduler
+):
     spec = load_sweep(_sweep_file(tmp_path))
     out = tmp_path / "out"
     calls = []
@@ -117,7 +146,7 @@ def test_an_interrupted_sweep_resumes_running_only_the_missing_runs(tmp_path, mo
     store = ResultStore(out, spec)
     assert store.done_ids() == {0, 1, 2, 3}  # the rows done before Ctrl-C were kept
     parts_before = set((out / "runs").glob("part-*.parquet"))
-    final = sweep_runner.execute(spec, out, workers=2, progress=False).table()
+    final = sweep_runner.execute(spec, out, scheduler=scheduler, progress=False).table()
     new_parts = set((out / "runs").glob("part-*.parquet")) - parts_before
     new_ids = sorted(i for p in new_parts for i in pa.parquet.read_table(p)["run_id"].to_pylist())
     assert new_ids == [4, 5]  # nothing run twice
@@ -127,7 +156,7 @@ def test_an_interrupted_sweep_resumes_running_only_the_missing_runs(tmp_path, mo
 
 
 def test_more_samples_extend_a_finished_sweep(tmp_path):
-    spec = load_sweep(_sweep_file(tmp_path, samples=1, controllers=["pd"]))
+    spec = load_sweep(_sweep_file(tmp_path, **ONE_RUN))
     out = tmp_path / "out"
     sweep_runner.execute_serial(spec, out)
     table = sweep_runner.execute_serial(spec.with_samples(2), out).table()
@@ -135,8 +164,12 @@ def test_more_samples_extend_a_finished_sweep(tmp_path):
 
 
 @pytest.mark.slow
-def test_killing_a_worker_mid_sweep_still_gives_every_run_once(tmp_path):
-    """SIGKILL one worker once a run has finished and others are still to come."""
+def test_killing_a_worker_mid_sweep_still_gives_every_run_once(tmp_path, scheduler):
+    """SIGKILL one worker once a run has finished and others are still to come.
+
+    It is a worker of the shared cluster: its nanny starts another, which
+    :func:`scheduler` waits for.
+    """
     spec = load_sweep(_sweep_file(tmp_path, samples=8))
     killed: list[tuple[int, int, int]] = []  # (pid, runs finished, runs not yet finished)
 
@@ -156,7 +189,7 @@ def test_killing_a_worker_mid_sweep_still_gives_every_run_once(tmp_path):
 
         threading.Thread(target=kill, daemon=True).start()
 
-    table = sweep_runner.execute(spec, tmp_path / "out", workers=2, progress=False,
+    table = sweep_runner.execute(spec, tmp_path / "out", scheduler=scheduler, progress=False,
                                  on_client=kill_one_worker).table()  # fmt: skip
     assert killed, "the worker was not killed mid-sweep"
     with pytest.raises(ProcessLookupError):
@@ -190,7 +223,9 @@ def _client_folder(tmp_path: Path) -> Path:
 
 
 @pytest.mark.slow
-def test_a_worker_in_another_folder_gives_the_same_table_as_a_local_cluster(tmp_path, monkeypatch):
+def test_a_worker_in_another_folder_gives_the_same_table_as_a_local_cluster(
+    tmp_path, monkeypatch, scheduler
+):
     """An external scheduler whose only worker runs elsewhere: the tasks carry every file."""
     client = _client_folder(tmp_path)
     monkeypatch.chdir(client)
@@ -200,48 +235,49 @@ def test_a_worker_in_another_folder_gives_the_same_table_as_a_local_cluster(tmp_
     scheduler_file = tmp_path / "scheduler.json"
     dask = [sys.executable, "-m", "dask"]  # the `dask` command of this environment
     environment = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
-    scheduler = subprocess.Popen(
+    external = subprocess.Popen(
         [*dask, "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
-         "--scheduler-file", str(scheduler_file)],
+         "--dashboard-address", "127.0.0.1:0", "--scheduler-file", str(scheduler_file)],
         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=elsewhere, env=environment,
     )  # fmt: skip
     worker = None
     try:
         deadline = time.monotonic() + 60
         while not scheduler_file.exists():
-            assert time.monotonic() < deadline and scheduler.poll() is None
+            assert time.monotonic() < deadline and external.poll() is None
             time.sleep(0.1)
         address = json.loads(scheduler_file.read_text())["address"]
         assert address.startswith("tcp://127.0.0.1:")
         worker = subprocess.Popen(
-            [*dask, "worker", address, "--nthreads", "1", "--no-dashboard"],
+            [*dask, "worker", address, "--nthreads", "1", "--no-dashboard", "--no-nanny"],
             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=elsewhere, env=environment,
         )  # fmt: skip
         remote = sweep_runner.execute(spec, client / "remote", scheduler=address,
                                       progress=False).table()  # fmt: skip
     finally:
-        for process in (worker, scheduler):
+        for process in (worker, external):
             if process is not None:
                 process.terminate()
                 process.wait(timeout=30)
-    local = sweep_runner.execute(spec, client / "local", workers=1, progress=False).table()
+    local = sweep_runner.execute(spec, client / "local", scheduler=scheduler,
+                                 progress=False).table()  # fmt: skip
     assert remote.column("error").to_pylist() == [None] * 4
     assert remote.column("outcome").to_pylist() == local.column("outcome").to_pylist()
     assert _without_timings(remote) == _without_timings(local)
 
 
 @pytest.mark.slow
-def test_the_command_line_runs_and_reports(tmp_path, capsys):
-    path = _sweep_file(tmp_path, samples=1, controllers=["pd"])
+def test_the_command_line_runs_and_reports(tmp_path, capsys, scheduler):
+    path = _sweep_file(tmp_path, **ONE_RUN)
     out = tmp_path / "out"
-    assert main(["sweep", str(path), "--out", str(out), "--workers", "1"]) == 0
+    assert main(["sweep", str(path), "--out", str(out), "--scheduler", scheduler]) == 0
     printed = capsys.readouterr().out
     assert "pd " in printed and "success" in printed
     assert (out / "summary.md").is_file() and (
         out / "figures" / "metric_distributions.png"
     ).is_file()
     assert main(["sweep", "--report", str(out)]) == 0
-    other = _sweep_file(tmp_path, seed=8, samples=1, controllers=["pd"])
+    other = _sweep_file(tmp_path, seed=8, **ONE_RUN)
     assert main(["sweep", str(other), "--out", str(out)]) == 2
     assert "another sweep" in capsys.readouterr().err
 
@@ -354,9 +390,9 @@ def test_a_sweep_larger_than_the_memory_is_refused_before_any_run(tmp_path, caps
 
 
 @pytest.mark.slow
-def test_bc_sweep_returns_the_table_for_notebooks(tmp_path):
-    path = _sweep_file(tmp_path, samples=1, controllers=["pd"])
-    table = bc.sweep(path, tmp_path / "out", workers=1)
+def test_bc_sweep_returns_the_table_for_notebooks(tmp_path, scheduler):
+    path = _sweep_file(tmp_path, **ONE_RUN)
+    table = bc.sweep(path, tmp_path / "out", scheduler=scheduler)
     assert isinstance(table, pa.Table) and table.num_rows == 1
     assert table.column("controller").to_pylist() == ["pd"]
     assert (tmp_path / "out" / "summary.md").is_file()
@@ -364,7 +400,7 @@ def test_bc_sweep_returns_the_table_for_notebooks(tmp_path):
 
 @pytest.mark.slow
 def test_a_damaged_part_is_moved_aside_and_its_runs_are_run_again(tmp_path, capsys):
-    spec = load_sweep(_sweep_file(tmp_path, samples=1, controllers=["pd"],
+    spec = load_sweep(_sweep_file(tmp_path, **ONE_RUN,
                                   trajectories={"falls": False, "outliers": 0}))  # fmt: skip
     out = tmp_path / "out"
     sweep_runner.execute_serial(spec, out)
@@ -394,10 +430,13 @@ def test_a_damaged_sweep_toml_is_named(tmp_path, capsys):
 
 
 @pytest.mark.slow
-def test_runs_that_end_in_an_error_are_reported_apart_and_the_exit_code_says_so(tmp_path, capsys):
+def test_runs_that_end_in_an_error_are_reported_apart_and_the_exit_code_says_so(
+    tmp_path, capsys, scheduler
+):
     """A plug-in a worker cannot build: its runs are errors, not failures of the law."""
-    path = _sweep_file(tmp_path, samples=1, controllers=["pd", "failing_controller:Unbuildable"],
-                       trajectories={"falls": True, "outliers": 0})  # fmt: skip
+    path = _sweep_file(tmp_path, **ONE_RUN | {
+        "controllers": ["pd", "failing_controller:Unbuildable"],
+        "trajectories": {"falls": True, "outliers": 0}})  # fmt: skip
     out = tmp_path / "out"
     assert main(["sweep", str(path), "--out", str(out), "--workers", "1"]) == 1
     captured = capsys.readouterr()
@@ -409,7 +448,7 @@ def test_runs_that_end_in_an_error_are_reported_apart_and_the_exit_code_says_so(
     assert "| failing_controller:Unbuildable | 1 | 0 | 0 | — | 1 |" in summary
     assert "1 runs ended in an error" in summary
     with pytest.warns(bc.sweeps.SweepWarning, match="1 of 2 runs ended in an error"):
-        table = bc.sweep(path, out, workers=1)  # retried: still an error, still apart
+        table = bc.sweep(path, out, scheduler=scheduler)  # retried: still an error, apart
     assert table.column("outcome").to_pylist() == ["walked", "error"]
 
 
@@ -417,8 +456,7 @@ def test_runs_that_end_in_an_error_are_reported_apart_and_the_exit_code_says_so(
 def test_a_resume_with_nothing_left_says_so_without_starting_a_cluster(
     tmp_path, capsys, monkeypatch
 ):
-    path = _sweep_file(tmp_path, samples=1, controllers=["pd"],
-                       trajectories={"falls": False, "outliers": 0})  # fmt: skip
+    path = _sweep_file(tmp_path, **ONE_RUN, trajectories={"falls": False, "outliers": 0})
     out = tmp_path / "out"
     sweep_runner.execute_serial(load_sweep(path), out)
 
@@ -448,8 +486,7 @@ def test_a_full_disk_names_the_part_and_leaves_no_half_written_file(tmp_path, mo
 
 @pytest.mark.slow
 def test_a_full_disk_at_the_command_line_is_a_clean_message(tmp_path, capsys, monkeypatch):
-    path = _sweep_file(tmp_path, samples=1, controllers=["pd"],
-                       trajectories={"falls": False, "outliers": 0})  # fmt: skip
+    path = _sweep_file(tmp_path, **ONE_RUN, trajectories={"falls": False, "outliers": 0})
     out = tmp_path / "out"
     sweep_runner.execute_serial(load_sweep(path), out)
 
@@ -466,7 +503,7 @@ def test_a_full_disk_at_the_command_line_is_a_clean_message(tmp_path, capsys, mo
 @pytest.mark.slow
 def test_a_script_without_the_main_guard_is_told_to_add_it(tmp_path):
     """A worker process imports the script that starts it: an unguarded bc.sweep runs again."""
-    path = _sweep_file(tmp_path, samples=1, controllers=["pd"])
+    path = _sweep_file(tmp_path, **ONE_RUN)
     script = tmp_path / "study.py"
     script.write_text(f"import bipedctl as bc\nbc.sweep({str(path)!r}, 'out', workers=1)\n")
     done = subprocess.run([sys.executable, str(script)], cwd=tmp_path, capture_output=True,
