@@ -3,10 +3,11 @@
 The sweeps here are small (a few runs of the one-step paper scenario) so that
 each test takes seconds; the 1000-sample study is ``benchmarks/bench_sweep.py``.
 Starting a cluster's worker processes costs more than such a sweep's runs: the
-tests that run on a local cluster share one (:func:`scheduler`), except those
-of the command line's and ``bc.sweep``'s own cluster. Tests of the bookkeeping
-(the command line, resumes, damaged parts, errors) keep one metric, which makes
-their reports' figures one panel.
+tests here share one local cluster (:func:`scheduler`); a sweep's own local
+cluster is started by the tests of signals (``--workers``), of policies, and of
+a script without the main guard here. Tests of the bookkeeping (the command
+line, resumes, damaged parts, errors) keep one metric, which makes their
+reports' figures one panel.
 """
 
 from __future__ import annotations
@@ -438,7 +439,7 @@ def test_runs_that_end_in_an_error_are_reported_apart_and_the_exit_code_says_so(
         "controllers": ["pd", "failing_controller:Unbuildable"],
         "trajectories": {"falls": True, "outliers": 0}})  # fmt: skip
     out = tmp_path / "out"
-    assert main(["sweep", str(path), "--out", str(out), "--workers", "1"]) == 1
+    assert main(["sweep", str(path), "--out", str(out), "--scheduler", scheduler]) == 1
     captured = capsys.readouterr()
     assert "1 of 2 runs ended in an error" in captured.err and "Traceback" not in captured.err
     assert "mode 'explode'" in captured.err  # the first error, named
