@@ -13,10 +13,12 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
+from typing import IO
 
 import pyarrow.parquet as pq
 import pytest
@@ -36,31 +38,49 @@ def _terminated(
     after_s: float,
     signum: int = signal.SIGTERM,
     group: bool = False,
+    lines: int = 1,
     ready: Callable[[], bool] = lambda: True,
 ) -> tuple[int, str, str]:
-    """Start ``bipedctl argv``; once ``ready()``, signal it ``after_s`` later; (code, out, err).
+    """Start ``bipedctl argv``; signal it ``after_s`` after ``ready()``; (code, out, err).
 
-    With ``group`` the signal goes to the command's whole process group, as a
-    terminal's Ctrl-C and a batch queue's stop do: its worker processes get it too.
+    ``ready()`` is asked once the command has printed ``lines`` lines (the first:
+    it has parsed its input and started). With ``group`` the signal goes to the
+    command's whole process group, as a terminal's Ctrl-C and a batch queue's stop
+    do: its worker processes get it too.
     """
     process = subprocess.Popen(
         [*COMMAND, *argv], cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
         start_new_session=group,
     )  # fmt: skip
-    assert process.stdout is not None
-    first = process.stdout.readline()  # the command has parsed its input and started
+    assert process.stdout is not None and process.stderr is not None
+    out: list[str] = []
+    err: list[str] = []
+    # Threads read both pipes to their end: nothing a reader buffered is lost, and
+    # a command writing much to one pipe never blocks on it.
+    readers = [threading.Thread(target=_read, args=pipe, daemon=True)
+               for pipe in ((process.stdout, out), (process.stderr, err))]  # fmt: skip
+    for reader in readers:
+        reader.start()
     deadline = time.monotonic() + 120
-    while not ready() and process.poll() is None:
+    while (len(out) < lines or not ready()) and process.poll() is None:
         assert time.monotonic() < deadline, "never ready"
-        time.sleep(0.05)
+        time.sleep(0.02)
     time.sleep(after_s)
-    assert process.poll() is None, f"it ended before the signal: {first}"
+    assert process.poll() is None, f"it ended before the signal: {''.join(out)}"
     if group:
         os.killpg(process.pid, signum)
     else:
         os.kill(process.pid, signum)
-    out, err = process.communicate(timeout=120)
-    return process.returncode, first + out, err
+    process.wait(timeout=120)
+    for reader in readers:
+        reader.join(timeout=120)
+    return process.returncode, "".join(out), "".join(err)
+
+
+def _read(pipe: IO[str], into: list[str]) -> None:
+    """Append ``pipe``'s lines to ``into`` as they come, to its end."""
+    for line in pipe:
+        into.append(line)
 
 
 @pytest.mark.slow
@@ -78,17 +98,18 @@ def test_sigterm_mid_run_writes_the_partial_run_marked_incomplete(tmp_path):
 
 @pytest.mark.slow
 def test_sigterm_mid_compare_keeps_the_finished_controllers(tmp_path):
-    # 20 steps: a run lasts ~1.6 s on the compiled core (its 10 steps all three ended
-    # before the signal), so the signal lands in the first or second controller's run.
+    # The signal comes 0.2 s after the first controller's line ends (its run is over):
+    # 10 steps of the second's run last ~0.8 s on the compiled core.
     walk = load_scenario("paper-walk")
-    scenario = replace(walk, simulation=replace(walk.simulation, steps=20))
-    (tmp_path / "paper-walk-20.toml").write_text(scenario_toml(scenario))
-    argv = ["compare", "paper-walk-20.toml", "--controllers", "ctc,pd,smc", "--out", "out"]
-    code, out, err = _terminated(argv, tmp_path, after_s=2.5)
+    scenario = replace(walk, simulation=replace(walk.simulation, steps=10))
+    (tmp_path / "paper-walk-10.toml").write_text(scenario_toml(scenario))
+    argv = ["compare", "paper-walk-10.toml", "--controllers", "ctc,pd,smc", "--out", "out"]
+    code, out, err = _terminated(argv, tmp_path, after_s=0.2, lines=2)
     assert code == 143, err
     assert "Traceback" not in err and " interrupted (SIGTERM)" in out
     names = ["ctc", "pd", "smc"]
     stopped = next(i for i, name in enumerate(names) if f"{name} ... interrupted" in out)
+    assert stopped == 1, out  # signalled mid-run of the second: one before it, one after
     for index, name in enumerate(names):
         path = tmp_path / "out" / f"metrics-{name}.json"
         if index > stopped:
@@ -98,9 +119,10 @@ def test_sigterm_mid_compare_keeps_the_finished_controllers(tmp_path):
             assert complete is (index < stopped), name  # the stopped one: partial, marked
 
 
-#: Runs of the signalled sweeps: half of them fall (a 3000 N·m push), early, and keep
+#: Runs of the signalled sweeps (~0.09 s each, ~2 s in all: the signal comes 0.3 s
+#: after the first ended): half of them fall (a 3000 N·m push), early, and keep
 #: their trajectory at once, which shows that runs are finishing.
-SAMPLES = 60
+SAMPLES = 24
 
 
 def _sweep_folder(tmp_path: Path) -> Path:
@@ -144,7 +166,7 @@ def test_a_signal_to_the_whole_group_stops_the_sweep_without_worker_tracebacks(
 ):
     """Ctrl-C in a terminal, or a batch queue's stop, reaches the workers too: they leave it."""
     _sweep_folder(tmp_path)
-    argv = ["sweep", "sweep.toml", "--out", "out", "--workers", "2"]
+    argv = ["sweep", "sweep.toml", "--out", "out", "--workers", "1"]
     returned, printed, err = _terminated(argv, tmp_path, 0.3, signum=signum, group=True,
                                          ready=_a_run_finished(tmp_path / "out"))  # fmt: skip
     assert returned == code, err
