@@ -35,18 +35,21 @@ COMMAND = [sys.executable, "-m", "bipedctl"]
 def _terminated(
     argv: list[str],
     cwd: Path,
-    after_s: float,
+    after_s: float = 0.0,
     signum: int = signal.SIGTERM,
     group: bool = False,
     lines: int = 1,
     ready: Callable[[], bool] = lambda: True,
+    cpu_s: float = 0.0,
 ) -> tuple[int, str, str]:
-    """Start ``bipedctl argv``; signal it ``after_s`` after ``ready()``; (code, out, err).
+    """Start ``bipedctl argv``, signal it when it is at the point wanted; (code, out, err).
 
-    ``ready()`` is asked once the command has printed ``lines`` lines (the first:
-    it has parsed its input and started). With ``group`` the signal goes to the
-    command's whole process group, as a terminal's Ctrl-C and a batch queue's stop
-    do: its worker processes get it too.
+    The point: the command has printed ``lines`` lines (the first: it has parsed
+    its input and started), then ``ready()``, then it has computed ``cpu_s`` more
+    seconds of CPU (as many steps on a loaded machine as on a quiet one), then
+    ``after_s`` have passed. With ``group`` the signal goes to the command's whole
+    process group, as a terminal's Ctrl-C and a batch queue's stop do: its worker
+    processes get it too.
     """
     process = subprocess.Popen(
         [*COMMAND, *argv], cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
@@ -64,6 +67,10 @@ def _terminated(
     deadline = time.monotonic() + 120
     while (len(out) < lines or not ready()) and process.poll() is None:
         assert time.monotonic() < deadline, "never ready"
+        time.sleep(0.02)
+    computed_s = _cpu_s(process.pid)
+    while process.poll() is None and _cpu_s(process.pid) < computed_s + cpu_s:
+        assert time.monotonic() < deadline, "never computed enough"
         time.sleep(0.02)
     time.sleep(after_s)
     assert process.poll() is None, f"it ended before the signal: {''.join(out)}"
@@ -83,11 +90,18 @@ def _read(pipe: IO[str], into: list[str]) -> None:
         into.append(line)
 
 
+def _cpu_s(pid: int) -> float:
+    """The CPU time process ``pid`` has used [s]: user + system (``/proc/PID/stat``)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 @pytest.mark.slow
 def test_sigterm_mid_run_writes_the_partial_run_marked_incomplete(tmp_path):
     argv = ["run", "paper-walk", "--steps", "40", "--out", "out", "--no-figures",
             "--no-animation"]  # fmt: skip
-    code, out, err = _terminated(argv, tmp_path, after_s=1.5)
+    # 0.5 s of simulating: ~6 of the 40 steps (~0.08 s each on the compiled core).
+    code, out, err = _terminated(argv, tmp_path, cpu_s=0.5)
     assert code == 143, err
     assert "Traceback" not in err and "SIGTERM" in err
     metrics = json.loads((tmp_path / "out" / "metrics.json").read_text())
