@@ -25,6 +25,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+import dask
 import numpy as np
 import pyarrow as pa
 import pytest
@@ -60,16 +61,30 @@ SMALL = {
 ONE_RUN = {"samples": 1, "controllers": ["pd"], "metrics": ["ise_total"]}
 #: Columns that measure this machine, not the run.
 TIMINGS = ("run_s", "simulate_s")
+#: Dask's monitors, which no test reads, polled seldom: the statistical profiler
+#: every 10 ms, the event-loop, system and memory monitors kept an idle cluster
+#: of two workers at 12 % of a core (1.5 % with these).
+QUIET_DASK = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
+    "distributed.worker.memory.monitor-interval": "1s",
+}
 
 
 @pytest.fixture(scope="module")
 def local_cluster() -> Iterator[Any]:
     """A local cluster of two workers, built as a sweep builds its own, for this module."""
-    cluster = sweep_runner.local_cluster(2)
-    try:
-        yield cluster
-    finally:
-        cluster.close()
+    # Importing distributed loads its defaults: loaded inside the block, they would be
+    # deleted at its end, not restored, for the modules after this one.
+    import distributed  # noqa: F401
+
+    with dask.config.set(QUIET_DASK):
+        cluster = sweep_runner.local_cluster(2)
+        try:
+            yield cluster
+        finally:
+            cluster.close()
 
 
 @pytest.fixture
