@@ -6,8 +6,8 @@ Starting a cluster's worker processes costs more than such a sweep's runs: the
 tests here share one local cluster (:func:`scheduler`); a sweep's own local
 cluster is started by the tests of signals (``--workers``), of policies, and of
 a script without the main guard here. Tests of the bookkeeping (the command
-line, resumes, damaged parts, errors) keep one metric, which makes their
-reports' figures one panel.
+line, resumes, damaged parts, errors) sweep one parameter and keep one metric,
+which leaves their reports one small figure.
 """
 
 from __future__ import annotations
@@ -57,8 +57,10 @@ SMALL = {
     ],
     "trajectories": {"falls": True, "outliers": 1, "outlier_metric": "ise_total"},
 }  # fmt: skip
-#: A one-run sweep for the tests of bookkeeping: one metric, so a one-panel figure.
-ONE_RUN = {"samples": 1, "controllers": ["pd"], "metrics": ["ise_total"]}
+#: A one-run sweep for the tests of bookkeeping: one parameter and one metric, so
+#: no success map (it needs two parameters) and a one-panel figure.
+ONE_RUN = {"samples": 1, "controllers": ["pd"], "parameters": SMALL["parameters"][1:2],
+           "metrics": ["ise_total"]}  # fmt: skip
 #: Columns that measure this machine, not the run.
 TIMINGS = ("run_s", "simulate_s")
 #: Dask's monitors, which no test reads, polled seldom: the statistical profiler
