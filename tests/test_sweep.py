@@ -35,7 +35,7 @@ from bipedctl.cli.main import main
 from bipedctl.config import mapping_toml
 from bipedctl.outputs.metrics import headline_figures, summarize
 from bipedctl.scenarios.scenario import ControllerConfig
-from bipedctl.sweeps import SweepError, load_sweep, report_sweep
+from bipedctl.sweeps import SweepError, load_sweep
 from bipedctl.sweeps import runner as sweep_runner
 from bipedctl.sweeps.store import ResultStore
 from bipedctl.sweeps.sweep_report import wilson_interval
@@ -133,13 +133,7 @@ def test_a_local_cluster_sweep_equals_serial_simulate_calls_bitwise(tmp_path, sc
                 continue  # not headline figures: checked below through the summary
             assert columns[metric][row] == expected, (run.run_id, metric)
         assert columns["scale"][row] == run.values["scale"]
-    summary_md = tmp_path / "out" / "summary.md"
-    assert not summary_md.exists()  # execute stores; the report is separate
-    report_sweep(tmp_path / "out")
-    written = summary_md.read_text()
-    summary_md.unlink()
-    report_sweep(tmp_path / "out")  # rebuilt from the store alone: the same text
-    assert summary_md.read_text() == written and "| ctc | 3 |" in written
+    assert not (tmp_path / "out" / "summary.md").exists()  # execute stores; reports are apart
 
 
 @pytest.mark.slow
@@ -286,15 +280,19 @@ def test_a_worker_in_another_folder_gives_the_same_table_as_a_local_cluster(
 
 @pytest.mark.slow
 def test_the_command_line_runs_and_reports(tmp_path, capsys, scheduler):
-    path = _sweep_file(tmp_path, **ONE_RUN)
+    """The report written after the sweep is rebuilt from the store alone, the same."""
+    path = _sweep_file(tmp_path, metrics=["ise_total"])  # one metric: one figure panel
     out = tmp_path / "out"
     assert main(["sweep", str(path), "--out", str(out), "--scheduler", scheduler]) == 0
     printed = capsys.readouterr().out
     assert "pd " in printed and "success" in printed
-    assert (out / "summary.md").is_file() and (
-        out / "figures" / "metric_distributions.png"
-    ).is_file()
+    figures = {p.name for p in (out / "figures").iterdir()}
+    assert figures == {"metric_distributions.png", "success_map_scale_push_Nm.png"}
+    summary_md = out / "summary.md"
+    written = summary_md.read_text()
+    summary_md.unlink()
     assert main(["sweep", "--report", str(out)]) == 0
+    assert summary_md.read_text() == written and "| ctc | 3 |" in written
     other = _sweep_file(tmp_path, seed=8, **ONE_RUN)
     assert main(["sweep", str(other), "--out", str(out)]) == 2
     assert "another sweep" in capsys.readouterr().err
