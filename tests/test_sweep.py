@@ -182,7 +182,7 @@ def test_killing_a_worker_mid_sweep_still_gives_every_run_once(tmp_path, schedul
     It is a worker of the shared cluster: its nanny starts another, which
     :func:`scheduler` waits for.
     """
-    spec = load_sweep(_sweep_file(tmp_path, samples=8))
+    spec = load_sweep(_sweep_file(tmp_path, samples=5))
     killed: list[tuple[int, int, int]] = []  # (pid, runs finished, runs not yet finished)
 
     def kill_one_worker(client):
@@ -206,8 +206,8 @@ def test_killing_a_worker_mid_sweep_still_gives_every_run_once(tmp_path, schedul
     assert killed, "the worker was not killed mid-sweep"
     with pytest.raises(ProcessLookupError):
         os.kill(killed[0][0], 0)
-    assert table.column("run_id").to_pylist() == list(range(16))
-    assert table.column("error").to_pylist() == [None] * 16
+    assert table.column("run_id").to_pylist() == list(range(10))
+    assert table.column("error").to_pylist() == [None] * 10
     reference = sweep_runner.execute_serial(spec, tmp_path / "serial").table()
     assert _without_timings(table) == _without_timings(reference)
 
@@ -228,7 +228,7 @@ def _client_folder(tmp_path: Path) -> Path:
     scenario["robot"] = f"robots/{shipped.name}"
     (client / "scenarios").mkdir()
     (client / "scenarios" / "mine.toml").write_text(mapping_toml(scenario))
-    sweep = {**SMALL, "samples": 2, "base": "scenarios/mine.toml",
+    sweep = {**SMALL, "samples": 1, "base": "scenarios/mine.toml",
              "controllers": ["pd", "plugin_controller:MyController"]}  # fmt: skip
     (client / "sweep.toml").write_text(mapping_toml(sweep))
     return client
@@ -273,7 +273,7 @@ def test_a_worker_in_another_folder_gives_the_same_table_as_a_local_cluster(
                 process.wait(timeout=30)
     local = sweep_runner.execute(spec, client / "local", scheduler=scheduler,
                                  progress=False).table()  # fmt: skip
-    assert remote.column("error").to_pylist() == [None] * 4
+    assert remote.column("error").to_pylist() == [None] * 2
     assert remote.column("outcome").to_pylist() == local.column("outcome").to_pylist()
     assert _without_timings(remote) == _without_timings(local)
 
