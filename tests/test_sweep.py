@@ -2,6 +2,12 @@
 
 The sweeps here are small (a few runs of the one-step paper scenario) so that
 each test takes seconds; the 1000-sample study is ``benchmarks/bench_sweep.py``.
+Starting a cluster's worker processes costs more than such a sweep's runs: the
+tests here share one local cluster (:func:`scheduler`); a sweep's own local
+cluster is started by the tests of signals (``--workers``), of policies, and of
+a script without the main guard here. Tests of the bookkeeping (the command
+line, resumes, damaged parts, errors) sweep one parameter and keep one metric,
+which leaves their reports one small figure.
 """
 
 from __future__ import annotations
@@ -15,8 +21,11 @@ import sys
 import threading
 import time
 import tomllib
+from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
+import dask
 import numpy as np
 import pyarrow as pa
 import pytest
@@ -26,7 +35,7 @@ from bipedctl.cli.main import main
 from bipedctl.config import mapping_toml
 from bipedctl.outputs.metrics import headline_figures, summarize
 from bipedctl.scenarios.scenario import ControllerConfig
-from bipedctl.sweeps import SweepError, load_sweep, report_sweep
+from bipedctl.sweeps import SweepError, load_sweep
 from bipedctl.sweeps import runner as sweep_runner
 from bipedctl.sweeps.store import ResultStore
 from bipedctl.sweeps.sweep_report import wilson_interval
@@ -48,8 +57,43 @@ SMALL = {
     ],
     "trajectories": {"falls": True, "outliers": 1, "outlier_metric": "ise_total"},
 }  # fmt: skip
+#: A one-run sweep for the tests of bookkeeping: one parameter and one metric, so
+#: no success map (it needs two parameters) and a one-panel figure.
+ONE_RUN = {"samples": 1, "controllers": ["pd"], "parameters": SMALL["parameters"][1:2],
+           "metrics": ["ise_total"]}  # fmt: skip
 #: Columns that measure this machine, not the run.
 TIMINGS = ("run_s", "simulate_s")
+#: Dask's monitors, which no test reads, polled seldom: the statistical profiler
+#: every 10 ms, the event-loop, system and memory monitors kept an idle cluster
+#: of two workers at 12 % of a core (1.5 % with these).
+QUIET_DASK = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
+    "distributed.worker.memory.monitor-interval": "1s",
+}
+
+
+@pytest.fixture(scope="module")
+def local_cluster() -> Iterator[Any]:
+    """A local cluster of two workers, built as a sweep builds its own, for this module."""
+    # Importing distributed loads its defaults: loaded inside the block, they would be
+    # deleted at its end, not restored, for the modules after this one.
+    import distributed  # noqa: F401
+
+    with dask.config.set(QUIET_DASK):
+        cluster = sweep_runner.local_cluster(2)
+        try:
+            yield cluster
+        finally:
+            cluster.close()
+
+
+@pytest.fixture
+def scheduler(local_cluster: Any) -> str:
+    """The shared cluster's address once both its workers run (a test kills one)."""
+    local_cluster.wait_for_workers(2, timeout=120)
+    return local_cluster.scheduler_address
 
 
 def _sweep_file(tmp_path: Path, **changes: object) -> Path:
@@ -71,9 +115,10 @@ def test_draws_do_not_depend_on_the_sample_count(tmp_path):
 
 
 @pytest.mark.slow
-def test_a_local_cluster_sweep_equals_serial_simulate_calls_bitwise(tmp_path):
+def test_a_local_cluster_sweep_equals_serial_simulate_calls_bitwise(tmp_path, scheduler):
     spec = load_sweep(_sweep_file(tmp_path))
-    table = sweep_runner.execute(spec, tmp_path / "out", workers=2, progress=False).table()
+    table = sweep_runner.execute(spec, tmp_path / "out", scheduler=scheduler,
+                                 progress=False).table()  # fmt: skip
     assert table.column("run_id").to_pylist() == list(range(6))
     base = load_base(spec)
     columns = table.to_pydict()
@@ -88,17 +133,13 @@ def test_a_local_cluster_sweep_equals_serial_simulate_calls_bitwise(tmp_path):
                 continue  # not headline figures: checked below through the summary
             assert columns[metric][row] == expected, (run.run_id, metric)
         assert columns["scale"][row] == run.values["scale"]
-    summary_md = tmp_path / "out" / "summary.md"
-    assert not summary_md.exists()  # execute stores; the report is separate
-    report_sweep(tmp_path / "out")
-    written = summary_md.read_text()
-    summary_md.unlink()
-    report_sweep(tmp_path / "out")  # rebuilt from the store alone: the same text
-    assert summary_md.read_text() == written and "| ctc | 3 |" in written
+    assert not (tmp_path / "out" / "summary.md").exists()  # execute stores; reports are apart
 
 
 @pytest.mark.slow
-def test_an_interrupted_sweep_resumes_running_only_the_missing_runs(tmp_path, monkeypatch):
+def test_an_interrupted_sweep_resumes_running_only_the_missing_runs(
+    tmp_path, monkeypatch, scheduler
+):
     spec = load_sweep(_sweep_file(tmp_path))
     out = tmp_path / "out"
     calls = []
@@ -117,7 +158,7 @@ def test_an_interrupted_sweep_resumes_running_only_the_missing_runs(tmp_path, mo
     store = ResultStore(out, spec)
     assert store.done_ids() == {0, 1, 2, 3}  # the rows done before Ctrl-C were kept
     parts_before = set((out / "runs").glob("part-*.parquet"))
-    final = sweep_runner.execute(spec, out, workers=2, progress=False).table()
+    final = sweep_runner.execute(spec, out, scheduler=scheduler, progress=False).table()
     new_parts = set((out / "runs").glob("part-*.parquet")) - parts_before
     new_ids = sorted(i for p in new_parts for i in pa.parquet.read_table(p)["run_id"].to_pylist())
     assert new_ids == [4, 5]  # nothing run twice
@@ -127,7 +168,7 @@ def test_an_interrupted_sweep_resumes_running_only_the_missing_runs(tmp_path, mo
 
 
 def test_more_samples_extend_a_finished_sweep(tmp_path):
-    spec = load_sweep(_sweep_file(tmp_path, samples=1, controllers=["pd"]))
+    spec = load_sweep(_sweep_file(tmp_path, **ONE_RUN))
     out = tmp_path / "out"
     sweep_runner.execute_serial(spec, out)
     table = sweep_runner.execute_serial(spec.with_samples(2), out).table()
@@ -135,9 +176,13 @@ def test_more_samples_extend_a_finished_sweep(tmp_path):
 
 
 @pytest.mark.slow
-def test_killing_a_worker_mid_sweep_still_gives_every_run_once(tmp_path):
-    """SIGKILL one worker once a run has finished and others are still to come."""
-    spec = load_sweep(_sweep_file(tmp_path, samples=8))
+def test_killing_a_worker_mid_sweep_still_gives_every_run_once(tmp_path, scheduler):
+    """SIGKILL one worker once a run has finished and others are still to come.
+
+    It is a worker of the shared cluster: its nanny starts another, which
+    :func:`scheduler` waits for.
+    """
+    spec = load_sweep(_sweep_file(tmp_path, samples=5))
     killed: list[tuple[int, int, int]] = []  # (pid, runs finished, runs not yet finished)
 
     def kill_one_worker(client):
@@ -156,13 +201,13 @@ def test_killing_a_worker_mid_sweep_still_gives_every_run_once(tmp_path):
 
         threading.Thread(target=kill, daemon=True).start()
 
-    table = sweep_runner.execute(spec, tmp_path / "out", workers=2, progress=False,
+    table = sweep_runner.execute(spec, tmp_path / "out", scheduler=scheduler, progress=False,
                                  on_client=kill_one_worker).table()  # fmt: skip
     assert killed, "the worker was not killed mid-sweep"
     with pytest.raises(ProcessLookupError):
         os.kill(killed[0][0], 0)
-    assert table.column("run_id").to_pylist() == list(range(16))
-    assert table.column("error").to_pylist() == [None] * 16
+    assert table.column("run_id").to_pylist() == list(range(10))
+    assert table.column("error").to_pylist() == [None] * 10
     reference = sweep_runner.execute_serial(spec, tmp_path / "serial").table()
     assert _without_timings(table) == _without_timings(reference)
 
@@ -183,14 +228,16 @@ def _client_folder(tmp_path: Path) -> Path:
     scenario["robot"] = f"robots/{shipped.name}"
     (client / "scenarios").mkdir()
     (client / "scenarios" / "mine.toml").write_text(mapping_toml(scenario))
-    sweep = {**SMALL, "samples": 2, "base": "scenarios/mine.toml",
+    sweep = {**SMALL, "samples": 1, "base": "scenarios/mine.toml",
              "controllers": ["pd", "plugin_controller:MyController"]}  # fmt: skip
     (client / "sweep.toml").write_text(mapping_toml(sweep))
     return client
 
 
 @pytest.mark.slow
-def test_a_worker_in_another_folder_gives_the_same_table_as_a_local_cluster(tmp_path, monkeypatch):
+def test_a_worker_in_another_folder_gives_the_same_table_as_a_local_cluster(
+    tmp_path, monkeypatch, scheduler
+):
     """An external scheduler whose only worker runs elsewhere: the tasks carry every file."""
     client = _client_folder(tmp_path)
     monkeypatch.chdir(client)
@@ -200,48 +247,53 @@ def test_a_worker_in_another_folder_gives_the_same_table_as_a_local_cluster(tmp_
     scheduler_file = tmp_path / "scheduler.json"
     dask = [sys.executable, "-m", "dask"]  # the `dask` command of this environment
     environment = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
-    scheduler = subprocess.Popen(
+    external = subprocess.Popen(
         [*dask, "scheduler", "--host", "127.0.0.1", "--port", "0", "--no-dashboard",
-         "--scheduler-file", str(scheduler_file)],
+         "--dashboard-address", "127.0.0.1:0", "--scheduler-file", str(scheduler_file)],
         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=elsewhere, env=environment,
     )  # fmt: skip
     worker = None
     try:
         deadline = time.monotonic() + 60
         while not scheduler_file.exists():
-            assert time.monotonic() < deadline and scheduler.poll() is None
+            assert time.monotonic() < deadline and external.poll() is None
             time.sleep(0.1)
         address = json.loads(scheduler_file.read_text())["address"]
         assert address.startswith("tcp://127.0.0.1:")
         worker = subprocess.Popen(
-            [*dask, "worker", address, "--nthreads", "1", "--no-dashboard"],
+            [*dask, "worker", address, "--nthreads", "1", "--no-dashboard", "--no-nanny"],
             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, cwd=elsewhere, env=environment,
         )  # fmt: skip
         remote = sweep_runner.execute(spec, client / "remote", scheduler=address,
                                       progress=False).table()  # fmt: skip
     finally:
-        for process in (worker, scheduler):
+        for process in (worker, external):
             if process is not None:
                 process.terminate()
                 process.wait(timeout=30)
-    local = sweep_runner.execute(spec, client / "local", workers=1, progress=False).table()
-    assert remote.column("error").to_pylist() == [None] * 4
+    local = sweep_runner.execute(spec, client / "local", scheduler=scheduler,
+                                 progress=False).table()  # fmt: skip
+    assert remote.column("error").to_pylist() == [None] * 2
     assert remote.column("outcome").to_pylist() == local.column("outcome").to_pylist()
     assert _without_timings(remote) == _without_timings(local)
 
 
 @pytest.mark.slow
-def test_the_command_line_runs_and_reports(tmp_path, capsys):
-    path = _sweep_file(tmp_path, samples=1, controllers=["pd"])
+def test_the_command_line_runs_and_reports(tmp_path, capsys, scheduler):
+    """The report written after the sweep is rebuilt from the store alone, the same."""
+    path = _sweep_file(tmp_path, metrics=["ise_total"])  # one metric: one figure panel
     out = tmp_path / "out"
-    assert main(["sweep", str(path), "--out", str(out), "--workers", "1"]) == 0
+    assert main(["sweep", str(path), "--out", str(out), "--scheduler", scheduler]) == 0
     printed = capsys.readouterr().out
     assert "pd " in printed and "success" in printed
-    assert (out / "summary.md").is_file() and (
-        out / "figures" / "metric_distributions.png"
-    ).is_file()
+    figures = {p.name for p in (out / "figures").iterdir()}
+    assert figures == {"metric_distributions.png", "success_map_scale_push_Nm.png"}
+    summary_md = out / "summary.md"
+    written = summary_md.read_text()
+    summary_md.unlink()
     assert main(["sweep", "--report", str(out)]) == 0
-    other = _sweep_file(tmp_path, seed=8, samples=1, controllers=["pd"])
+    assert summary_md.read_text() == written and "| ctc | 3 |" in written
+    other = _sweep_file(tmp_path, seed=8, **ONE_RUN)
     assert main(["sweep", str(other), "--out", str(out)]) == 2
     assert "another sweep" in capsys.readouterr().err
 
@@ -354,9 +406,9 @@ def test_a_sweep_larger_than_the_memory_is_refused_before_any_run(tmp_path, caps
 
 
 @pytest.mark.slow
-def test_bc_sweep_returns_the_table_for_notebooks(tmp_path):
-    path = _sweep_file(tmp_path, samples=1, controllers=["pd"])
-    table = bc.sweep(path, tmp_path / "out", workers=1)
+def test_bc_sweep_returns_the_table_for_notebooks(tmp_path, scheduler):
+    path = _sweep_file(tmp_path, **ONE_RUN)
+    table = bc.sweep(path, tmp_path / "out", scheduler=scheduler)
     assert isinstance(table, pa.Table) and table.num_rows == 1
     assert table.column("controller").to_pylist() == ["pd"]
     assert (tmp_path / "out" / "summary.md").is_file()
@@ -364,7 +416,7 @@ def test_bc_sweep_returns_the_table_for_notebooks(tmp_path):
 
 @pytest.mark.slow
 def test_a_damaged_part_is_moved_aside_and_its_runs_are_run_again(tmp_path, capsys):
-    spec = load_sweep(_sweep_file(tmp_path, samples=1, controllers=["pd"],
+    spec = load_sweep(_sweep_file(tmp_path, **ONE_RUN,
                                   trajectories={"falls": False, "outliers": 0}))  # fmt: skip
     out = tmp_path / "out"
     sweep_runner.execute_serial(spec, out)
@@ -394,12 +446,15 @@ def test_a_damaged_sweep_toml_is_named(tmp_path, capsys):
 
 
 @pytest.mark.slow
-def test_runs_that_end_in_an_error_are_reported_apart_and_the_exit_code_says_so(tmp_path, capsys):
+def test_runs_that_end_in_an_error_are_reported_apart_and_the_exit_code_says_so(
+    tmp_path, capsys, scheduler
+):
     """A plug-in a worker cannot build: its runs are errors, not failures of the law."""
-    path = _sweep_file(tmp_path, samples=1, controllers=["pd", "failing_controller:Unbuildable"],
-                       trajectories={"falls": True, "outliers": 0})  # fmt: skip
+    path = _sweep_file(tmp_path, **ONE_RUN | {
+        "controllers": ["pd", "failing_controller:Unbuildable"],
+        "trajectories": {"falls": True, "outliers": 0}})  # fmt: skip
     out = tmp_path / "out"
-    assert main(["sweep", str(path), "--out", str(out), "--workers", "1"]) == 1
+    assert main(["sweep", str(path), "--out", str(out), "--scheduler", scheduler]) == 1
     captured = capsys.readouterr()
     assert "1 of 2 runs ended in an error" in captured.err and "Traceback" not in captured.err
     assert "mode 'explode'" in captured.err  # the first error, named
@@ -409,7 +464,7 @@ def test_runs_that_end_in_an_error_are_reported_apart_and_the_exit_code_says_so(
     assert "| failing_controller:Unbuildable | 1 | 0 | 0 | — | 1 |" in summary
     assert "1 runs ended in an error" in summary
     with pytest.warns(bc.sweeps.SweepWarning, match="1 of 2 runs ended in an error"):
-        table = bc.sweep(path, out, workers=1)  # retried: still an error, still apart
+        table = bc.sweep(path, out, scheduler=scheduler)  # retried: still an error, apart
     assert table.column("outcome").to_pylist() == ["walked", "error"]
 
 
@@ -417,8 +472,7 @@ def test_runs_that_end_in_an_error_are_reported_apart_and_the_exit_code_says_so(
 def test_a_resume_with_nothing_left_says_so_without_starting_a_cluster(
     tmp_path, capsys, monkeypatch
 ):
-    path = _sweep_file(tmp_path, samples=1, controllers=["pd"],
-                       trajectories={"falls": False, "outliers": 0})  # fmt: skip
+    path = _sweep_file(tmp_path, **ONE_RUN, trajectories={"falls": False, "outliers": 0})
     out = tmp_path / "out"
     sweep_runner.execute_serial(load_sweep(path), out)
 
@@ -448,8 +502,7 @@ def test_a_full_disk_names_the_part_and_leaves_no_half_written_file(tmp_path, mo
 
 @pytest.mark.slow
 def test_a_full_disk_at_the_command_line_is_a_clean_message(tmp_path, capsys, monkeypatch):
-    path = _sweep_file(tmp_path, samples=1, controllers=["pd"],
-                       trajectories={"falls": False, "outliers": 0})  # fmt: skip
+    path = _sweep_file(tmp_path, **ONE_RUN, trajectories={"falls": False, "outliers": 0})
     out = tmp_path / "out"
     sweep_runner.execute_serial(load_sweep(path), out)
 
@@ -466,7 +519,7 @@ def test_a_full_disk_at_the_command_line_is_a_clean_message(tmp_path, capsys, mo
 @pytest.mark.slow
 def test_a_script_without_the_main_guard_is_told_to_add_it(tmp_path):
     """A worker process imports the script that starts it: an unguarded bc.sweep runs again."""
-    path = _sweep_file(tmp_path, samples=1, controllers=["pd"])
+    path = _sweep_file(tmp_path, **ONE_RUN)
     script = tmp_path / "study.py"
     script.write_text(f"import bipedctl as bc\nbc.sweep({str(path)!r}, 'out', workers=1)\n")
     done = subprocess.run([sys.executable, str(script)], cwd=tmp_path, capture_output=True,
