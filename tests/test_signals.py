@@ -112,13 +112,13 @@ def test_sigterm_mid_run_writes_the_partial_run_marked_incomplete(tmp_path):
 
 @pytest.mark.slow
 def test_sigterm_mid_compare_keeps_the_finished_controllers(tmp_path):
-    # The signal comes 0.2 s after the first controller's line ends (its run is over):
-    # 10 steps of the second's run last ~0.8 s on the compiled core.
+    # The signal comes once the first controller's line has ended (its run is over)
+    # and the second's run has computed 0.1 s: of the ~0.5 s its 6 steps take.
     walk = load_scenario("paper-walk")
-    scenario = replace(walk, simulation=replace(walk.simulation, steps=10))
-    (tmp_path / "paper-walk-10.toml").write_text(scenario_toml(scenario))
-    argv = ["compare", "paper-walk-10.toml", "--controllers", "ctc,pd,smc", "--out", "out"]
-    code, out, err = _terminated(argv, tmp_path, after_s=0.2, lines=2)
+    scenario = replace(walk, simulation=replace(walk.simulation, steps=6))
+    (tmp_path / "paper-walk-6.toml").write_text(scenario_toml(scenario))
+    argv = ["compare", "paper-walk-6.toml", "--controllers", "ctc,pd,smc", "--out", "out"]
+    code, out, err = _terminated(argv, tmp_path, lines=2, cpu_s=0.1)
     assert code == 143, err
     assert "Traceback" not in err and " interrupted (SIGTERM)" in out
     names = ["ctc", "pd", "smc"]
@@ -133,10 +133,10 @@ def test_sigterm_mid_compare_keeps_the_finished_controllers(tmp_path):
             assert complete is (index < stopped), name  # the stopped one: partial, marked
 
 
-#: Runs of the signalled sweeps (~0.09 s each, ~2 s in all: the signal comes 0.3 s
+#: Runs of the signalled sweeps (~0.09 s each, ~1 s in all: the signal comes 0.1 s
 #: after the first ended): half of them fall (a 3000 N·m push), early, and keep
 #: their trajectory at once, which shows that runs are finishing.
-SAMPLES = 24
+SAMPLES = 12
 
 
 def _sweep_folder(tmp_path: Path) -> Path:
@@ -162,7 +162,7 @@ def test_sigterm_mid_sweep_stores_the_finished_rows_and_a_resume_runs_each_run_o
     """SIGTERM to the client alone, as `kill PID` sends it."""
     path, out = _sweep_folder(tmp_path), tmp_path / "out"
     code, printed, err = _terminated(["sweep", "sweep.toml", "--out", "out", "--workers", "1"],
-                                     tmp_path, 0.3, ready=_a_run_finished(out))  # fmt: skip
+                                     tmp_path, 0.1, ready=_a_run_finished(out))  # fmt: skip
     assert code == 143, err
     assert "Traceback" not in err and "leaked" not in err and "interrupted (SIGTERM)" in err
     stored = _stored_ids(out)
@@ -181,7 +181,7 @@ def test_a_signal_to_the_whole_group_stops_the_sweep_without_worker_tracebacks(
     """Ctrl-C in a terminal, or a batch queue's stop, reaches the workers too: they leave it."""
     _sweep_folder(tmp_path)
     argv = ["sweep", "sweep.toml", "--out", "out", "--workers", "1"]
-    returned, printed, err = _terminated(argv, tmp_path, 0.3, signum=signum, group=True,
+    returned, printed, err = _terminated(argv, tmp_path, 0.1, signum=signum, group=True,
                                          ready=_a_run_finished(tmp_path / "out"))  # fmt: skip
     assert returned == code, err
     assert "Traceback" not in err and "leaked" not in err and "KeyboardInterrupt" not in err
