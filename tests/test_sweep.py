@@ -25,7 +25,6 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-import dask
 import numpy as np
 import pyarrow as pa
 import pytest
@@ -64,8 +63,8 @@ ONE_RUN = {"samples": 1, "controllers": ["pd"], "parameters": SMALL["parameters"
 #: Columns that measure this machine, not the run.
 TIMINGS = ("run_s", "simulate_s")
 #: Dask's monitors, which no test reads, polled seldom: the statistical profiler
-#: every 10 ms, the event-loop, system and memory monitors kept an idle cluster
-#: of two workers at 12 % of a core (1.5 % with these).
+#: (every 10 ms), the event-loop, system and memory monitors kept the idle shared
+#: cluster at 15 % of a core (under 2 % with these).
 QUIET_DASK = {
     "distributed.worker.profile.enabled": False,
     "distributed.admin.tick.interval": "1s",
@@ -77,9 +76,9 @@ QUIET_DASK = {
 @pytest.fixture(scope="module")
 def local_cluster() -> Iterator[Any]:
     """A local cluster of two workers, built as a sweep builds its own, for this module."""
-    # Importing distributed loads its defaults: loaded inside the block, they would be
-    # deleted at its end, not restored, for the modules after this one.
-    import distributed  # noqa: F401
+    # Imported here, not for every collection. Before the block: distributed loads its
+    # defaults, which the block's end would delete, not restore, if loaded inside it.
+    import dask.distributed
 
     with dask.config.set(QUIET_DASK):
         cluster = sweep_runner.local_cluster(2)
