@@ -68,7 +68,7 @@ def _terminated(
     while (len(out) < lines or not ready()) and process.poll() is None:
         assert time.monotonic() < deadline, "never ready"
         time.sleep(0.02)
-    computed_s = _cpu_s(process.pid)
+    computed_s = _cpu_s(process.pid) if process.poll() is None else 0.0  # ended: asserted below
     while process.poll() is None and _cpu_s(process.pid) < computed_s + cpu_s:
         assert time.monotonic() < deadline, "never computed enough"
         time.sleep(0.02)
@@ -100,7 +100,7 @@ def _cpu_s(pid: int) -> float:
 def test_sigterm_mid_run_writes_the_partial_run_marked_incomplete(tmp_path):
     argv = ["run", "paper-walk", "--steps", "40", "--out", "out", "--no-figures",
             "--no-animation"]  # fmt: skip
-    # 0.5 s of simulating: ~6 of the 40 steps (~0.08 s each on the compiled core).
+    # 0.5 s of CPU after its first line: ~4 of the 40 steps on the compiled core.
     code, out, err = _terminated(argv, tmp_path, cpu_s=0.5)
     assert code == 143, err
     assert "Traceback" not in err and "SIGTERM" in err
