@@ -125,12 +125,12 @@ def test_a_local_cluster_sweep_equals_serial_simulate_calls_bitwise(tmp_path, sc
         scenario = apply_values(base, run.values, spec).with_changes(
             controller=ControllerConfig(name=run.controller)
         )
-        figures = headline_figures(summarize(bc.simulate(scenario)))
+        summary = summarize(bc.simulate(scenario))
+        # mean_speed and sim_time are not headline figures: the summary's own fields.
+        figures = {**headline_figures(summary), "mean_speed": summary.mean_speed,
+                   "sim_time": summary.sim_time}  # fmt: skip
         for metric in spec.metrics:
-            expected = figures.get(metric)
-            if metric in ("mean_speed", "sim_time"):
-                continue  # not headline figures: checked below through the summary
-            assert columns[metric][row] == expected, (run.run_id, metric)
+            assert columns[metric][row] == figures.get(metric), (run.run_id, metric)
         assert columns["scale"][row] == run.values["scale"]
     assert not (tmp_path / "out" / "summary.md").exists()  # execute stores; reports are apart
 
