@@ -39,6 +39,7 @@ from bipedctl.controllers.contract import joint_gains
 from bipedctl.controllers.observation import Observation, Phase
 from bipedctl.controllers.registry import register_controller
 from bipedctl.controllers.sliding import (
+    SlidingTorqueFunction,
     check_boundary_layer,
     check_phase,
     phase_surfaces,
@@ -133,7 +134,7 @@ class ANFTSM(Controller):
         self._eps_columns = {phase: gains[:, None] for phase, gains in self.eps.items()}
         self.shared_estimates = bool(shared_estimates)
         self.boundary_layer = check_boundary_layer(boundary_layer)
-        self._sliding_torque = terminal_sliding_torque
+        self._sliding_torque: SlidingTorqueFunction = terminal_sliding_torque
         self.reset()
 
     def reset(self) -> None:

@@ -21,6 +21,7 @@ from bipedctl.controllers.contract import joint_gains
 from bipedctl.controllers.observation import Observation
 from bipedctl.controllers.registry import register_controller
 from bipedctl.controllers.sliding import (
+    SlidingTorqueFunction,
     check_boundary_layer,
     check_phase,
     phase_surfaces,
@@ -92,7 +93,7 @@ class NFTSM(Controller):
         self.w = {"ssp": joint_gains(w_ssp, "w_ssp"), "dsp": joint_gains(w_dsp, "w_dsp")}
         self.k = {"ssp": joint_gains(k_ssp, "k_ssp"), "dsp": joint_gains(k_dsp, "k_dsp")}
         self.boundary_layer = check_boundary_layer(boundary_layer)
-        self._sliding_torque = terminal_sliding_torque
+        self._sliding_torque: SlidingTorqueFunction = terminal_sliding_torque
         self.reset()
 
     def reset(self) -> None:

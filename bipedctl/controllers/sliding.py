@@ -26,9 +26,10 @@ parameters the law is the paper's, unchanged.
 from __future__ import annotations
 
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass
 from math import copysign
-from typing import NamedTuple, Protocol
+from typing import NamedTuple
 
 import numpy as np
 
@@ -276,19 +277,10 @@ def terminal_sliding_torque(
     )
 
 
-class SlidingTorqueFunction(Protocol):
-    """:func:`terminal_sliding_torque` or its compiled twin."""
-
-    def __call__(
-        self,
-        observation: Observation,
-        surface: TerminalSurface,
-        reaching_gain: np.ndarray,
-        switching_gain: np.ndarray,
-        boundary_layer: float | None,
-    ) -> SlidingTorque:
-        """Tθ and its parts at ``observation`` (see :func:`terminal_sliding_torque`)."""
-        ...
+#: :func:`terminal_sliding_torque` or its compiled twin (the same arguments and result).
+SlidingTorqueFunction = Callable[
+    [Observation, TerminalSurface, np.ndarray, np.ndarray, float | None], SlidingTorque
+]
 
 
 def compiled_sliding_torque(
