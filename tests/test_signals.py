@@ -133,10 +133,12 @@ def test_sigterm_mid_compare_keeps_the_finished_controllers(tmp_path):
             assert complete is (index < stopped), name  # the stopped one: partial, marked
 
 
-#: Runs of the signalled sweeps (~0.09 s each, ~1 s in all: the signal comes 0.1 s
+#: Runs of the signalled sweeps (~0.09 s each, ~1.8 s in all: the signal comes 0.1 s
 #: after the first ended): half of them fall (a 3000 N·m push), early, and keep
-#: their trajectory at once, which shows that runs are finishing.
-SAMPLES = 12
+#: their trajectory at once, which shows that runs are finishing. With 12 runs, the
+#: ~1 s left after the first was too short on a loaded machine: the sweep ended
+#: before the signal, which then landed in the interpreter's exit (code 0).
+SAMPLES = 20
 
 
 def _sweep_folder(tmp_path: Path) -> Path:
@@ -183,7 +185,7 @@ def test_a_signal_to_the_whole_group_stops_the_sweep_without_worker_tracebacks(
     argv = ["sweep", "sweep.toml", "--out", "out", "--workers", "1"]
     returned, printed, err = _terminated(argv, tmp_path, 0.1, signum=signum, group=True,
                                          ready=_a_run_finished(tmp_path / "out"))  # fmt: skip
-    assert returned == code, err
+    assert returned == code, err or f"the sweep ended before the signal: {printed}"
     assert "Traceback" not in err and "leaked" not in err and "KeyboardInterrupt" not in err
     assert err.strip().splitlines()[-1].startswith("bipedctl sweep: interrupted")
     stored = _stored_ids(tmp_path / "out")
