@@ -68,10 +68,13 @@ def _built_version(source: Path, report: Path) -> tuple[str, str]:
     """(version, commit id) of ``source`` from pip's metadata step and setuptools-scm's file.
 
     The metadata step does not compile (the hook that builds the wheel is not called);
-    setuptools-scm writes ``_version.py`` into the source tree.
+    setuptools-scm writes ``_version.py`` into the source tree. The build backends are
+    the test environment's (the ``test`` extra installs the build-system's requirements):
+    an isolated build environment would download and unpack them, pin included, each time.
     """
     subprocess.run([sys.executable, "-m", "pip", "install", "--dry-run", "--no-deps",
-                    "--ignore-installed", "-q", "--report", str(report), str(source)],
+                    "--ignore-installed", "--no-build-isolation", "-q", "--report", str(report),
+                    str(source)],
                    check=True, capture_output=True)  # fmt: skip
     version = json.loads(report.read_text())["install"][0]["metadata"]["version"]
     namespace: dict[str, object] = {}
