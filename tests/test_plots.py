@@ -360,3 +360,51 @@ def _record_writes(monkeypatch) -> list[str]:
 
     monkeypatch.setattr(plots, "_write", recording)
     return names
+
+
+_FORKS_A_WRITER = """
+import os, sys, time
+from bipedctl.outputs.plots import die_with_parent
+parent = os.getpid()
+child = os.fork()
+if child == 0:  # as write_all's figure writer starts
+    if sys.argv[1] == "tied":
+        die_with_parent(parent)
+    time.sleep(60)
+    os._exit(0)
+print(child, flush=True)
+time.sleep(60)
+"""
+
+
+def _state(pid: int) -> str:
+    """The process's state letter (Z: a zombie, its work over), or "gone"."""
+    try:
+        return open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()[0]
+    except FileNotFoundError:
+        return "gone"
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self"), reason="reads /proc (Linux)")
+def test_a_forked_figure_writer_ends_when_its_parent_is_killed():
+    """SIGKILL of `bipedctl run` ends its figure writer too; without the tie it would live on."""
+    import subprocess
+    import sys
+    import time
+
+    survived = {}
+    for mode in ("tied", "untied"):
+        process = subprocess.Popen([sys.executable, "-c", _FORKS_A_WRITER, mode],
+                                   stdout=subprocess.PIPE, text=True)  # fmt: skip
+        assert process.stdout is not None
+        child = int(process.stdout.readline())
+        process.kill()
+        process.wait()
+        # The tied writer ends within milliseconds; the untied one is given 0.5 s.
+        deadline = time.monotonic() + (10 if mode == "tied" else 0.5)
+        while _state(child) not in ("gone", "Z") and time.monotonic() < deadline:
+            time.sleep(0.01)
+        survived[mode] = _state(child) not in ("gone", "Z")
+        if survived[mode]:
+            os.kill(child, 9)
+    assert survived == {"tied": False, "untied": True}

@@ -14,7 +14,9 @@ recomputed from the drawn text (docs/simulation.md, Speed).
 
 from __future__ import annotations
 
+import ctypes
 import os
+import signal
 import sys
 import threading
 import traceback
@@ -196,10 +198,12 @@ def write_all(traj: Trajectory, robot: Robot, folder: Path, parallel: bool = Tru
         return [folder / name for name in names]
     sys.stdout.flush()
     sys.stderr.flush()
+    parent = os.getpid()
     pid = os.fork()
     if pid == 0:  # the forked process: write its figures, never return into the caller
         code = 1
         try:
+            die_with_parent(parent)
             _write(traj, robot, folder, forked)
             code = 0
         except BaseException:
@@ -225,6 +229,23 @@ def _can_fork() -> bool:
         and len(os.sched_getaffinity(0)) > 1
         and threading.active_count() == 1
     )
+
+
+def die_with_parent(parent_pid: int) -> None:
+    """End this (forked) process when its parent ends, however it ends (SIGKILL too).
+
+    Linux's parent-death signal (``prctl(PR_SET_PDEATHSIG, SIGKILL)``): without it a
+    figure writer whose parent was killed would go on writing into a folder nobody
+    will publish. A parent already gone before the call ends this process at once.
+    """
+    libc = ctypes.CDLL(None, use_errno=True)
+    if libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) != 0:
+        raise OSError(ctypes.get_errno(), "prctl(PR_SET_PDEATHSIG) failed")
+    if os.getppid() != parent_pid:
+        os._exit(1)
+
+
+_PR_SET_PDEATHSIG = 1  # <linux/prctl.h>
 
 
 def _cpu_to_spare() -> bool:
