@@ -133,17 +133,20 @@ def test_sigterm_mid_compare_keeps_the_finished_controllers(tmp_path):
             assert complete is (index < stopped), name  # the stopped one: partial, marked
 
 
-#: Runs of the signalled sweeps (~0.09 s each, ~1.8 s in all: the signal comes 0.1 s
-#: after the first ended): half of them fall (a 3000 N·m push), early, and keep
-#: their trajectory at once, which shows that runs are finishing. With 12 runs, the
-#: ~1 s left after the first was too short on a loaded machine: the sweep ended
-#: before the signal, which then landed in the interpreter's exit (code 0).
+#: Runs of the signalled sweeps (~0.09 s each: the signal comes 0.1 s after the first
+#: ended): half of them fall (a 3000 N·m push), early, and keep their trajectory at
+#: once, which shows that runs are finishing. With 12 runs, the ~1 s left after the
+#: first was too short on a loaded machine: the sweep ended before the signal, which
+#: then landed in the interpreter's exit (code 0).
 SAMPLES = 20
+#: The group-signal sweeps are never resumed, so runs after the signal cost nothing:
+#: ~5 s of runs are left after the first, whatever the load on the client.
+GROUP_SAMPLES = 60
 
 
-def _sweep_folder(tmp_path: Path) -> Path:
+def _sweep_folder(tmp_path: Path, samples: int = SAMPLES) -> Path:
     sweep = {"name": "terminated", "seed": 3, "base": "paper", "controllers": ["pd"],
-             "samples": SAMPLES, "trajectories": {"falls": True, "outliers": 0},
+             "samples": samples, "trajectories": {"falls": True, "outliers": 0},
              "parameters": [{"name": "push_Nm", "keys": ["events.torques.0.torque_Nm"],
                              "kind": "choice", "values": [0.0, 3000.0]}]}  # fmt: skip
     (tmp_path / "sweep.toml").write_text(mapping_toml(sweep))
@@ -181,7 +184,7 @@ def test_a_signal_to_the_whole_group_stops_the_sweep_without_worker_tracebacks(
     tmp_path, signum, code
 ):
     """Ctrl-C in a terminal, or a batch queue's stop, reaches the workers too: they leave it."""
-    _sweep_folder(tmp_path)
+    _sweep_folder(tmp_path, GROUP_SAMPLES)
     argv = ["sweep", "sweep.toml", "--out", "out", "--workers", "1"]
     returned, printed, err = _terminated(argv, tmp_path, 0.1, signum=signum, group=True,
                                          ready=_a_run_finished(tmp_path / "out"))  # fmt: skip
@@ -189,4 +192,4 @@ def test_a_signal_to_the_whole_group_stops_the_sweep_without_worker_tracebacks(
     assert "Traceback" not in err and "leaked" not in err and "KeyboardInterrupt" not in err
     assert err.strip().splitlines()[-1].startswith("bipedctl sweep: interrupted")
     stored = _stored_ids(tmp_path / "out")
-    assert 0 < len(stored) < SAMPLES and len(set(stored)) == len(stored)
+    assert 0 < len(stored) < GROUP_SAMPLES and len(set(stored)) == len(stored)
