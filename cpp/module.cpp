@@ -14,6 +14,7 @@
 #include <string>
 
 #include "actuation.hpp"
+#include "hzd.hpp"
 #include "plants.hpp"
 #include "qp.hpp"
 #include "sliding.hpp"
@@ -337,6 +338,42 @@ NB_MODULE(_core, m)
     "quadprog's solve_qp(G, a, C, b) by the same dual method: (status, x, multipliers), the"
     " status \"solved\", \"inconsistent\", \"not positive definite\" (quadprog's two"
     " ValueErrors) or \"not terminated\".");
+
+  nb::class_<bipedctl::VirtualConstraints>(m, "VirtualConstraints")
+    .def(
+      "__init__",
+      [](bipedctl::VirtualConstraints * self, const bipedctl::RowMatrix & output_matrix,
+         const Vector & phase_weights, double theta_plus_rad, double phase_span_rad,
+         const bipedctl::RowMatrix & alpha) {
+        const Eigen::Index n = output_matrix.cols();
+        expect_size("phase_weights", phase_weights, n);
+        if (alpha.rows() != output_matrix.rows() || alpha.cols() < 4)
+          throw nb::value_error(
+            ("alpha has shape " + shape_text(alpha.rows(), alpha.cols()) + ", expected ("
+             + std::to_string(output_matrix.rows()) + ", M + 1 >= 4)")
+              .c_str());
+        new (self) bipedctl::VirtualConstraints(
+          output_matrix, phase_weights, theta_plus_rad, phase_span_rad, alpha);
+      },
+      "output_matrix"_a, "phase_weights"_a, "theta_plus_rad"_a, "phase_span_rad"_a, "alpha"_a)
+    .def(
+      "torque",
+      [](const bipedctl::VirtualConstraints & self,
+         const Eigen::Ref<const bipedctl::RowMatrix> & actuated,
+         const Eigen::Ref<const Vector> & theta, const Eigen::Ref<const Vector> & dtheta,
+         const Eigen::Ref<const bipedctl::RowMatrix> & D, const Eigen::Ref<const Vector> & h,
+         double kp_per_s2, double kd_per_s) {
+        const Eigen::Index n = theta.size(), outputs = self.outputs();
+        expect_size("dtheta", dtheta, n);
+        expect_size("h", h, n);
+        expect_shape("D", D, n, n);
+        expect_shape("actuated", actuated, n, outputs);
+        const bipedctl::HzdTorque r = self.torque(actuated, theta, dtheta, D, h, kp_per_s2,
+                                                  kd_per_s);
+        return nb::make_tuple(out(r.torque), out(r.y), out(r.dy), r.condition, r.s);
+      },
+      "actuated"_a, "theta"_a, "dtheta"_a, "D"_a, "h"_a, "kp_per_s2"_a, "kd_per_s"_a,
+      "hzd_torque of bipedctl.hzd.output_linearization at one state: (Tθ, y, ẏ, cond(A), s).");
 
   m.def(
     "terminal_sliding_torque",

@@ -153,3 +153,41 @@ class ActuationCore:
 
 def write_row(rows: Array, n: int, parts: list[np.ndarray]) -> None: ...
 def solve_qp(G: Array, a: Array, C: Array, b: Array) -> tuple[str, Array, Array]: ...
+def terminal_sliding_torque(
+    theta: Array,
+    theta_d: Array,
+    dtheta: Array,
+    dtheta_d: Array,
+    ddtheta_d: Array,
+    D: Array,
+    bias: Array,
+    alpha: float,
+    beta: float,
+    w1: float,
+    w2: float,
+    rate_floor: float,
+    error_floor: float,
+    reaching_gain: Array,
+    switching_gain: Array,
+    boundary_layer: float,
+) -> tuple[Array, Array, Array, Array, Array, int]: ...
+
+class VirtualConstraints:
+    def __init__(
+        self,
+        output_matrix: Array,
+        phase_weights: Array,
+        theta_plus_rad: float,
+        phase_span_rad: float,
+        alpha: Array,
+    ) -> None: ...
+    def torque(
+        self,
+        actuated: Array,
+        theta: Array,
+        dtheta: Array,
+        D: Array,
+        h: Array,
+        kp_per_s2: float,
+        kd_per_s: float,
+    ) -> tuple[Array, Array, Array, float, float]: ...

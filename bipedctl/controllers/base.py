@@ -77,9 +77,9 @@ class Controller(ABC):
         """Whether the loop that runs this law runs on the compiled core (default: ignored).
 
         The closed loop says it once it is built. A law whose arithmetic has a twin in
-        the compiled core (the terminal sliding laws) computes with the twin when
-        ``enabled`` and with its Python reference otherwise; the results agree to
-        rounding (tests/test_compiled.py).
+        the compiled core (the terminal sliding laws, the hzd law) computes with the
+        twin when ``enabled`` and with its Python reference otherwise; the results agree
+        to rounding (tests/test_compiled_sliding.py, tests/test_compiled_hzd.py).
         """
         return None
 

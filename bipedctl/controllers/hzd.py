@@ -35,7 +35,7 @@ from bipedctl.controllers.base import Controller
 from bipedctl.controllers.observation import Observation
 from bipedctl.controllers.registry import register_controller
 from bipedctl.errors import ControllerError
-from bipedctl.hzd.output_linearization import hzd_torque
+from bipedctl.hzd.output_linearization import HzdTorqueFunction, hzd_torque_function
 from bipedctl.model.coordinates import StanceCoordinates
 
 if TYPE_CHECKING:  # the HZD machinery loads with the first hzd controller, not at import
@@ -79,6 +79,8 @@ class HZD(Controller):
 
         self.gait: HZDGait | None = None if gait == "auto" else load_gait(gait)
         self._actuated: dict[int, np.ndarray] = {}
+        self._compiled = False
+        self._torque: tuple[HZDGait, HzdTorqueFunction] | None = None
         self.reset()
 
     def reset(self) -> None:
@@ -96,13 +98,20 @@ class HZD(Controller):
             from bipedctl.hzd.zero_dynamics import actuated_columns
 
             actuated = self._actuated[id(coords)] = actuated_columns(coords)
-        T_theta, self._y, self._dy, condition = hzd_torque(
-            gait.constraints, actuated, observation.theta, observation.dtheta, model.D, model.h,
+        if self._torque is None or self._torque[0] is not gait:
+            self._torque = (gait, hzd_torque_function(gait.constraints, self._compiled))
+        T_theta, self._y, self._dy, condition = self._torque[1](
+            actuated, observation.theta, observation.dtheta, model.D, model.h,
             self.kp_per_s2, self.kd_per_s, self.max_condition,
         )  # fmt: skip
         self._phase = np.array([gait.constraints.phase(observation.theta)])
         self._condition = np.array([condition])
         return T_theta
+
+    def use_compiled_core(self, enabled: bool) -> None:
+        """Compute the torque with its compiled twin when the loop runs on the compiled core."""
+        self._compiled = enabled
+        self._torque = None
 
     def internals(self) -> dict[str, np.ndarray]:
         """The last sample's outputs y [rad], ẏ [rad/s], phase s and cond(A)."""
