@@ -19,7 +19,7 @@ from bipedctl.actuation import single_support_torques
 from bipedctl.cli.hzd import design_settings
 from bipedctl.cli.main import _parser, main
 from bipedctl.controllers import check_controller, make_controller
-from bipedctl.errors import ControllerError
+from bipedctl.errors import ConfigurationError, ControllerError
 from bipedctl.hybrid.events import Swap, Touchdown
 from bipedctl.hzd.bezier import Bezier
 from bipedctl.hzd.design import (
@@ -138,6 +138,16 @@ def test_poincare_fixed_point_and_eigenvalues(rabbit, gait, orbit):
     # eigenvalues are O(e^(-20 T)) ≈ 1e-5 and the largest is the zero dynamics' own
     assert magnitudes[0] == pytest.approx(report.restricted_eigenvalue, abs=1e-4)
     assert magnitudes[1] < 1e-3
+
+
+def test_the_full_order_map_is_the_same_on_both_backends(rabbit, gait, orbit):
+    """The compiled twins in the integrand change P(x) only at the integrator's tolerance."""
+    x = np.concatenate([orbit.theta_plus, orbit.dtheta_plus * 1.05])
+    compiled = FullOrderMap(rabbit, gait)(x)
+    python = FullOrderMap(rabbit, gait, backend="python")(x)
+    assert np.abs(compiled - python).max() <= 1e-9 * np.abs(python).max()
+    with pytest.raises(ConfigurationError, match="backend 'c' is not one of"):
+        FullOrderMap(rabbit, gait, backend="c")
 
 
 @pytest.mark.slow

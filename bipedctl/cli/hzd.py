@@ -84,6 +84,9 @@ def add_hzd_parser(
                        help="robot to check it on (default: the one the gait names)")  # fmt: skip
     check.add_argument("--kp", type=float, default=400.0, help="output K_p [1/s²]")
     check.add_argument("--kd", type=float, default=40.0, help="output K_d [1/s]")
+    check.add_argument("--backend", choices=("compiled", "python"), default="compiled",
+                       help="the model and the law by the compiled core's twins (default) or"
+                       " the Python reference")  # fmt: skip
     check.set_defaults(func=check_command)
     return parser
 
@@ -211,7 +214,7 @@ def check_command(args: argparse.Namespace) -> int:
     robot = load_robot(args.robot or gait.robot)
     print(f"bipedctl hzd check: gait for '{gait.robot}' on robot '{robot.name}'")
     _print_orbit(robot, gait)
-    report = stability(robot, gait, args.kp, args.kd)
+    report = stability(robot, gait, args.kp, args.kd, backend=args.backend)
     magnitudes = np.abs(report.full_order_eigenvalues)
     restricted = abs(report.restricted_eigenvalue)
     print(f"  restricted Poincaré map (zero dynamics): |λ| = {restricted:.6g}")

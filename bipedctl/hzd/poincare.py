@@ -24,12 +24,16 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from bipedctl.errors import BipedctlError
+from bipedctl.compiled import core
+from bipedctl.errors import BipedctlError, ConfigurationError
 from bipedctl.hzd.hzd_gait import HZDGait
 from bipedctl.hzd.impact import ImpactMap
-from bipedctl.hzd.output_linearization import hzd_torque
+from bipedctl.hzd.output_linearization import hzd_torque_function
 from bipedctl.hzd.zero_dynamics import actuated_columns
-from bipedctl.model import Robot
+from bipedctl.model import CompiledStanceCoordinates, Robot
+
+#: What evaluates the model and the law: the compiled core's twins, or the Python reference.
+BACKENDS = ("compiled", "python")
 
 
 class StepFailed(BipedctlError):
@@ -64,11 +68,21 @@ class FullOrderMap:
         gait: Its HZD gait.
         kp_per_s2, kd_per_s: The law's output gains.
         rtol: Relative tolerance of the integration.
+        backend: "compiled": the reduced model and the law's torque by their compiled
+            twins (the Python reference, with a warning, where the core is not built);
+            "python": the reference. They agree to rounding, far below ``rtol``.
+
+    Raises:
+        ConfigurationError: An unknown backend.
     """
 
     def __init__(self, robot: Robot, gait: HZDGait, kp_per_s2: float = 400.0,
-                 kd_per_s: float = 40.0, rtol: float = 1e-11) -> None:  # fmt: skip
+                 kd_per_s: float = 40.0, rtol: float = 1e-11,
+                 backend: str = "compiled") -> None:  # fmt: skip
         """Model pieces for the left stance."""
+        if backend not in BACKENDS:
+            raise ConfigurationError(f"backend {backend!r} is not one of {BACKENDS}",
+                                     "use 'compiled' (the default) or 'python'")  # fmt: skip
         gait.check_robot(robot)
         self.gait = gait
         self.impact = ImpactMap(robot, "left")
@@ -77,12 +91,18 @@ class FullOrderMap:
         self.gains = (kp_per_s2, kd_per_s)
         self.rtol = rtol
         self._max_duration_s = 5.0
+        compiled = core() if backend == "compiled" else None
+        if compiled is not None:
+            self._evaluate = CompiledStanceCoordinates(robot, "left", compiled).evaluate
+        else:
+            self._evaluate = self.coords.evaluate
+        self._torque = hzd_torque_function(gait.constraints, compiled is not None)
 
     def _rhs(self, t: float, x: np.ndarray) -> np.ndarray:
         theta, dtheta = x[:5], x[5:]
-        state = self.coords.evaluate(theta, dtheta)
-        T_theta, *_ = hzd_torque(self.gait.constraints, self.actuated, theta, dtheta, state.D,
-                                 state.h, *self.gains)  # fmt: skip
+        state = self._evaluate(theta, dtheta)
+        T_theta, *_ = self._torque(self.actuated, theta, dtheta, state.D, state.h, *self.gains,
+                                   np.inf)  # fmt: skip
         return np.concatenate([dtheta, np.linalg.solve(state.D, T_theta - state.h)])
 
     def _landing(self, t: float, x: np.ndarray) -> float:
@@ -157,11 +177,14 @@ class StabilityReport:
 
 
 def stability(robot: Robot, gait: HZDGait, kp_per_s2: float = 400.0,
-              kd_per_s: float = 40.0) -> StabilityReport:  # fmt: skip
-    """Both Poincaré maps of ``gait`` on ``robot`` around its designed fixed point."""
+              kd_per_s: float = 40.0, backend: str = "compiled") -> StabilityReport:  # fmt: skip
+    """Both Poincaré maps of ``gait`` on ``robot`` around its designed fixed point.
+
+    ``backend`` is :class:`FullOrderMap`'s.
+    """
     orbit = gait.orbit(robot)
     x_star = np.concatenate([orbit.theta_plus, orbit.dtheta_plus])
-    full = FullOrderMap(robot, gait, kp_per_s2, kd_per_s)
+    full = FullOrderMap(robot, gait, kp_per_s2, kd_per_s, backend=backend)
     residual = float(np.abs(full(x_star) - x_star).max())
     eigenvalues = np.linalg.eigvals(full.jacobian(x_star))
     order = np.argsort(-np.abs(eigenvalues))
