@@ -40,7 +40,7 @@ execute_process(
 # paper-walk-physical sample instead of 56 (benchmarks/bench_sample_cost.py --budget).
 nanobind_add_module(_core NB_STATIC NOMINSIZE
                     cpp/module.cpp cpp/plants.cpp cpp/qp.cpp cpp/actuation.cpp
-                    cpp/sliding.cpp cpp/hzd.cpp)
+                    cpp/sliding.cpp cpp/hzd.cpp cpp/stretch.cpp)
 target_link_libraries(_core PRIVATE pinocchio::pinocchio_default)
 target_include_directories(_core PRIVATE "${NUMPY_INCLUDE}")
 # One rounding per operation, as NumPy's elementwise arithmetic in the Python path.

@@ -334,6 +334,15 @@ def budget() -> None:
     try:
         simulator = bc.Simulator(physical)
         loop = simulator.loop
+        stretch = loop.stretch
+        if stretch is not None:  # built (with the real core objects) before the proxies
+            loop.begin()
+            stretch.build()
+            stretch._stretch = _Proxy(stretch._stretch, ("run",), times,
+                                      "core: quiet stretches (their samples whole)")  # fmt: skip
+            stretch.run = times.timed(  # type: ignore[method-assign]
+                "quiet stretches (Python: the checks, the state handed back)", stretch.run
+            )
         for coords in loop.setup.coords.values():
             coords.rooted_model = _Proxy(
                 coords.rooted_model,
@@ -355,8 +364,10 @@ def budget() -> None:
             setattr(cls, name, function)
         CompiledCoulombContacts.step_and_report = step_and_report  # type: ignore[method-assign]
         compiled.write_row = write_row  # type: ignore[union-attr]
-    print(f"\ncompiled paper-walk-physical, {samples} samples: {plain * 1e6:.0f} µs a sample"
-          f" (best of 3), {total / samples * 1e6:.0f} µs with the timers:")  # fmt: skip
+    in_core = 0 if stretch is None else stretch.samples_run
+    print(f"\ncompiled paper-walk-physical, {samples} samples ({in_core} in quiet stretches):"
+          f" {plain * 1e6:.0f} µs a sample (best of 3), {total / samples * 1e6:.0f} µs with the"
+          " timers:")  # fmt: skip
     rest = total - sum(times.seconds.values())
     for name, seconds in [*sorted(times.seconds.items(), key=lambda item: -item[1]),
                           ("the stages' Python glue (and the timers)", rest)]:  # fmt: skip

@@ -18,6 +18,7 @@
 #include "plants.hpp"
 #include "qp.hpp"
 #include "sliding.hpp"
+#include "stretch.hpp"
 
 namespace nb = nanobind;
 using namespace nb::literals;
@@ -151,6 +152,9 @@ NB_MODULE(_core, m)
       "free_velocity", [](const bipedctl::CoulombStepper & s) { return out(s.free_velocity); })
     .def_prop_ro(
       "group_moments", [](const bipedctl::CoulombStepper & s) { return out(s.group_moments); })
+    .def_prop_ro("foot_forces", [](const bipedctl::CoulombStepper & s) { return out(s.foot_forces); })
+    .def_prop_ro("foot_moments", [](const bipedctl::CoulombStepper & s) { return out(s.foot_moments); })
+    .def_prop_ro("landmarks", [](const bipedctl::CoulombStepper & s) { return out(s.landmarks); })
     .def_ro("iterations", &bipedctl::CoulombStepper::iterations)
     .def_ro("converged", &bipedctl::CoulombStepper::converged)
     .def_rw("steps", &bipedctl::CoulombStepper::steps)
@@ -374,6 +378,204 @@ NB_MODULE(_core, m)
       },
       "actuated"_a, "theta"_a, "dtheta"_a, "D"_a, "h"_a, "kp_per_s2"_a, "kd_per_s"_a,
       "hzd_torque of bipedctl.hzd.output_linearization at one state: (Tθ, y, ẏ, cond(A), s).");
+
+  nb::class_<bipedctl::LawTwin>(m, "LawTwin");
+
+  nb::class_<bipedctl::AnftsmTwin, bipedctl::LawTwin>(m, "AnftsmTwin")
+    .def(
+      "__init__",
+      [](bipedctl::AnftsmTwin * self, const std::vector<double> & ssp_surface,
+         const std::vector<double> & dsp_surface, const Vector & w_ssp, const Vector & w_dsp,
+         const Vector & xi_ssp, const Vector & xi_dsp, const Vector & eps_ssp,
+         const Vector & eps_dsp, double boundary_layer, bool shared_estimates) {
+        for (const auto * surface : {&ssp_surface, &dsp_surface})
+          if (surface->size() != 6)
+            throw nb::value_error("a surface is (alpha, beta, w1, w2, rate_floor, error_floor)");
+        for (const auto & [name, value, size] :
+             {std::tuple{"w_ssp", &w_ssp, 5}, std::tuple{"w_dsp", &w_dsp, 5},
+              std::tuple{"xi_ssp", &xi_ssp, 5}, std::tuple{"xi_dsp", &xi_dsp, 5},
+              std::tuple{"eps_ssp", &eps_ssp, 3}, std::tuple{"eps_dsp", &eps_dsp, 3}})
+          expect_size(name, *value, size);
+        auto surface = [](const std::vector<double> & p) {
+          return bipedctl::TerminalSurface{p[0], p[1], p[2], p[3], p[4], p[5]};
+        };
+        new (self) bipedctl::AnftsmTwin(
+          surface(ssp_surface), surface(dsp_surface), w_ssp, w_dsp, xi_ssp, xi_dsp, eps_ssp,
+          eps_dsp, boundary_layer, shared_estimates);
+      },
+      "ssp_surface"_a, "dsp_surface"_a, "w_ssp"_a, "w_dsp"_a, "xi_ssp"_a, "xi_dsp"_a,
+      "eps_ssp"_a, "eps_dsp"_a, "boundary_layer"_a, "shared_estimates"_a)
+    .def(
+      "load",
+      [](bipedctl::AnftsmTwin & self, const Matrix & delta_hat_ssp, const Matrix & delta_hat_dsp,
+         int pending_phase, const Matrix & pending_rate, const Vector & surface,
+         const Vector & switching_gain, const Vector & equivalent, const Vector & auxiliary) {
+        for (const auto & [name, value] :
+             {std::pair{"delta_hat_ssp", &delta_hat_ssp}, std::pair{"delta_hat_dsp", &delta_hat_dsp},
+              std::pair{"pending_rate", &pending_rate}})
+          expect_shape(name, *value, 3, 5);
+        for (const auto & [name, value] :
+             {std::pair{"surface", &surface}, std::pair{"switching_gain", &switching_gain},
+              std::pair{"equivalent", &equivalent}, std::pair{"auxiliary", &auxiliary}})
+          expect_size(name, *value, 5);
+        if (pending_phase < -1 || pending_phase > 1)
+          throw nb::value_error("pending_phase is -1 (none), 0 (ssp) or 1 (dsp)");
+        self.load(delta_hat_ssp, delta_hat_dsp, pending_phase, pending_rate, surface,
+                  switching_gain, equivalent, auxiliary);
+      },
+      "delta_hat_ssp"_a, "delta_hat_dsp"_a, "pending_phase"_a, "pending_rate"_a, "surface"_a,
+      "switching_gain"_a, "equivalent"_a, "auxiliary"_a)
+    .def(
+      "compute",
+      [](bipedctl::AnftsmTwin & self, bool ssp, const Vector & theta, const Vector & dtheta,
+         const Vector & theta_d, const Vector & dtheta_d, const Vector & ddtheta_d,
+         const Matrix & D, const Vector & h, const Matrix & J, const Vector & drift,
+         double dt_s) -> nb::object {
+        for (const auto & [name, value] :
+             {std::pair{"theta", &theta}, std::pair{"dtheta", &dtheta},
+              std::pair{"theta_d", &theta_d}, std::pair{"dtheta_d", &dtheta_d},
+              std::pair{"ddtheta_d", &ddtheta_d}, std::pair{"h", &h}})
+          expect_size(name, *value, 5);
+        expect_shape("D", D, 5, 5);
+        expect_shape("J", J, 2, 5);
+        expect_size("drift", drift, 2);
+        bipedctl::RootedModel::Reduced model;
+        model.D = D;
+        model.h = h;
+        model.swing_foot_jacobian = J;
+        model.swing_foot_drift = drift;
+        Vector torque;
+        if (!self.compute(ssp, theta, dtheta, theta_d, dtheta_d, ddtheta_d, model, dt_s, torque))
+          return nb::none();
+        return out(torque);
+      },
+      "ssp"_a, "theta"_a, "dtheta"_a, "theta_d"_a, "dtheta_d"_a, "ddtheta_d"_a, "D"_a, "h"_a,
+      "J"_a, "drift"_a, "dt_s"_a,
+      "Tθ at one sample, on trial (commit() keeps the state); None where the Python law answers.")
+    .def("commit", &bipedctl::AnftsmTwin::commit)
+    .def(
+      "state",
+      [](const bipedctl::AnftsmTwin & self) {
+        const auto & s = self.state();
+        return nb::make_tuple(
+          out(s.delta_hat[0]), out(s.delta_hat[1]), s.pending_phase, out(s.pending_rate),
+          out(s.surface), out(s.switching_gain), out(s.equivalent), out(s.auxiliary));
+      },
+      "(δ̂_ssp, δ̂_dsp, pending phase, pending rate, S, K, T_eq, T_au) of the last sample kept.");
+
+  nb::class_<bipedctl::CtcTwin, bipedctl::LawTwin>(m, "CtcTwin")
+    .def(
+      "__init__",
+      [](bipedctl::CtcTwin * self, const Vector & kp_per_s2, const Vector & kd_per_s) {
+        expect_size("kp_per_s2", kp_per_s2, 5);
+        expect_size("kd_per_s", kd_per_s, 5);
+        new (self) bipedctl::CtcTwin(kp_per_s2, kd_per_s);
+      },
+      "kp_per_s2"_a, "kd_per_s"_a)
+    .def(
+      "compute",
+      [](bipedctl::CtcTwin & self, bool ssp, const Vector & theta, const Vector & dtheta,
+         const Vector & theta_d, const Vector & dtheta_d, const Vector & ddtheta_d,
+         const Matrix & D, const Vector & h, const Matrix & J, const Vector & drift) -> nb::object {
+        expect_shape("D", D, 5, 5);
+        expect_shape("J", J, 2, 5);
+        bipedctl::RootedModel::Reduced model;
+        model.D = D;
+        model.h = h;
+        model.swing_foot_jacobian = J;
+        model.swing_foot_drift = drift;
+        Vector torque;
+        if (!self.compute(ssp, theta, dtheta, theta_d, dtheta_d, ddtheta_d, model, 0.0, torque))
+          return nb::none();
+        return out(torque);
+      },
+      "ssp"_a, "theta"_a, "dtheta"_a, "theta_d"_a, "dtheta_d"_a, "ddtheta_d"_a, "D"_a, "h"_a,
+      "J"_a, "drift"_a, "Tθ at one sample; None where the Python law answers (not finite).");
+
+  nb::class_<bipedctl::Stretch>(m, "Stretch")
+    .def(
+      "__init__",
+      [](bipedctl::Stretch * self, std::shared_ptr<bipedctl::ActuationCore> actuation,
+         std::shared_ptr<bipedctl::RootedModel> left, std::shared_ptr<bipedctl::RootedModel> right,
+         const Matrix & theta_of_q_left, const Vector & theta_offset_left,
+         const Matrix & theta_of_q_right, const Vector & theta_offset_right,
+         const Matrix & selection, double control_period_s, double plant_dt_s,
+         double touchdown_force_N, double arm_height_m, double fall_hip_height_m,
+         double fall_pitch_rad, double late_limit_s, double ssp_duration_s,
+         double dsp_duration_s) {
+        bipedctl::StretchSetup setup;
+        setup.theta_of_q[0] = theta_of_q_left;
+        setup.theta_of_q[1] = theta_of_q_right;
+        setup.theta_offset[0] = theta_offset_left;
+        setup.theta_offset[1] = theta_offset_right;
+        setup.selection = selection;
+        setup.control_period_s = control_period_s;
+        setup.plant_dt_s = plant_dt_s;
+        setup.touchdown_force_N = touchdown_force_N;
+        setup.arm_height_m = arm_height_m;
+        setup.fall_hip_height_m = fall_hip_height_m;
+        setup.fall_pitch_rad = fall_pitch_rad;
+        setup.late_limit_s = late_limit_s;
+        setup.ssp_duration_s = ssp_duration_s;
+        setup.dsp_duration_s = dsp_duration_s;
+        new (self) bipedctl::Stretch(std::move(actuation), std::move(left), std::move(right), setup);
+      },
+      "actuation"_a, "left"_a, "right"_a, "theta_of_q_left"_a, "theta_offset_left"_a,
+      "theta_of_q_right"_a, "theta_offset_right"_a, "selection"_a, "control_period_s"_a,
+      "plant_dt_s"_a, "touchdown_force_N"_a, "arm_height_m"_a, "fall_hip_height_m"_a,
+      "fall_pitch_rad"_a, "late_limit_s"_a, "ssp_duration_s"_a, "dsp_duration_s"_a)
+    .def(
+      "run",
+      [](const bipedctl::Stretch & self, bipedctl::CoulombStepper & plant, bipedctl::LawTwin & law,
+         bool ssp, int stance, double phase_start_s, double stance_anchor_z_m,
+         double header_phase, double header_side, double header_step, const Vector & feet_down,
+         const Matrix & moment_map, int first_sample, const Eigen::Ref<const Matrix> & ref_theta,
+         const Eigen::Ref<const Matrix> & ref_dtheta, const Eigen::Ref<const Matrix> & ref_ddtheta,
+         const Eigen::Ref<const Matrix> & ref_hip, const Eigen::Ref<const Matrix> & ref_foot,
+         int plan_id, const std::vector<int> & binding_codes, long max_samples, double t_end_s,
+         double quiet_until_s, long sample, double t_previous_s, const Vector & q,
+         const Vector & v, const Matrix & landmarks, bool armed, int status, int binding_code,
+         const Vector & window_N, const Matrix & foot_forces_N,
+         nb::ndarray<double, nb::ndim<2>, nb::c_contig, nb::device::cpu> rows) {
+        if (stance != 0 && stance != 1)
+          throw nb::value_error("stance is 0 (left) or 1 (right)");
+        expect_size("q", q, plant.nq());
+        expect_size("v", v, plant.nv());
+        expect_shape("landmarks", landmarks, 3, 2);
+        expect_shape("foot_forces_N", foot_forces_N, 2, 2);
+        expect_size("feet_down", feet_down, 2);
+        if (window_N.size() < 1)
+          throw nb::value_error("window_N is empty");
+        for (const auto * reference : {&ref_theta, &ref_dtheta, &ref_ddtheta})
+          if (reference->cols() != 5 || reference->rows() != ref_theta.rows() || reference->rows() < 1)
+            throw nb::value_error("the reference's θ, θ̇, θ̈ are N × 5 arrays of one N ≥ 1");
+        if (ref_hip.rows() != ref_theta.rows() || ref_foot.rows() != ref_theta.rows()
+            || ref_hip.cols() != 2 || ref_foot.cols() != 2)
+          throw nb::value_error("the reference's hip and foot are N × 2 arrays");
+        bipedctl::StretchPhase phase{ssp, stance, phase_start_s, stance_anchor_z_m, header_phase,
+                                     header_side, header_step, feet_down, moment_map,
+                                     first_sample};
+        bipedctl::StretchState state{sample, t_previous_s, q, v, landmarks, armed, status,
+                                     binding_code, window_N, foot_forces_N};
+        Eigen::Map<Matrix> log(rows.data(), static_cast<Eigen::Index>(rows.shape(0)),
+                               static_cast<Eigen::Index>(rows.shape(1)));
+        const bipedctl::StretchEnd end = self.run(
+          plant, law, phase, ref_theta, ref_dtheta, ref_ddtheta, ref_hip, ref_foot, plan_id,
+          binding_codes, max_samples, t_end_s, quiet_until_s, state, log);
+        return nb::make_tuple(
+          static_cast<int>(end), state.sample, state.t_previous_s, out(state.q), out(state.v),
+          out(state.landmarks), state.armed, state.status, state.binding_code,
+          out(state.window_N), out(state.foot_forces_N));
+      },
+      "plant"_a, "law"_a, "ssp"_a, "stance"_a, "phase_start_s"_a, "stance_anchor_z_m"_a,
+      "header_phase"_a, "header_side"_a, "header_step"_a, "feet_down"_a, "moment_map"_a,
+      "first_sample"_a, "ref_theta"_a, "ref_dtheta"_a, "ref_ddtheta"_a, "ref_hip"_a,
+      "ref_foot"_a, "plan_id"_a, "binding_codes"_a, "max_samples"_a, "t_end_s"_a,
+      "quiet_until_s"_a, "sample"_a, "t_previous_s"_a, "q"_a, "v"_a, "landmarks"_a, "armed"_a,
+      "status"_a, "binding_code"_a, "window_N"_a, "foot_forces_N"_a, "rows"_a,
+      "Quiet samples from this state: (end, sample, t_previous_s, q, v, landmarks, armed,"
+      " status, binding_code, window_N, foot_forces_N); end 0: the next sample is Python's, 1:"
+      " max_samples run, 2: the last sample's step guards fire (Python applies them).");
 
   m.def(
     "terminal_sliding_torque",

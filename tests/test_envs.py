@@ -52,11 +52,27 @@ def _assert_same_run(traj: bc.Trajectory, reference: bc.Trajectory, internals: l
 @pytest.mark.slow
 @pytest.mark.parametrize("scenario", ["paper", "paper-physical"])
 def test_a_zero_residual_is_the_scenarios_run_bit_for_bit(scenario):
+    """The environment steps the simulator's stages: the same run, bit for bit.
+
+    A simulator's own run hands its quiet samples to the compiled core whole
+    (bc.hybrid.stretch); the agent needs every observation, so the environment steps
+    each sample through the stages, the run ``stretches=False`` makes. The default run
+    equals it to rounding (tests/test_stretch.py): here to 1e-9 of each array's largest
+    entry, with the same outcome and events.
+    """
     env = make(scenario)
     _, rewards, info = _episode(env, lambda o: np.zeros(5))
-    reference = bc.simulate(bc.load_scenario(scenario))
+    reference = bc.Simulator(bc.load_scenario(scenario), stretches=False).run()
     traj = env.trajectory()
     _assert_same_run(traj, reference, list(reference.internals))
+    default = bc.simulate(bc.load_scenario(scenario))
+    assert default.result.outcome == reference.result.outcome
+    assert [type(e) for e in default.events] == [type(e) for e in reference.events]
+    got = _arrays(default)
+    for name, expected in _arrays(reference).items():
+        expected, value = expected.astype(float), got[name].astype(float)
+        scale = max(1.0, float(np.max(np.abs(expected))))
+        assert np.max(np.abs(value - expected)) <= 1e-9 * scale, name
     assert len(rewards) == len(reference)  # one step per control sample
     assert info["verdict"] == plan_verdict(bc.summarize(reference))
     assert np.array_equal(traj.internals["residual_Nm"], np.zeros((len(reference), 5)))

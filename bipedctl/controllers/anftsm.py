@@ -34,6 +34,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from bipedctl.compiled import core
 from bipedctl.controllers.base import Controller
 from bipedctl.controllers.contract import joint_gains
 from bipedctl.controllers.observation import Observation, Phase
@@ -135,6 +136,7 @@ class ANFTSM(Controller):
         self.shared_estimates = bool(shared_estimates)
         self.boundary_layer = check_boundary_layer(boundary_layer)
         self._sliding_torque: SlidingTorqueFunction = terminal_sliding_torque
+        self._twin: AnftsmTwin | None = None
         self.reset()
 
     def reset(self) -> None:
@@ -192,6 +194,18 @@ class ANFTSM(Controller):
     def use_compiled_core(self, enabled: bool) -> None:
         """Compute (27)–(30) with their compiled twin when the loop runs on the compiled core."""
         self._sliding_torque = sliding_torque_function(enabled)
+        self._twin = AnftsmTwin(self) if enabled else None
+
+    def compiled_twin(self) -> AnftsmTwin | None:
+        """This law in the compiled core (on a compiled loop), for quiet stretches.
+
+        None for a subclass that changes compute() or internals(): the twin is this
+        class's law, not the subclass's.
+        """
+        cls = type(self)
+        if cls.compute is not ANFTSM.compute or cls.internals is not ANFTSM.internals:
+            return None
+        return self._twin
 
     def internals(self) -> dict[str, np.ndarray]:
         """S, both estimates, the adaptation rate, the switching gain, T_eq and T_au."""
@@ -210,6 +224,54 @@ class ANFTSM(Controller):
         if self._pending is not None:
             phase, rate = self._pending
             self._estimates[phase] += dt_s * rate
+
+
+class AnftsmTwin:
+    """:meth:`ANFTSM.compute` and its estimates in the compiled core (``cpp/stretch.cpp``).
+
+    The same operations in the same order (the column sums of δ̂ ⊙ regressor, and
+    D₀ products, in Eigen instead of BLAS); :meth:`load` and :meth:`store` move the
+    law's state (δ̂ of both phases, the pending rate and the last internals) across.
+
+    Args:
+        law: The Python law.
+    """
+
+    def __init__(self, law: ANFTSM) -> None:
+        """Hand the law's parameters to the compiled core."""
+        compiled = core()
+        assert compiled is not None, "use_compiled_core(True) is said only by a compiled loop"
+        self.law = law
+        surfaces = [law.surfaces[phase] for phase in (Phase.SSP, Phase.DSP)]
+        self.core = compiled.AnftsmTwin(
+            *([s.alpha, s.beta, s.w1, s.w2, s.rate_floor, s.error_floor] for s in surfaces),
+            law.w["ssp"], law.w["dsp"], law.xi["ssp"], law.xi["dsp"], law.eps["ssp"],
+            law.eps["dsp"], law.boundary_layer or 0.0, law.shared_estimates,
+        )  # fmt: skip
+
+    def load(self) -> None:
+        """The law's state into the twin."""
+        law = self.law
+        phase, rate = -1, _ZEROS_3x5
+        if law._pending is not None:
+            phase, rate = _PHASES.index(law._pending[0]), law._pending[1]
+        values = law._internals
+        self.core.load(law._estimates["ssp"], law._estimates["dsp"], phase, rate, values["S"],
+                       values["switching_gain"], values["T_eq"], values["T_au"])  # fmt: skip
+
+    def store(self) -> None:
+        """The twin's state into the law: as if its last samples had run in Python."""
+        law = self.law
+        ssp, dsp, phase, rate, surface, gain, equivalent, auxiliary = self.core.state()
+        law._estimates["ssp"][:] = ssp
+        law._estimates["dsp"][:] = dsp  # the same array when the estimates are shared
+        law._pending = None if phase < 0 else (_PHASES[phase], rate)
+        law._internals = {"S": surface, "delta_hat_rate": rate, "switching_gain": gain,
+                          "T_eq": equivalent, "T_au": auxiliary}  # fmt: skip
+
+
+_PHASES = (Phase.SSP, Phase.DSP)
+_ZEROS_3x5 = np.zeros((3, 5))
 
 
 def _adaptation_gains(value: Sequence[float], name: str) -> np.ndarray:

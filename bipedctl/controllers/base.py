@@ -22,11 +22,27 @@ import functools
 import inspect
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Mapping
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Protocol
 
 import numpy as np
 
 from bipedctl.controllers.observation import Observation
+
+
+class CompiledTwin(Protocol):
+    """A law's twin in the compiled core (:meth:`Controller.compiled_twin`).
+
+    Attributes:
+        core: The compiled law (a ``bipedctl.compiled`` ``LawTwin``).
+    """
+
+    core: Any
+
+    def load(self) -> None:
+        """Copy the Python law's state into the twin (before a stretch)."""
+
+    def store(self) -> None:
+        """Copy the twin's state back into the Python law (after a stretch)."""
 
 
 class Controller(ABC):
@@ -80,6 +96,16 @@ class Controller(ABC):
         the compiled core (the terminal sliding laws, the hzd law) computes with the
         twin when ``enabled`` and with its Python reference otherwise; the results agree
         to rounding (tests/test_compiled_sliding.py, tests/test_compiled_hzd.py).
+        """
+        return None
+
+    def compiled_twin(self) -> CompiledTwin | None:
+        """The law's state and arithmetic in the compiled core, for quiet stretches; None here.
+
+        On the compiled core a frictional run hands the samples where no guard can fire
+        to the core whole (:mod:`bipedctl.hybrid.stretch`), which needs the law there
+        too: ANFTSM returns its twin once ``use_compiled_core(True)`` was said. Every
+        other law (and a plug-in) keeps this default, and its samples stay in Python.
         """
         return None
 

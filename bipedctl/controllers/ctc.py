@@ -23,6 +23,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from bipedctl.compiled import core
 from bipedctl.controllers.base import Controller
 from bipedctl.controllers.contract import joint_gains
 from bipedctl.controllers.observation import Observation
@@ -67,6 +68,7 @@ class CTC(Controller):
         """Store the gains (scalars are applied to every joint)."""
         self.kp_per_s2 = joint_gains(kp_per_s2, "kp_per_s2")
         self.kd_per_s = joint_gains(kd_per_s, "kd_per_s")
+        self._twin: CtcTwin | None = None
 
     def reset(self) -> None:
         """Nothing to reset: CTC has no state."""
@@ -79,3 +81,35 @@ class CTC(Controller):
             - self.kp_per_s2 * observation.error
         )
         return computed_torque(observation, acceleration)
+
+    def use_compiled_core(self, enabled: bool) -> None:
+        """On a compiled loop, keep a twin of this law in the core for quiet stretches."""
+        self._twin = CtcTwin(self) if enabled else None
+
+    def compiled_twin(self) -> CtcTwin | None:
+        """This law in the compiled core, for quiet stretches (None for a subclass's compute)."""
+        if type(self).compute is not CTC.compute or type(self).internals is not CTC.internals:
+            return None
+        return self._twin
+
+
+class CtcTwin:
+    """:meth:`CTC.compute` in the compiled core (``cpp/stretch.cpp``): the same arithmetic.
+
+    CTC has no state, so :meth:`load` and :meth:`store` have nothing to move.
+
+    Args:
+        law: The Python law.
+    """
+
+    def __init__(self, law: CTC) -> None:
+        """Hand the gains to the compiled core."""
+        compiled = core()
+        assert compiled is not None, "use_compiled_core(True) is said only by a compiled loop"
+        self.core = compiled.CtcTwin(law.kp_per_s2, law.kd_per_s)
+
+    def load(self) -> None:
+        """Nothing: CTC has no state."""
+
+    def store(self) -> None:
+        """Nothing: CTC has no state."""

@@ -55,6 +55,7 @@ from bipedctl.hybrid.stages import (
     Sensors,
     virtual_ankle_map,
 )
+from bipedctl.hybrid.stretch import quiet_stretch
 from bipedctl.hybrid.trajectory import PHASE_CODES, SIDE_CODES
 from bipedctl.model import Phase, check_side
 from bipedctl.plant import Plant
@@ -148,7 +149,9 @@ class ClosedLoop:
         samples: Control samples stepped since the last begin/start.
     """
 
-    def __init__(self, setup: RunSetup, controller: Controller, *, log: bool = True) -> None:
+    def __init__(
+        self, setup: RunSetup, controller: Controller, *, log: bool = True, stretches: bool = True
+    ) -> None:
         """Build the stages; the plant is built by :meth:`begin` or :meth:`start`."""
         self.setup = setup
         self.controller = controller
@@ -170,8 +173,9 @@ class ClosedLoop:
         )  # fmt: skip
         self.disturbances = Disturbances(scenario.events)
         self.selection = setup.coords["left"].actuator_selection
-        self._ankle_map = virtual_ankle_map(setup.nominal)
-        self._moment_map: tuple[np.ndarray | None, np.ndarray] = (None, self._ankle_map)
+        #: (2 × actuators): the ankle torque a point foot's ground takes while it is down.
+        self.ankle_map = virtual_ankle_map(setup.nominal)
+        self._moment_map: tuple[np.ndarray | None, np.ndarray] = (None, self.ankle_map)
         self._keeps_log = log
         self.plant: Plant = setup.make_plant()
         self._plant_is_fresh = True  # the first begin/start uses it, later ones build anew
@@ -181,6 +185,7 @@ class ClosedLoop:
         self._state: tuple[np.ndarray, np.ndarray] | None = None
         self._sensed: _Sensed | None = None
         self._t_previous_s = 0.0
+        self.stretch = quiet_stretch(self) if stretches and log else None
 
     # -- where the loop starts ------------------------------------------------------------
 
@@ -259,6 +264,32 @@ class ClosedLoop:
     def t_s(self) -> float:
         """The time of the next sample [s]."""
         return self.samples * self.control_period_s
+
+    @property
+    def t_previous_s(self) -> float:
+        """The time of the last sample the law was given [s] (its observation's dt_s is from it)."""
+        return self._t_previous_s
+
+    def run_quietly(self, max_samples: int) -> int:
+        """Up to ``max_samples`` samples in the compiled core where nothing can happen.
+
+        The loop's quiet stretch (:mod:`bipedctl.hybrid.stretch`), if it has one and
+        no observation is pending: the samples run as :meth:`step` would run them.
+
+        Returns:
+            How many ran: 0 when the next sample is :meth:`step`'s.
+        """
+        if self.stretch is None or self._sensed is not None or self._state is None:
+            return 0
+        return self.stretch.run(max_samples)
+
+    def resume_after_stretch(
+        self, q: np.ndarray, v: np.ndarray, samples: int, t_previous_s: float
+    ) -> None:
+        """The state a quiet stretch ended in: (q, v) before sample ``samples``."""
+        self._state = (q, v)
+        self.samples = samples
+        self._t_previous_s = t_previous_s
 
     def observe_now(self) -> Observation:
         """The observation at the current state and time (nothing is stepped or logged)."""
@@ -448,7 +479,7 @@ class ClosedLoop:
         plant = self.plant
         feet_down = self.machine.feet_down
         if self._moment_map[0] is not feet_down:  # the virtual ankles of the feet down
-            self._moment_map = (feet_down, self._ankle_map * feet_down[:, None])
+            self._moment_map = (feet_down, self.ankle_map * feet_down[:, None])
         forces = plant.foot_forces_N()
         moments = plant.foot_moments_Nm() + self._moment_map[1].dot(u)
         if self.log is not None:

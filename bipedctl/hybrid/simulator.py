@@ -55,6 +55,9 @@ class Simulator:
         initial_state: (θ, θ̇) to start from instead of the reference at t = 0.
         progress: Called as ``progress(t_s, t_end_s)`` about every 0.1 s of
             simulated time.
+        stretches: Run the samples where nothing can happen in the compiled core
+            (:mod:`~bipedctl.hybrid.stretch`; the same run to rounding); False runs
+            every sample through the Python stages.
 
     Attributes:
         setup: The scenario resolved (robots, plant, gait, rates, limits).
@@ -73,6 +76,7 @@ class Simulator:
         controller: Controller | None = None,
         initial_state: tuple[np.ndarray, np.ndarray] | None = None,
         progress: ProgressCallback | None = None,
+        stretches: bool = True,
     ) -> None:
         """Resolve the scenario, plan and check the gait, build the controller and the loop."""
         if controller is not None and not isinstance(controller, Controller):
@@ -91,7 +95,7 @@ class Simulator:
             scenario.controller.name, **scenario.controller.params
         )
         self.progress = progress
-        self.loop = ClosedLoop(self.setup, self.controller)
+        self.loop = ClosedLoop(self.setup, self.controller, stretches=stretches)
 
     def run(self) -> Trajectory:
         """Simulate until the requested steps are walked, the robot falls or time runs out.
@@ -109,9 +113,11 @@ class Simulator:
         loop.begin()
         t_end_s = self.setup.t_end_s
         next_progress_s = 0.1
+        period_s = loop.control_period_s
+        stretch = max(1, round(0.1 / period_s))  # samples; Ctrl-C and progress wait no longer
         try:
-            while loop.step() is not None:
-                t = (loop.samples - 1) * loop.control_period_s
+            while loop.run_quietly(stretch) or loop.step() is not None:
+                t = (loop.samples - 1) * period_s
                 if self.progress is not None and t >= next_progress_s:
                     self.progress(t, t_end_s)
                     next_progress_s += 0.1

@@ -110,6 +110,11 @@ class Sensors:
         #: The swing foot's normal force at the last few samples [N].
         self.window_N = np.zeros(max(1, debounce_samples))
 
+    @property
+    def quiet(self) -> bool:
+        """Whether there is no noise: the measured θ, θ̇ are the true ones."""
+        return self._quiet
+
     def reset(self, seed: int) -> None:
         """A new run: the noise generator seeded, the readings cleared."""
         self.rng = np.random.default_rng(seed)
@@ -370,6 +375,11 @@ class CompiledActuation(Actuation):
         )  # fmt: skip
         self._plan_ids: dict[tuple[Phase, str, tuple[int, ...]], tuple[int, list[str]]] = {}
 
+    @property
+    def core(self) -> object:
+        """The compiled ``ActuationCore`` (a quiet stretch calls it directly)."""
+        return self._core
+
     def actuate(
         self, observation: Observation, T_theta: np.ndarray, q: np.ndarray, v: np.ndarray
     ) -> Actuated:
@@ -378,11 +388,8 @@ class CompiledActuation(Actuation):
         ssp = phase is Phase.SSP
         plan_id, names = -1, None
         if self.feasibility is not None:
-            servo = self.foot_servo
-            fixed = (servo.ankle_index(other_side(stance)),) if servo is not None and ssp else ()
-            plan_id, names = self._plan_ids.get((phase, stance, fixed)) or self._register(
-                phase, stance, fixed
-            )
+            key = self._plan_key(phase, stance)
+            plan_id, names = self._plan_ids.get(key) or self._register(*key)
         state = observation.model.reduced
         u_command, u, status, binding, violation = self._core.actuate(
             ssp, _SIDE_INDEX[stance], plan_id, state.D, state.h, state.swing_foot_jacobian,
@@ -395,6 +402,29 @@ class CompiledActuation(Actuation):
         result = FeasibleTorques(u_command, status, None if binding < 0 else names[binding],
                                  violation)  # fmt: skip
         return Actuated(u_command, u, result)
+
+    def registered_plan(self, phase: Phase, stance: str) -> tuple[int, list[int]] | None:
+        """The layer's plan for (phase, stance) as the core knows it, if it was handed over.
+
+        Returns:
+            (plan id, the log code of each constraint the plan names, -2 for one that
+            has not bound yet); (-1, []) without the layer; None before its first use.
+        """
+        if self.feasibility is None:
+            return -1, []
+        entry = self._plan_ids.get(self._plan_key(phase, stance))
+        if entry is None:
+            return None
+        plan_id, names = entry
+        return plan_id, [self._codes.get(name, -2) for name in names]
+
+    def _plan_key(self, phase: Phase, stance: str) -> tuple[Phase, str, tuple[int, ...]]:
+        """(phase, stance, the actuators the foot servo fixes) of a layer plan."""
+        servo = self.foot_servo
+        fixed: tuple[int, ...] = ()
+        if servo is not None and phase is Phase.SSP:
+            fixed = (servo.ankle_index(other_side(stance)),)
+        return phase, stance, fixed
 
     def _register(self, phase: Phase, stance: str, fixed: tuple[int, ...]) -> tuple[int, list[str]]:
         """Hand the layer's plan of (phase, stance, fixed actuators) to the core, once."""

@@ -153,6 +153,11 @@ class StanceCoordinates:
         """θ, θ̇ of the generalized state (q, v): θ = A q_rot + c, θ̇ = A v_rot."""
         return self._A_q.dot(q) + self._c, self._A_q.dot(v)
 
+    @property
+    def generalized_map(self) -> tuple[np.ndarray, np.ndarray]:
+        """(A, c) of :meth:`from_generalized`: θ = A q + c, θ̇ = A v (A: 5 × nv)."""
+        return self._A_q, self._c
+
     def to_generalized(
         self,
         theta: np.ndarray,

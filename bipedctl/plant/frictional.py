@@ -37,6 +37,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from types import ModuleType
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -325,6 +326,11 @@ class CompiledCoulombContacts:
         return list(self._groups)
 
     @property
+    def stepper(self) -> Any:
+        """The compiled core's ``CoulombStepper`` (a quiet stretch steps it directly)."""
+        return self._stepper
+
+    @property
     def impulses_Ns(self) -> np.ndarray:
         """The last step's impulses (x, y, z per point) [N·s]: the next step's warm start."""
         impulses: np.ndarray = self._stepper.impulses
@@ -521,6 +527,25 @@ class FrictionalPlant(Plant):
         if self._reported is not None:
             return self._reported[0]
         return super().foot_forces_N()
+
+    @property
+    def compiled_stepper(self) -> Any | None:
+        """The compiled core's contact step (``core.CoulombStepper``); None on the Python path."""
+        if isinstance(self.contacts, CompiledCoulombContacts):
+            return self.contacts.stepper
+        return None
+
+    def stepped_in_core(self, q: np.ndarray) -> None:
+        """The compiled stepper made the last steps itself (a quiet stretch) and ended at q.
+
+        Its last step's point forces and statuses, the feet's forces and moments and the
+        landmarks at q become this plant's, as :meth:`step` would have left them.
+        """
+        stepper = self.contacts.stepper  # type: ignore[union-attr]
+        self.point_forces_N = stepper.point_forces
+        self.point_status = stepper.point_status
+        self._reported = (stepper.foot_forces, stepper.foot_moments)
+        self.remember_landmarks(q, stepper.landmarks)
 
     def step(
         self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, dt_s: float
