@@ -140,8 +140,9 @@ def test_sigterm_mid_compare_keeps_the_finished_controllers(tmp_path):
 #: then landed in the interpreter's exit (code 0).
 SAMPLES = 20
 #: The group-signal sweeps are never resumed, so runs after the signal cost nothing:
-#: ~5 s of runs are left after the first, whatever the load on the client.
-GROUP_SAMPLES = 60
+#: ~20 s of runs are left after the first (with 60, ~5 s, the full suite's load still
+#: let one such sweep end before its signal).
+GROUP_SAMPLES = 200
 
 
 def _sweep_folder(tmp_path: Path, samples: int = SAMPLES) -> Path:
