@@ -379,7 +379,40 @@ NB_MODULE(_core, m)
       "actuated"_a, "theta"_a, "dtheta"_a, "D"_a, "h"_a, "kp_per_s2"_a, "kd_per_s"_a,
       "hzd_torque of bipedctl.hzd.output_linearization at one state: (Tθ, y, ẏ, cond(A), s).");
 
-  nb::class_<bipedctl::LawTwin>(m, "LawTwin");
+  nb::class_<bipedctl::LawTwin>(m, "LawTwin")
+    .def(
+      "internals",
+      [](const bipedctl::LawTwin & self) {
+        Vector values(self.internals_size());
+        self.write_internals(values.data());
+        return out(values);
+      },
+      "The last kept sample's internals, flat, in the Python law's order.");
+
+  // The test entry of a twin without state of its own: Tθ at one sample, kept at once.
+  auto twin_compute = [](bipedctl::LawTwin & self, bool ssp, const Vector & theta,
+                         const Vector & dtheta, const Vector & theta_d, const Vector & dtheta_d,
+                         const Vector & ddtheta_d, const Matrix & D, const Vector & h,
+                         const Matrix & J, const Vector & drift) -> nb::object {
+    for (const auto & [name, value] :
+         {std::pair{"theta", &theta}, std::pair{"dtheta", &dtheta}, std::pair{"theta_d", &theta_d},
+          std::pair{"dtheta_d", &dtheta_d}, std::pair{"ddtheta_d", &ddtheta_d},
+          std::pair{"h", &h}})
+      expect_size(name, *value, 5);
+    expect_shape("D", D, 5, 5);
+    expect_shape("J", J, 2, 5);
+    expect_size("drift", drift, 2);
+    bipedctl::RootedModel::Reduced model;
+    model.D = D;
+    model.h = h;
+    model.swing_foot_jacobian = J;
+    model.swing_foot_drift = drift;
+    Vector torque;
+    if (!self.compute(ssp, theta, dtheta, theta_d, dtheta_d, ddtheta_d, model, 0.0, torque))
+      return nb::none();
+    self.commit();
+    return out(torque);
+  };
 
   nb::class_<bipedctl::AnftsmTwin, bipedctl::LawTwin>(m, "AnftsmTwin")
     .def(
@@ -472,25 +505,50 @@ NB_MODULE(_core, m)
         new (self) bipedctl::CtcTwin(kp_per_s2, kd_per_s);
       },
       "kp_per_s2"_a, "kd_per_s"_a)
+    .def("compute", twin_compute, "ssp"_a, "theta"_a, "dtheta"_a, "theta_d"_a, "dtheta_d"_a,
+         "ddtheta_d"_a, "D"_a, "h"_a, "J"_a, "drift"_a,
+         "Tθ at one sample (kept); None where the Python law answers.");
+
+  nb::class_<bipedctl::NftsmTwin, bipedctl::LawTwin>(m, "NftsmTwin")
     .def(
-      "compute",
-      [](bipedctl::CtcTwin & self, bool ssp, const Vector & theta, const Vector & dtheta,
-         const Vector & theta_d, const Vector & dtheta_d, const Vector & ddtheta_d,
-         const Matrix & D, const Vector & h, const Matrix & J, const Vector & drift) -> nb::object {
-        expect_shape("D", D, 5, 5);
-        expect_shape("J", J, 2, 5);
-        bipedctl::RootedModel::Reduced model;
-        model.D = D;
-        model.h = h;
-        model.swing_foot_jacobian = J;
-        model.swing_foot_drift = drift;
-        Vector torque;
-        if (!self.compute(ssp, theta, dtheta, theta_d, dtheta_d, ddtheta_d, model, 0.0, torque))
-          return nb::none();
-        return out(torque);
+      "__init__",
+      [](bipedctl::NftsmTwin * self, const std::vector<double> & ssp_surface,
+         const std::vector<double> & dsp_surface, const Vector & w_ssp, const Vector & w_dsp,
+         const Vector & k_ssp, const Vector & k_dsp, double boundary_layer) {
+        for (const auto * surface : {&ssp_surface, &dsp_surface})
+          if (surface->size() != 6)
+            throw nb::value_error("a surface is (alpha, beta, w1, w2, rate_floor, error_floor)");
+        for (const auto & [name, value] :
+             {std::pair{"w_ssp", &w_ssp}, std::pair{"w_dsp", &w_dsp}, std::pair{"k_ssp", &k_ssp},
+              std::pair{"k_dsp", &k_dsp}})
+          expect_size(name, *value, 5);
+        auto surface = [](const std::vector<double> & p) {
+          return bipedctl::TerminalSurface{p[0], p[1], p[2], p[3], p[4], p[5]};
+        };
+        new (self) bipedctl::NftsmTwin(surface(ssp_surface), surface(dsp_surface), w_ssp, w_dsp,
+                                       k_ssp, k_dsp, boundary_layer);
       },
-      "ssp"_a, "theta"_a, "dtheta"_a, "theta_d"_a, "dtheta_d"_a, "ddtheta_d"_a, "D"_a, "h"_a,
-      "J"_a, "drift"_a, "Tθ at one sample; None where the Python law answers (not finite).");
+      "ssp_surface"_a, "dsp_surface"_a, "w_ssp"_a, "w_dsp"_a, "k_ssp"_a, "k_dsp"_a,
+      "boundary_layer"_a)
+    .def("compute", twin_compute, "ssp"_a, "theta"_a, "dtheta"_a, "theta_d"_a, "dtheta_d"_a,
+         "ddtheta_d"_a, "D"_a, "h"_a, "J"_a, "drift"_a,
+         "Tθ at one sample (kept); None where the Python law answers.");
+
+  nb::class_<bipedctl::SmcTwin, bipedctl::LawTwin>(m, "SmcTwin")
+    .def(
+      "__init__",
+      [](bipedctl::SmcTwin * self, const Vector & lambda_per_s, const Vector & k_rad_per_s2,
+         double boundary_layer) {
+        expect_size("lambda_per_s", lambda_per_s, 5);
+        expect_size("k_rad_per_s2", k_rad_per_s2, 5);
+        if (!(boundary_layer > 0.0))
+          throw nb::value_error("boundary_layer is a width > 0");
+        new (self) bipedctl::SmcTwin(lambda_per_s, k_rad_per_s2, boundary_layer);
+      },
+      "lambda_per_s"_a, "k_rad_per_s2"_a, "boundary_layer"_a)
+    .def("compute", twin_compute, "ssp"_a, "theta"_a, "dtheta"_a, "theta_d"_a, "dtheta_d"_a,
+         "ddtheta_d"_a, "D"_a, "h"_a, "J"_a, "drift"_a,
+         "Tθ at one sample (kept); None where the Python law answers.");
 
   nb::class_<bipedctl::Stretch>(m, "Stretch")
     .def(

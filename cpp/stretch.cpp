@@ -167,6 +167,90 @@ namespace bipedctl
     return torque.allFinite();
   }
 
+  // -- NFTSM ----------------------------------------------------------------------------
+
+  NftsmTwin::NftsmTwin(
+    const TerminalSurface & ssp_surface,
+    const TerminalSurface & dsp_surface,
+    const Vector & w_ssp,
+    const Vector & w_dsp,
+    const Vector & k_ssp,
+    const Vector & k_dsp,
+    double boundary_layer)
+  : surfaces_{ssp_surface, dsp_surface}
+  , w_{w_ssp, w_dsp}
+  , k_{k_ssp, k_dsp}
+  , boundary_layer_(boundary_layer)
+  {
+  }
+
+  bool NftsmTwin::compute(
+    bool ssp,
+    const Vector & theta,
+    const Vector & dtheta,
+    const Vector & theta_d,
+    const Vector & dtheta_d,
+    const Vector & ddtheta_d,
+    const RootedModel::Reduced & model,
+    double,
+    Vector & torque)
+  {
+    const int phase = ssp ? 0 : 1;
+    const SlidingTorque result = terminal_sliding_torque(
+      theta, theta_d, dtheta, dtheta_d, ddtheta_d, model.D, model_bias(ssp, model),
+      surfaces_[phase], w_[phase], k_[phase], boundary_layer_);
+    if (result.overflow_joint >= 0 || !result.torque.allFinite())
+      return false;
+    trial_ << result.surface, result.equivalent, result.auxiliary;
+    torque = result.torque;
+    return true;
+  }
+
+  void NftsmTwin::write_internals(double * out) const
+  {
+    for (Eigen::Index i = 0; i < internals_.size(); ++i)
+      out[i] = internals_[i];
+  }
+
+  // -- SMC ------------------------------------------------------------------------------
+
+  SmcTwin::SmcTwin(const Vector & lambda_per_s, const Vector & k_rad_per_s2, double boundary_layer)
+  : lambda_(lambda_per_s)
+  , k_(k_rad_per_s2)
+  , boundary_layer_(boundary_layer)
+  {
+  }
+
+  bool SmcTwin::compute(
+    bool ssp,
+    const Vector & theta,
+    const Vector & dtheta,
+    const Vector & theta_d,
+    const Vector & dtheta_d,
+    const Vector & ddtheta_d,
+    const RootedModel::Reduced & model,
+    double,
+    Vector & torque)
+  {
+    const Vector error_rate = dtheta - dtheta_d;
+    trial_ = error_rate + lambda_.cwiseProduct(theta - theta_d);
+    if (!trial_.allFinite()) // np.clip keeps a NaN that std::min/max would clip away
+      return false;
+    Vector switching(trial_.size());
+    for (Eigen::Index i = 0; i < trial_.size(); ++i) // np.clip(S / φ, −1, 1)
+      switching[i] = std::min(1.0, std::max(-1.0, trial_[i] / boundary_layer_));
+    const Vector acceleration =
+      (ddtheta_d - lambda_.cwiseProduct(error_rate)) - k_.cwiseProduct(switching);
+    torque = model.D * acceleration + model_bias(ssp, model);
+    return torque.allFinite();
+  }
+
+  void SmcTwin::write_internals(double * out) const
+  {
+    for (Eigen::Index i = 0; i < surface_.size(); ++i)
+      out[i] = surface_[i];
+  }
+
   // -- the stretch ------------------------------------------------------------------------
 
   Stretch::Stretch(

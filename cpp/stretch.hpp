@@ -141,6 +141,82 @@ namespace bipedctl
     Vector kp_, kd_;
   };
 
+  /// NFTSM: the twin of bipedctl.controllers.nftsm.NFTSM.compute (no state but its internals).
+  class NftsmTwin : public LawTwin
+  {
+  public:
+    NftsmTwin(
+      const TerminalSurface & ssp_surface,
+      const TerminalSurface & dsp_surface,
+      const Vector & w_ssp,
+      const Vector & w_dsp,
+      const Vector & k_ssp,
+      const Vector & k_dsp,
+      double boundary_layer);
+
+    /// Tθ = T_eq + T_au of (30) with the constant switching gain K.
+    bool compute(
+      bool ssp,
+      const Vector & theta,
+      const Vector & dtheta,
+      const Vector & theta_d,
+      const Vector & dtheta_d,
+      const Vector & ddtheta_d,
+      const RootedModel::Reduced & model,
+      double dt_s,
+      Vector & torque) override;
+    void commit() override
+    {
+      internals_ = trial_;
+    }
+    Eigen::Index internals_size() const override
+    {
+      return 15;
+    }
+    /// NFTSM.internals(): S, T_eq, T_au.
+    void write_internals(double * out) const override;
+
+  private:
+    TerminalSurface surfaces_[2];
+    Vector w_[2], k_[2];
+    double boundary_layer_;
+    Vector trial_ = Vector::Zero(15), internals_ = Vector::Zero(15);
+  };
+
+  /// Boundary-layer sliding mode: the twin of bipedctl.controllers.smc.SMC.compute.
+  class SmcTwin : public LawTwin
+  {
+  public:
+    SmcTwin(const Vector & lambda_per_s, const Vector & k_rad_per_s2, double boundary_layer);
+
+    /// S = ė + λ e, Tθ = D₀ (θ̈_d − λ ė − k sat(S/φ)) + h₀ (h̄₀ in DSP).
+    bool compute(
+      bool ssp,
+      const Vector & theta,
+      const Vector & dtheta,
+      const Vector & theta_d,
+      const Vector & dtheta_d,
+      const Vector & ddtheta_d,
+      const RootedModel::Reduced & model,
+      double dt_s,
+      Vector & torque) override;
+    void commit() override
+    {
+      surface_ = trial_;
+    }
+    Eigen::Index internals_size() const override
+    {
+      return 5;
+    }
+    /// SMC.internals(): S.
+    void write_internals(double * out) const override;
+
+  private:
+    Vector lambda_, k_;
+    double boundary_layer_;
+    Vector trial_ = Vector::Zero(5), surface_ = Vector::Zero(5);
+  };
+
   /// The constants of a run's quiet stretches (one per closed loop).
   struct StretchSetup
   {

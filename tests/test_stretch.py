@@ -20,7 +20,9 @@ import bipedctl as bc
 from bipedctl.compiled import core
 from bipedctl.controllers.anftsm import ANFTSM, AnftsmTwin
 from bipedctl.controllers.ctc import CTC, CtcTwin
+from bipedctl.controllers.nftsm import NFTSM, NftsmTwin
 from bipedctl.controllers.observation import Observation
+from bipedctl.controllers.smc import SMC, SmcTwin
 from bipedctl.hybrid.simulator import Simulator
 from bipedctl.model import Phase
 from bipedctl.model.nominal import NominalModel
@@ -79,6 +81,18 @@ def test_the_paper_walk_on_a_floor_is_the_same_with_quiet_stretches() -> None:
 
 
 @pytest.mark.slow
+@pytest.mark.parametrize("law", ["nftsm", "smc"])
+def test_the_other_sliding_laws_are_the_same_with_quiet_stretches(law: str) -> None:
+    """paper-walk-physical under NFTSM and SMC, whatever each of them makes of it."""
+    scenario = bc.load_scenario("paper-walk-physical")
+    reference, stretched, share = _runs(
+        scenario.with_changes(controller=ControllerConfig(name=law))
+    )
+    _assert_same_run(reference, stretched)
+    assert share > 0.5
+
+
+@pytest.mark.slow
 def test_shared_estimates_and_a_boundary_layer_are_the_same_with_quiet_stretches() -> None:
     """ANFTSM's other branches: one δ̂ for both phases, sat(S/φ) instead of sign(S)."""
     scenario = _with_law("paper-walk-physical", shared_estimates=True, boundary_layer=0.02)
@@ -116,14 +130,17 @@ def test_a_humanoid_on_its_floor_is_the_same_with_quiet_stretches(law: str) -> N
 
 
 def test_only_a_compiled_frictional_loop_with_a_twin_and_quiet_sensors_has_stretches() -> None:
-    """The Python path, the ideal plant, a law without a twin and noisy sensors step in Python."""
+    """Without a twin or on another plant, every sample steps in Python.
+
+    The Python path, the ideal plant, PD (no twin: its gains come from the first D₀), a
+    subclass of a law with a twin, and noisy sensors.
+    """
     walk = bc.load_scenario("paper-walk-physical")
     python = dataclasses.replace(walk.simulation, backend="python")
     noisy = dataclasses.replace(walk.events, sensor_noise=SensorNoise(theta_rad=1e-4))
     without = {
         "python path": dataclasses.replace(walk, simulation=python),
         "ideal plant": walk.on_plant("ideal"),
-        "nftsm": walk.with_changes(controller=ControllerConfig(name="nftsm")),
         "pd": walk.with_changes(controller=ControllerConfig(name="pd")),
         "noisy sensors": dataclasses.replace(walk, events=noisy),
     }
@@ -132,6 +149,12 @@ def test_only_a_compiled_frictional_loop_with_a_twin_and_quiet_sensors_has_stret
         without
     )
     assert Simulator(walk, stretches=False).loop.stretch is None
+
+    class Tuned(ANFTSM):
+        def compute(self, observation: Observation) -> np.ndarray:
+            return 0.9 * super().compute(observation)
+
+    assert Simulator(walk, controller=Tuned()).loop.stretch is None
 
 
 @pytest.mark.parametrize("params", [{}, {"shared_estimates": True, "boundary_layer": 0.02}])
@@ -175,10 +198,20 @@ def test_the_anftsm_twin_is_the_law_at_random_samples_of_both_phases(robot, para
         assert pending == (0 if phase is Phase.SSP else 1)
 
 
-def test_the_ctc_twin_is_the_law_at_random_samples_of_both_phases(robot) -> None:
-    """Tθ = D₀(θ̈_d − K_d ė − K_p e) + h₀ (h̄₀ in DSP) to 1e-12, per-joint gains."""
-    law = CTC(kp_per_s2=[400.0, 300.0, 500.0, 350.0, 450.0], kd_per_s=[40.0, 35.0, 45, 30, 50])
-    twin = CtcTwin(law)
+STATELESS = {
+    "ctc": (lambda: CTC(kp_per_s2=[400.0, 300, 500, 350, 450], kd_per_s=[40.0, 35, 45, 30, 50]),
+            CtcTwin),
+    "nftsm": (lambda: NFTSM(boundary_layer=0.02), NftsmTwin),
+    "smc": (lambda: SMC(lambda_per_s=[20.0, 15, 25, 20, 30]), SmcTwin),
+}  # fmt: skip
+
+
+@pytest.mark.parametrize("name", list(STATELESS))
+def test_a_stateless_twin_is_its_law_at_random_samples_of_both_phases(robot, name) -> None:
+    """Tθ and the internals to 1e-12: per-joint gains, h₀ in SSP, the closed-chain h̄₀ in DSP."""
+    make_law, make_twin = STATELESS[name]
+    law = make_law()
+    twin = make_twin(law)
     rng = np.random.default_rng(20221304)
     coords = bc.StanceCoordinates(robot, "left")
     for k in range(40):
@@ -196,5 +229,9 @@ def test_the_ctc_twin_is_the_law_at_random_samples_of_both_phases(robot) -> None
         got = twin.core.compute(phase is Phase.SSP, theta, dtheta, theta_d, dtheta_d, ddtheta_d,
                                 state.D, state.h, state.swing_foot_jacobian,
                                 state.swing_foot_drift)  # fmt: skip
-        scale = max(1.0, float(np.max(np.abs(expected))))
-        assert np.max(np.abs(got - expected)) <= 1e-12 * scale
+        values = law.internals()
+        twin.store()  # the twin's internals into the law: they must be what compute() left
+        pairs = [(got, expected), *((law.internals()[n], values[n]) for n in values)]
+        for value, reference in pairs:
+            scale = max(1.0, float(np.max(np.abs(reference))))
+            assert np.max(np.abs(value - reference)) <= 1e-12 * scale

@@ -35,7 +35,7 @@ from typing import ClassVar
 import numpy as np
 
 from bipedctl.compiled import core
-from bipedctl.controllers.base import Controller
+from bipedctl.controllers.base import Controller, computes_as
 from bipedctl.controllers.contract import joint_gains
 from bipedctl.controllers.observation import Observation, Phase
 from bipedctl.controllers.registry import register_controller
@@ -202,10 +202,7 @@ class ANFTSM(Controller):
         None for a subclass that changes compute() or internals(): the twin is this
         class's law, not the subclass's.
         """
-        cls = type(self)
-        if cls.compute is not ANFTSM.compute or cls.internals is not ANFTSM.internals:
-            return None
-        return self._twin
+        return self._twin if computes_as(self, ANFTSM) else None
 
     def internals(self) -> dict[str, np.ndarray]:
         """S, both estimates, the adaptation rate, the switching gain, T_eq and T_au."""

@@ -29,6 +29,14 @@ import numpy as np
 from bipedctl.controllers.observation import Observation
 
 
+def computes_as(law: Controller, cls: type[Controller]) -> bool:
+    """Whether ``law`` computes as ``cls`` does (compute() and internals() are ``cls``'s).
+
+    A compiled twin is ``cls``'s law: a subclass that computes otherwise gets none.
+    """
+    return type(law).compute is cls.compute and type(law).internals is cls.internals
+
+
 class CompiledTwin(Protocol):
     """A law's twin in the compiled core (:meth:`Controller.compiled_twin`).
 

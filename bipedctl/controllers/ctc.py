@@ -24,7 +24,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from bipedctl.compiled import core
-from bipedctl.controllers.base import Controller
+from bipedctl.controllers.base import Controller, computes_as
 from bipedctl.controllers.contract import joint_gains
 from bipedctl.controllers.observation import Observation
 from bipedctl.controllers.registry import register_controller
@@ -88,9 +88,7 @@ class CTC(Controller):
 
     def compiled_twin(self) -> CtcTwin | None:
         """This law in the compiled core, for quiet stretches (None for a subclass's compute)."""
-        if type(self).compute is not CTC.compute or type(self).internals is not CTC.internals:
-            return None
-        return self._twin
+        return self._twin if computes_as(self, CTC) else None
 
 
 class CtcTwin:

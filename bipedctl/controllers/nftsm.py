@@ -16,9 +16,10 @@ from typing import ClassVar
 
 import numpy as np
 
-from bipedctl.controllers.base import Controller
+from bipedctl.compiled import core
+from bipedctl.controllers.base import Controller, computes_as
 from bipedctl.controllers.contract import joint_gains
-from bipedctl.controllers.observation import Observation
+from bipedctl.controllers.observation import Observation, Phase
 from bipedctl.controllers.registry import register_controller
 from bipedctl.controllers.sliding import (
     SlidingTorqueFunction,
@@ -94,6 +95,7 @@ class NFTSM(Controller):
         self.k = {"ssp": joint_gains(k_ssp, "k_ssp"), "dsp": joint_gains(k_dsp, "k_dsp")}
         self.boundary_layer = check_boundary_layer(boundary_layer)
         self._sliding_torque: SlidingTorqueFunction = terminal_sliding_torque
+        self._twin: NftsmTwin | None = None
         self.reset()
 
     def reset(self) -> None:
@@ -112,7 +114,41 @@ class NFTSM(Controller):
     def use_compiled_core(self, enabled: bool) -> None:
         """Compute (27)–(30) with their compiled twin when the loop runs on the compiled core."""
         self._sliding_torque = sliding_torque_function(enabled)
+        self._twin = NftsmTwin(self) if enabled else None
+
+    def compiled_twin(self) -> NftsmTwin | None:
+        """This law in the compiled core, for quiet stretches (None for a subclass's compute)."""
+        return self._twin if computes_as(self, NFTSM) else None
 
     def internals(self) -> dict[str, np.ndarray]:
         """S, T_eq and T_au of the last sample."""
         return dict(self._internals)  # compute() builds new arrays every sample
+
+
+class NftsmTwin:
+    """:meth:`NFTSM.compute` in the compiled core (``cpp/stretch.cpp``): the same arithmetic.
+
+    NFTSM has no state; :meth:`store` hands back the internals of the last sample.
+
+    Args:
+        law: The Python law.
+    """
+
+    def __init__(self, law: NFTSM) -> None:
+        """Hand the law's parameters to the compiled core."""
+        compiled = core()
+        assert compiled is not None, "use_compiled_core(True) is said only by a compiled loop"
+        self.law = law
+        surfaces = [law.surfaces[phase] for phase in (Phase.SSP, Phase.DSP)]
+        self.core = compiled.NftsmTwin(
+            *([s.alpha, s.beta, s.w1, s.w2, s.rate_floor, s.error_floor] for s in surfaces),
+            law.w["ssp"], law.w["dsp"], law.k["ssp"], law.k["dsp"], law.boundary_layer or 0.0,
+        )  # fmt: skip
+
+    def load(self) -> None:
+        """Nothing: NFTSM has no state."""
+
+    def store(self) -> None:
+        """The last sample's S, T_eq and T_au into the law."""
+        surface, equivalent, auxiliary = np.split(self.core.internals(), 3)
+        self.law._internals = {"S": surface, "T_eq": equivalent, "T_au": auxiliary}

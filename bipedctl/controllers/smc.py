@@ -19,7 +19,8 @@ from typing import ClassVar
 
 import numpy as np
 
-from bipedctl.controllers.base import Controller
+from bipedctl.compiled import core
+from bipedctl.controllers.base import Controller, computes_as
 from bipedctl.controllers.contract import joint_gains
 from bipedctl.controllers.ctc import computed_torque
 from bipedctl.controllers.observation import Observation
@@ -64,6 +65,7 @@ class SMC(Controller):
         layer = check_boundary_layer(boundary_layer_rad_per_s)
         assert layer is not None
         self.boundary_layer_rad_per_s = layer
+        self._twin: SmcTwin | None = None
         self.reset()
 
     def reset(self) -> None:
@@ -84,3 +86,36 @@ class SMC(Controller):
     def internals(self) -> dict[str, np.ndarray]:
         """S of the last sample."""
         return {"S": self._surface.copy()}
+
+    def use_compiled_core(self, enabled: bool) -> None:
+        """On a compiled loop, keep a twin of this law in the core for quiet stretches."""
+        self._twin = SmcTwin(self) if enabled else None
+
+    def compiled_twin(self) -> SmcTwin | None:
+        """This law in the compiled core, for quiet stretches (None for a subclass's compute)."""
+        return self._twin if computes_as(self, SMC) else None
+
+
+class SmcTwin:
+    """:meth:`SMC.compute` in the compiled core (``cpp/stretch.cpp``): the same arithmetic.
+
+    SMC has no state; :meth:`store` hands back the last sample's surface.
+
+    Args:
+        law: The Python law.
+    """
+
+    def __init__(self, law: SMC) -> None:
+        """Hand the gains and the boundary layer to the compiled core."""
+        compiled = core()
+        assert compiled is not None, "use_compiled_core(True) is said only by a compiled loop"
+        self.law = law
+        self.core = compiled.SmcTwin(law.lambda_per_s, law.k_rad_per_s2,
+                                     law.boundary_layer_rad_per_s)  # fmt: skip
+
+    def load(self) -> None:
+        """Nothing: SMC has no state."""
+
+    def store(self) -> None:
+        """The last sample's S into the law."""
+        self.law._surface = self.core.internals()
