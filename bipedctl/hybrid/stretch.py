@@ -65,7 +65,7 @@ class QuietStretch:
     """
 
     def __init__(self, loop: ClosedLoop, twin: CompiledTwin, core: ModuleType) -> None:
-        """Hand the loop's constant maps and thresholds to the core (once)."""
+        """Keep the loop and its law's twin; the core's part is built at the first run."""
         self.loop = loop
         self.twin = twin
         self._core = core
