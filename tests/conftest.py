@@ -1,6 +1,9 @@
-"""Shared fixtures: the seed robot and seeded random states."""
+"""Shared fixtures: the seed robot, seeded random states, runs that several files read."""
 
 from __future__ import annotations
+
+import copy
+from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -14,6 +17,27 @@ THETA_PAPER_0 = np.array([0.055, -0.4755, 0.0, -0.1291, -0.4390])
 @pytest.fixture(scope="session")
 def robot() -> bc.Robot:
     return bc.load_robot("five_link")
+
+
+@pytest.fixture(scope="session")
+def simulated() -> Callable[[bc.Scenario], bc.Trajectory]:
+    """``bc.simulate(scenario)``, run once per scenario for the session: each call a deep copy.
+
+    For tests that read a run; a test of how runs are made (two runs alike, a run
+    stopped, the command line, one run made two ways) makes its own. A scenario is
+    found by equality (every field, the description too), so only the same inputs
+    share a run; the copy keeps what one test changes from every other.
+    """
+    runs: list[tuple[bc.Scenario, bc.Trajectory]] = []
+
+    def simulated(scenario: bc.Scenario) -> bc.Trajectory:
+        run = next((traj for known, traj in runs if known == scenario), None)
+        if run is None:
+            run = bc.simulate(scenario)
+            runs.append((scenario, run))
+        return copy.deepcopy(run)
+
+    return simulated
 
 
 @pytest.fixture

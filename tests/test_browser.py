@@ -28,7 +28,7 @@ import sys
 import threading
 import time
 import urllib.request
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 from urllib.parse import urlsplit
@@ -246,9 +246,9 @@ def launch_chromium(profile: Path) -> tuple[subprocess.Popen[bytes], str]:
 
 
 @pytest.fixture(scope="module")
-def paper_traj() -> bc.Trajectory:
+def paper_traj(simulated: Callable[[bc.Scenario], bc.Trajectory]) -> bc.Trajectory:
     """The paper scenario's run: the page's animation and the live viewer's run folder."""
-    return bc.simulate(bc.load_scenario("paper"))
+    return simulated(bc.load_scenario("paper"))
 
 
 @pytest.fixture(scope="module")

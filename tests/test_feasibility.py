@@ -112,10 +112,9 @@ def test_a_deliverable_command_passes_unchanged(footed, rng):
 
 
 @pytest.mark.slow
-def test_on_the_papers_double_support_both_feet_press_and_the_motion_is_kept():
+def test_on_the_papers_double_support_both_feet_press_and_the_motion_is_kept(simulated):
     """The paper's DSP (its own split pulls, −236 N) needs no pull, only another split."""
-    scenario = bc.load_scenario("paper")
-    traj = bc.simulate(scenario)
+    traj = simulated(bc.load_scenario("paper"))
     robot = bc.load_robot("five_link")  # the paper's point feet, virtual (stance) ankles
     layer = FeasibilityLayer(robot, np.full(6, np.inf), MU)
     dsp = np.flatnonzero(traj.phase == 1)

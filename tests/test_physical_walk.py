@@ -44,9 +44,9 @@ def test_anftsm_walks_the_papers_ten_steps_on_a_physical_floor(physical_walk):
 
 
 @pytest.mark.slow
-def test_a_blended_start_begins_at_the_state_and_joins_the_plan():
+def test_a_blended_start_begins_at_the_state_and_joins_the_plan(simulated):
     paper = bc.load_scenario("paper")
-    plain = bc.simulate(paper)
+    plain = simulated(paper)
     blended_scenario = replace(paper, simulation=replace(paper.simulation, reference_blend_s=0.1))
     blended = bc.simulate(blended_scenario)
     np.testing.assert_allclose(blended.theta_d[0], blended.theta[0], atol=1e-12)

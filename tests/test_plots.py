@@ -23,8 +23,8 @@ from bipedctl.outputs import metrics, plots
 
 
 @pytest.fixture(scope="module")
-def paper_run() -> tuple[bc.Trajectory, bc.Robot]:
-    traj = bc.simulate(bc.load_scenario("paper"))
+def paper_run(simulated) -> tuple[bc.Trajectory, bc.Robot]:
+    traj = simulated(bc.load_scenario("paper"))
     return traj, run_robot(traj)
 
 

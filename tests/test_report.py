@@ -20,10 +20,10 @@ from bipedctl.outputs.report.text import fmt
 PAPER_ONLY = ("Table 3", "The paper's claims", "reading R1", "β_SSP", "1 m/s")
 
 
-def _short(name: str, steps: int):
+def _short(simulated, name: str, steps: int):
     scenario = bc.load_scenario(name)
     scenario = replace(scenario, simulation=replace(scenario.simulation, steps=steps))
-    traj = bc.simulate(scenario)
+    traj = simulated(scenario)
     return traj, bc.summarize(traj)
 
 
@@ -33,8 +33,8 @@ def _figures(traj) -> list[str]:
     return [name for name, _ in _builders(traj, bc.load_robot(traj.record.robot.source), None)]
 
 
-def test_the_papers_experiment_is_reported_against_the_paper():
-    traj, summary = _short("paper", 1)
+def test_the_papers_experiment_is_reported_against_the_paper(simulated):
+    traj, summary = _short(simulated, "paper", 1)
     text = report.render(summary, traj)
     first = text.splitlines()[2]
     assert first == f"**{summary.verdict}**" and first.startswith("**walked, 1 step; physics NOT")
@@ -46,8 +46,8 @@ def test_the_papers_experiment_is_reported_against_the_paper():
 
 
 @pytest.mark.slow
-def test_an_hzd_walk_is_reported_against_its_orbit_not_the_paper():
-    traj, summary = _short("rabbit-hzd", 3)  # a mean step length over two steps
+def test_an_hzd_walk_is_reported_against_its_orbit_not_the_paper(simulated):
+    traj, summary = _short(simulated, "rabbit-hzd", 3)  # a mean step length over two steps
     text = report.render(summary, traj, _figures(traj))
     for part in PAPER_ONLY:
         assert part not in text, part
@@ -72,8 +72,8 @@ def test_an_hzd_walk_is_reported_against_its_orbit_not_the_paper():
 
 
 @pytest.mark.slow
-def test_a_humanoid_walk_is_reported_against_its_gait_rule_and_its_urdf_limits():
-    traj, summary = _short("talos-walk", 2)
+def test_a_humanoid_walk_is_reported_against_its_gait_rule_and_its_urdf_limits(simulated):
+    traj, summary = _short(simulated, "talos-walk", 2)
     text = report.render(summary, traj)
     for part in PAPER_ONLY:
         assert part not in text, part
@@ -92,8 +92,8 @@ def test_a_humanoid_walk_is_reported_against_its_gait_rule_and_its_urdf_limits()
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["paper-walk-physical"])
-def test_on_a_floor_the_report_says_the_physics_checks_are_not_findings(name):
-    traj, summary = _short(name, 1)
+def test_on_a_floor_the_report_says_the_physics_checks_are_not_findings(simulated, name):
+    traj, summary = _short(simulated, name, 1)
     text = report.render(summary, traj)
     assert "hold by construction. They pass, and say nothing about the controller" in text
     assert summary.verdict.endswith("physics respected by construction; plan held")

@@ -95,10 +95,10 @@ def test_a_robot_without_ankle_motors_refuses_ankle_torque_unless_opted_in():
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["paper", "rabbit-walk", "bolt-walk"])
-def test_each_shipped_robot_walks_a_step(name):
+def test_each_shipped_robot_walks_a_step(simulated, name):
     scenario = bc.load_scenario(name)
     one_step = replace(scenario, simulation=replace(scenario.simulation, steps=1))
-    traj = bc.simulate(one_step)
+    traj = simulated(one_step)
     assert not traj.fell, traj.result.fall_reason
     assert traj.result.steps_completed == 1
     assert len(traj.events_of(Touchdown)) == 1

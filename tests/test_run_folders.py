@@ -14,6 +14,7 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Callable
 from importlib import resources
 from pathlib import Path
 
@@ -41,9 +42,9 @@ def _snapshot(folder: Path) -> dict[str, bytes]:
 
 
 @pytest.fixture(scope="module")
-def paper_traj() -> bc.Trajectory:
+def paper_traj(simulated: Callable[[bc.Scenario], bc.Trajectory]) -> bc.Trajectory:
     """The paper scenario's run, for the tests that only read it."""
-    return bc.simulate(bc.load_scenario("paper"))
+    return simulated(bc.load_scenario("paper"))
 
 
 def _old_run(tmp_path: Path) -> Path:

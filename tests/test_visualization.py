@@ -6,6 +6,7 @@ import base64
 import json
 import re
 import sys
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -47,8 +48,8 @@ RATE_HZ = 30.0
 
 
 @pytest.fixture(scope="module")
-def traj() -> bc.Trajectory:
-    return bc.simulate(bc.load_scenario("paper"))
+def traj(simulated: Callable[[bc.Scenario], bc.Trajectory]) -> bc.Trajectory:
+    return simulated(bc.load_scenario("paper"))
 
 
 @pytest.fixture(scope="module")
