@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import copy
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from typing import Any
 
 import numpy as np
 import pytest
@@ -38,6 +39,46 @@ def simulated() -> Callable[[bc.Scenario], bc.Trajectory]:
         return copy.deepcopy(run)
 
     return simulated
+
+
+#: Dask's monitors, which no test reads, polled seldom: the statistical profiler
+#: (every 10 ms), the event-loop, system and memory monitors kept the idle shared
+#: cluster at 15 % of a core (under 2 % with these).
+QUIET_DASK = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
+    "distributed.worker.memory.monitor-interval": "1s",
+}
+
+
+@pytest.fixture(scope="session")
+def local_cluster() -> Iterator[Any]:
+    """A local cluster of two workers, built as a sweep builds its own, for the session.
+
+    Its start (two worker processes, each importing bipedctl when its first run
+    comes) costs more than the small sweeps that use it; per module, it was
+    started again each time a worker came back to the module.
+    """
+    # Imported here, not for every collection. Before the block: distributed loads its
+    # defaults, which the block's end would delete, not restore, if loaded inside it.
+    import dask.distributed
+
+    from bipedctl.sweeps import runner
+
+    with dask.config.set(QUIET_DASK):
+        cluster = runner.local_cluster(2)
+        try:
+            yield cluster
+        finally:
+            cluster.close()
+
+
+@pytest.fixture
+def scheduler(local_cluster: Any) -> str:
+    """The shared cluster's address once both its workers run (a test kills one)."""
+    local_cluster.wait_for_workers(2, timeout=120)
+    return local_cluster.scheduler_address
 
 
 @pytest.fixture

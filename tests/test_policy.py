@@ -189,7 +189,8 @@ def test_ars_climbs_a_quadratic():
 
 
 @pytest.mark.slow
-def test_a_sweep_on_its_cluster_runs_a_policy_file_as_a_run_here_does(tmp_path):
+def test_a_sweep_on_its_cluster_runs_a_policy_file_as_a_run_here_does(tmp_path, scheduler):
+    """On the shared cluster (conftest's :func:`scheduler`): runs in processes of their own."""
     from bipedctl.config import mapping_toml
     from bipedctl.outputs.metrics import headline_figures
     from bipedctl.sweeps import load_sweep
@@ -204,7 +205,8 @@ def test_a_sweep_on_its_cluster_runs_a_policy_file_as_a_run_here_does(tmp_path):
                         "low": 0.9, "high": 1.3}],
     }))  # fmt: skip
     spec = load_sweep(path)
-    table = sweep_runner.execute(spec, tmp_path / "out", workers=1, progress=False).table()
+    out = tmp_path / "out"
+    table = sweep_runner.execute(spec, out, scheduler=scheduler, progress=False).table()
     columns = table.to_pydict()
     assert columns["controller"] == [policy, policy] and columns["error"] == [None, None]
     for row, run in enumerate(runs(spec)):

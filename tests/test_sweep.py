@@ -3,11 +3,11 @@
 The sweeps here are small (a few runs of the one-step paper scenario) so that
 each test takes seconds; the 1000-sample study is ``benchmarks/bench_sweep.py``.
 Starting a cluster's worker processes costs more than such a sweep's runs: the
-tests here share one local cluster (:func:`scheduler`); a sweep's own local
-cluster is started by the tests of signals (``--workers``), of policies, and of
-a script without the main guard here. Tests of the bookkeeping (the command
-line, resumes, damaged parts, errors) sweep one parameter and keep one metric,
-which leaves their reports one small figure.
+tests here and the policy file's sweep share one local cluster (conftest's
+:func:`scheduler`); a sweep's own local cluster is started by the tests of
+signals (``--workers``) and of a script without the main guard here. Tests of
+the bookkeeping (the command line, resumes, damaged parts, errors) sweep one
+parameter and keep one metric, which leaves their reports one small figure.
 """
 
 from __future__ import annotations
@@ -21,9 +21,7 @@ import sys
 import threading
 import time
 import tomllib
-from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import pyarrow as pa
@@ -62,37 +60,6 @@ ONE_RUN = {"samples": 1, "controllers": ["pd"], "parameters": SMALL["parameters"
            "metrics": ["ise_total"]}  # fmt: skip
 #: Columns that measure this machine, not the run.
 TIMINGS = ("run_s", "simulate_s")
-#: Dask's monitors, which no test reads, polled seldom: the statistical profiler
-#: (every 10 ms), the event-loop, system and memory monitors kept the idle shared
-#: cluster at 15 % of a core (under 2 % with these).
-QUIET_DASK = {
-    "distributed.worker.profile.enabled": False,
-    "distributed.admin.tick.interval": "1s",
-    "distributed.admin.system-monitor.interval": "5s",
-    "distributed.worker.memory.monitor-interval": "1s",
-}
-
-
-@pytest.fixture(scope="module")
-def local_cluster() -> Iterator[Any]:
-    """A local cluster of two workers, built as a sweep builds its own, for this module."""
-    # Imported here, not for every collection. Before the block: distributed loads its
-    # defaults, which the block's end would delete, not restore, if loaded inside it.
-    import dask.distributed
-
-    with dask.config.set(QUIET_DASK):
-        cluster = sweep_runner.local_cluster(2)
-        try:
-            yield cluster
-        finally:
-            cluster.close()
-
-
-@pytest.fixture
-def scheduler(local_cluster: Any) -> str:
-    """The shared cluster's address once both its workers run (a test kills one)."""
-    local_cluster.wait_for_workers(2, timeout=120)
-    return local_cluster.scheduler_address
 
 
 def _sweep_file(tmp_path: Path, **changes: object) -> Path:
