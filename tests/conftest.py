@@ -81,6 +81,16 @@ def scheduler(local_cluster: Any) -> str:
     return local_cluster.scheduler_address
 
 
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """The tests on the shared cluster go to one xdist worker (``--dist loadgroup``).
+
+    Else each worker that runs one starts a cluster of its own.
+    """
+    for item in items:
+        if "scheduler" in getattr(item, "fixturenames", ()):
+            item.add_marker(pytest.mark.xdist_group("cluster"))
+
+
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(20221304)
