@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
 import copy
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -52,43 +53,69 @@ QUIET_DASK = {
 }
 
 
-@pytest.fixture(scope="session")
-def local_cluster() -> Iterator[Any]:
-    """A local cluster of two workers, built as a sweep builds its own, for the session.
+class SharedCluster:
+    """A local cluster of two workers, built as a sweep builds its own, for tests in a row.
 
     Its start (two worker processes, each importing bipedctl when its first run
-    comes) costs more than the small sweeps that use it; per module, it was
-    started again each time a worker came back to the module.
+    comes) costs more than the small sweeps that use it, so consecutive tests that
+    ask for it (:func:`scheduler`) share one; it is closed after the last of them
+    (:func:`pytest_runtest_teardown`): a process with its threads cannot fork a
+    figure writer (``bipedctl.outputs.plots``).
     """
-    # Imported here, not for every collection. Before the block: distributed loads its
-    # defaults, which the block's end would delete, not restore, if loaded inside it.
-    import dask.distributed
 
-    from bipedctl.sweeps import runner
+    def __init__(self) -> None:
+        """No cluster until a test asks."""
+        self._open = contextlib.ExitStack()
+        self._cluster: Any = None
 
-    with dask.config.set(QUIET_DASK):
-        cluster = runner.local_cluster(2)
-        try:
-            yield cluster
-        finally:
-            cluster.close()
+    def address(self) -> str:
+        """The scheduler's address once both workers run (a test kills one); started if need be."""
+        if self._cluster is None:
+            # Imported here, not for every collection. Before the config: distributed loads
+            # its defaults, which the config's end would delete, not restore, if loaded after.
+            import dask.distributed
+
+            from bipedctl.sweeps import runner
+
+            self._open.enter_context(dask.config.set(QUIET_DASK))
+            self._cluster = self._open.enter_context(contextlib.closing(runner.local_cluster(2)))
+        self._cluster.wait_for_workers(2, timeout=120)
+        return self._cluster.scheduler_address
+
+    def close(self) -> None:
+        """Close the cluster, if one runs, and restore Dask's configuration."""
+        self._cluster = None
+        self._open.close()
+
+
+CLUSTER = SharedCluster()
+
+
+def _on_cluster(item: pytest.Item | None) -> bool:
+    return item is not None and "scheduler" in getattr(item, "fixturenames", ())
 
 
 @pytest.fixture
-def scheduler(local_cluster: Any) -> str:
-    """The shared cluster's address once both its workers run (a test kills one)."""
-    local_cluster.wait_for_workers(2, timeout=120)
-    return local_cluster.scheduler_address
+def scheduler() -> str:
+    """The shared cluster's address (:class:`SharedCluster`)."""
+    return CLUSTER.address()
 
 
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     """The tests on the shared cluster go to one xdist worker (``--dist loadgroup``).
 
-    Else each worker that runs one starts a cluster of its own.
+    There they run in a row, on one cluster; else each worker starts its own. The
+    group is test_plots' too, which comes first (collection order): see there.
     """
     for item in items:
-        if "scheduler" in getattr(item, "fixturenames", ()):
+        if _on_cluster(item):
             item.add_marker(pytest.mark.xdist_group("cluster"))
+
+
+def pytest_runtest_teardown(item: pytest.Item, nextitem: pytest.Item | None) -> None:
+    """After the last of a row of tests on the shared cluster, close it."""
+    if _on_cluster(item) and not _on_cluster(nextitem):
+        CLUSTER.close()
 
 
 @pytest.fixture

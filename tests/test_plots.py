@@ -21,6 +21,11 @@ from bipedctl.hybrid.record import ControllerRecord
 from bipedctl.hybrid.trajectory import run_robot
 from bipedctl.outputs import metrics, plots
 
+#: With the tests on the shared Dask cluster (conftest), on one xdist worker and before
+#: them: Dask leaves threads in its process (its offload executor), and a process with
+#: threads writes no figure in a fork (``plots._can_fork``), which two tests here need.
+pytestmark = pytest.mark.xdist_group("cluster")
+
 
 @pytest.fixture(scope="module")
 def paper_run(simulated) -> tuple[bc.Trajectory, bc.Robot]:
