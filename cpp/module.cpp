@@ -56,6 +56,13 @@ namespace
   {
     return numpy(value, NPY_INT8, sizeof(std::int8_t));
   }
+  bipedctl::TerminalSurface terminal_surface(const std::vector<double> & values)
+  {
+    if (values.size() != 6)
+      throw nb::value_error("a surface is (alpha, beta, w1, w2, rate_floor, error_floor)");
+    return {values[0], values[1], values[2], values[3], values[4], values[5]};
+  }
+
   // Shape checks at the boundary: the Release build has no Eigen asserts, so a wrong size
   // would read or write out of bounds instead of failing.
   std::string shape_text(Eigen::Index rows, Eigen::Index cols)
@@ -389,11 +396,11 @@ NB_MODULE(_core, m)
       },
       "The last kept sample's internals, flat, in the Python law's order.");
 
-  // The test entry of a twin without state of its own: Tθ at one sample, kept at once.
+  // A twin's test entry: Tθ at one sample, kept at once (None where the Python law answers).
   auto twin_compute = [](bipedctl::LawTwin & self, bool ssp, const Vector & theta,
                          const Vector & dtheta, const Vector & theta_d, const Vector & dtheta_d,
                          const Vector & ddtheta_d, const Matrix & D, const Vector & h,
-                         const Matrix & J, const Vector & drift) -> nb::object {
+                         const Matrix & J, const Vector & drift, double dt_s) -> nb::object {
     for (const auto & [name, value] :
          {std::pair{"theta", &theta}, std::pair{"dtheta", &dtheta}, std::pair{"theta_d", &theta_d},
           std::pair{"dtheta_d", &dtheta_d}, std::pair{"ddtheta_d", &ddtheta_d},
@@ -408,7 +415,7 @@ NB_MODULE(_core, m)
     model.swing_foot_jacobian = J;
     model.swing_foot_drift = drift;
     Vector torque;
-    if (!self.compute(ssp, theta, dtheta, theta_d, dtheta_d, ddtheta_d, model, 0.0, torque))
+    if (!self.compute(ssp, theta, dtheta, theta_d, dtheta_d, ddtheta_d, model, dt_s, torque))
       return nb::none();
     self.commit();
     return out(torque);
@@ -421,19 +428,13 @@ NB_MODULE(_core, m)
          const std::vector<double> & dsp_surface, const Vector & w_ssp, const Vector & w_dsp,
          const Vector & xi_ssp, const Vector & xi_dsp, const Vector & eps_ssp,
          const Vector & eps_dsp, double boundary_layer, bool shared_estimates) {
-        for (const auto * surface : {&ssp_surface, &dsp_surface})
-          if (surface->size() != 6)
-            throw nb::value_error("a surface is (alpha, beta, w1, w2, rate_floor, error_floor)");
         for (const auto & [name, value, size] :
              {std::tuple{"w_ssp", &w_ssp, 5}, std::tuple{"w_dsp", &w_dsp, 5},
               std::tuple{"xi_ssp", &xi_ssp, 5}, std::tuple{"xi_dsp", &xi_dsp, 5},
               std::tuple{"eps_ssp", &eps_ssp, 3}, std::tuple{"eps_dsp", &eps_dsp, 3}})
           expect_size(name, *value, size);
-        auto surface = [](const std::vector<double> & p) {
-          return bipedctl::TerminalSurface{p[0], p[1], p[2], p[3], p[4], p[5]};
-        };
         new (self) bipedctl::AnftsmTwin(
-          surface(ssp_surface), surface(dsp_surface), w_ssp, w_dsp, xi_ssp, xi_dsp, eps_ssp,
+          terminal_surface(ssp_surface), terminal_surface(dsp_surface), w_ssp, w_dsp, xi_ssp, xi_dsp, eps_ssp,
           eps_dsp, boundary_layer, shared_estimates);
       },
       "ssp_surface"_a, "dsp_surface"_a, "w_ssp"_a, "w_dsp"_a, "xi_ssp"_a, "xi_dsp"_a,
@@ -458,34 +459,9 @@ NB_MODULE(_core, m)
       },
       "delta_hat_ssp"_a, "delta_hat_dsp"_a, "pending_phase"_a, "pending_rate"_a, "surface"_a,
       "switching_gain"_a, "equivalent"_a, "auxiliary"_a)
-    .def(
-      "compute",
-      [](bipedctl::AnftsmTwin & self, bool ssp, const Vector & theta, const Vector & dtheta,
-         const Vector & theta_d, const Vector & dtheta_d, const Vector & ddtheta_d,
-         const Matrix & D, const Vector & h, const Matrix & J, const Vector & drift,
-         double dt_s) -> nb::object {
-        for (const auto & [name, value] :
-             {std::pair{"theta", &theta}, std::pair{"dtheta", &dtheta},
-              std::pair{"theta_d", &theta_d}, std::pair{"dtheta_d", &dtheta_d},
-              std::pair{"ddtheta_d", &ddtheta_d}, std::pair{"h", &h}})
-          expect_size(name, *value, 5);
-        expect_shape("D", D, 5, 5);
-        expect_shape("J", J, 2, 5);
-        expect_size("drift", drift, 2);
-        bipedctl::RootedModel::Reduced model;
-        model.D = D;
-        model.h = h;
-        model.swing_foot_jacobian = J;
-        model.swing_foot_drift = drift;
-        Vector torque;
-        if (!self.compute(ssp, theta, dtheta, theta_d, dtheta_d, ddtheta_d, model, dt_s, torque))
-          return nb::none();
-        return out(torque);
-      },
-      "ssp"_a, "theta"_a, "dtheta"_a, "theta_d"_a, "dtheta_d"_a, "ddtheta_d"_a, "D"_a, "h"_a,
-      "J"_a, "drift"_a, "dt_s"_a,
-      "Tθ at one sample, on trial (commit() keeps the state); None where the Python law answers.")
-    .def("commit", &bipedctl::AnftsmTwin::commit)
+    .def("compute", twin_compute, "ssp"_a, "theta"_a, "dtheta"_a, "theta_d"_a, "dtheta_d"_a,
+         "ddtheta_d"_a, "D"_a, "h"_a, "J"_a, "drift"_a, "dt_s"_a,
+         "Tθ at one sample (kept); None where the Python law answers.")
     .def(
       "state",
       [](const bipedctl::AnftsmTwin & self) {
@@ -506,7 +482,7 @@ NB_MODULE(_core, m)
       },
       "kp_per_s2"_a, "kd_per_s"_a)
     .def("compute", twin_compute, "ssp"_a, "theta"_a, "dtheta"_a, "theta_d"_a, "dtheta_d"_a,
-         "ddtheta_d"_a, "D"_a, "h"_a, "J"_a, "drift"_a,
+         "ddtheta_d"_a, "D"_a, "h"_a, "J"_a, "drift"_a, "dt_s"_a = 0.0,
          "Tθ at one sample (kept); None where the Python law answers.");
 
   nb::class_<bipedctl::NftsmTwin, bipedctl::LawTwin>(m, "NftsmTwin")
@@ -515,23 +491,17 @@ NB_MODULE(_core, m)
       [](bipedctl::NftsmTwin * self, const std::vector<double> & ssp_surface,
          const std::vector<double> & dsp_surface, const Vector & w_ssp, const Vector & w_dsp,
          const Vector & k_ssp, const Vector & k_dsp, double boundary_layer) {
-        for (const auto * surface : {&ssp_surface, &dsp_surface})
-          if (surface->size() != 6)
-            throw nb::value_error("a surface is (alpha, beta, w1, w2, rate_floor, error_floor)");
         for (const auto & [name, value] :
              {std::pair{"w_ssp", &w_ssp}, std::pair{"w_dsp", &w_dsp}, std::pair{"k_ssp", &k_ssp},
               std::pair{"k_dsp", &k_dsp}})
           expect_size(name, *value, 5);
-        auto surface = [](const std::vector<double> & p) {
-          return bipedctl::TerminalSurface{p[0], p[1], p[2], p[3], p[4], p[5]};
-        };
-        new (self) bipedctl::NftsmTwin(surface(ssp_surface), surface(dsp_surface), w_ssp, w_dsp,
+        new (self) bipedctl::NftsmTwin(terminal_surface(ssp_surface), terminal_surface(dsp_surface), w_ssp, w_dsp,
                                        k_ssp, k_dsp, boundary_layer);
       },
       "ssp_surface"_a, "dsp_surface"_a, "w_ssp"_a, "w_dsp"_a, "k_ssp"_a, "k_dsp"_a,
       "boundary_layer"_a)
     .def("compute", twin_compute, "ssp"_a, "theta"_a, "dtheta"_a, "theta_d"_a, "dtheta_d"_a,
-         "ddtheta_d"_a, "D"_a, "h"_a, "J"_a, "drift"_a,
+         "ddtheta_d"_a, "D"_a, "h"_a, "J"_a, "drift"_a, "dt_s"_a = 0.0,
          "Tθ at one sample (kept); None where the Python law answers.");
 
   nb::class_<bipedctl::SmcTwin, bipedctl::LawTwin>(m, "SmcTwin")
@@ -547,7 +517,7 @@ NB_MODULE(_core, m)
       },
       "lambda_per_s"_a, "k_rad_per_s2"_a, "boundary_layer"_a)
     .def("compute", twin_compute, "ssp"_a, "theta"_a, "dtheta"_a, "theta_d"_a, "dtheta_d"_a,
-         "ddtheta_d"_a, "D"_a, "h"_a, "J"_a, "drift"_a,
+         "ddtheta_d"_a, "D"_a, "h"_a, "J"_a, "drift"_a, "dt_s"_a = 0.0,
          "Tθ at one sample (kept); None where the Python law answers.");
 
   nb::class_<bipedctl::Stretch>(m, "Stretch")

@@ -186,7 +186,6 @@ def test_the_anftsm_twin_is_the_law_at_random_samples_of_both_phases(robot, para
         got = twin.core.compute(phase is Phase.SSP, theta, dtheta, theta_d, dtheta_d, ddtheta_d,
                                 state.D, state.h, state.swing_foot_jacobian,
                                 state.swing_foot_drift, dt_s)  # fmt: skip
-        twin.core.commit()
         ssp, dsp, pending, rate, *internals = twin.core.state()
         values = law.internals()
         named = [values[name] for name in ("S", "switching_gain", "T_eq", "T_au")]
