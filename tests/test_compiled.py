@@ -7,7 +7,9 @@ compiled twin is given the same inputs (the frictional solver the same warm star
 must give the same answer to 1e-10 (relative to the quantity's largest entry, or 1):
 (q⁺, v⁺), each foot's force (and its moment: held, or on a sole through the ankle),
 each point's normal force and status, the landmarks; D, h, the swing foot and the
-center of mass; u_command, u, the layer's status, binding constraint and violation.
+center of mass; u_command, u, the layer's status, binding constraint and violation;
+and, for a law with a compiled twin (the laws quiet stretches run in the core), its
+Tθ and internals, the twin loaded with the law's state before each sample.
 The pairs are checked at the run's end (:class:`Comparisons`). The frictional
 solve must stop where the reference's does, at the scenario's tolerance and iteration
 limit: the same iterations, the same convergence, the same count of unconverged steps.
@@ -45,8 +47,12 @@ import pytest
 import bipedctl as bc
 from bipedctl.actuation import FeasibilityStatus
 from bipedctl.compiled import core
+from bipedctl.controllers.anftsm import ANFTSM, AnftsmTwin
+from bipedctl.controllers.ctc import CTC, CtcTwin
+from bipedctl.controllers.nftsm import NFTSM, NftsmTwin
+from bipedctl.controllers.smc import SMC, SmcTwin
 from bipedctl.hybrid.events import Swap, Touchdown
-from bipedctl.hybrid.stages import Actuation, CompiledActuation
+from bipedctl.hybrid.stages import Actuation, CompiledActuation, Law
 from bipedctl.hybrid.trajectory import PHASE_CODES
 from bipedctl.model import CompiledStanceCoordinates, Phase, StanceCoordinates
 from bipedctl.plant import FrictionalPlant, IdealPlant, Plant
@@ -269,11 +275,35 @@ def shadow_run(scenario: bc.Scenario, seconds: float | None = None) -> ShadowRun
             compare.close("violation", twin.feasibility.violation, result.feasibility.violation)
         return result
 
+    law = loop.controller
+    make_twin = LAW_TWINS.get(type(law))
+    law_twin = None if make_twin is None else make_twin(law)
+
+    def command(stage: Law, observation: Any) -> Any:
+        compare.t_s = loop.t_s
+        assert law_twin is not None
+        law_twin.load()  # the law's state before this sample
+        T_theta = originals[(Law, "command")](stage, observation)
+        state = observation.model.reduced
+        twin_T = law_twin.core.compute(
+            observation.phase is Phase.SSP, observation.theta, observation.dtheta,
+            observation.theta_d, observation.dtheta_d, observation.ddtheta_d, state.D, state.h,
+            state.swing_foot_jacobian, state.swing_foot_drift, observation.dt_s,
+        )  # fmt: skip
+        assert twin_T is not None, "the law's twin refused a sample the law answered"
+        compare.close("law Tθ", twin_T, T_theta)
+        internals = [np.ravel(value) for value in law.internals().values()]
+        if internals:
+            compare.close("law internals", law_twin.core.internals(), np.concatenate(internals))
+        return T_theta
+
     patches = [(cls, "step", step) for cls in plant_types] + [
         (StanceCoordinates, "evaluate", evaluate),
         (StanceCoordinates, "center_of_mass", center_of_mass),
         (Actuation, "actuate", actuate),
     ]
+    if law_twin is not None:  # a law with a compiled twin (quiet stretches) is compared too
+        patches.append((Law, "command", command))
     for cls, name, function in patches:
         originals[(cls, name)] = getattr(cls, name)
         setattr(cls, name, function)
@@ -283,6 +313,15 @@ def shadow_run(scenario: bc.Scenario, seconds: float | None = None) -> ShadowRun
         for (cls, name), function in originals.items():
             setattr(cls, name, function)
     return ShadowRun(compare.check(), trajectory, convergence)
+
+
+#: The laws whose compiled twins quiet stretches run (bipedctl.hybrid.stretch).
+LAW_TWINS: dict[type, Callable[[Any], Any]] = {
+    ANFTSM: AnftsmTwin,
+    NFTSM: NftsmTwin,
+    SMC: SmcTwin,
+    CTC: CtcTwin,
+}
 
 
 FLOOR = [name for name in sorted(bc.shipped_scenarios())
