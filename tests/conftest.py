@@ -140,3 +140,26 @@ def undrawn_figures(monkeypatch: pytest.MonkeyPatch) -> None:
         return path
 
     monkeypatch.setattr(plots, "save", undrawn)
+
+
+@pytest.fixture(autouse=True)
+def _signal_handlers_left_as_found():
+    """A test leaves the signal handlers, and the ignored and blocked signals, as it found them.
+
+    A SIGINT left ignored or blocked would be inherited by every command a later test
+    starts, which would then not stop on Ctrl-C (the process's masks: Linux's /proc).
+    """
+    import signal
+    from pathlib import Path
+
+    status = Path("/proc/self/status")
+
+    def state() -> tuple[dict[int, object], list[str]]:
+        lines = status.read_text().splitlines() if status.exists() else []
+        handlers = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+        return handlers, [line for line in lines if line.startswith(("SigIgn", "SigBlk"))]
+
+    before = state()
+    yield
+    after = state()
+    assert after == before, f"signal handlers or masks changed: {before} -> {after}"

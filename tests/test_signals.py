@@ -29,7 +29,17 @@ from bipedctl.sweeps import load_sweep
 from bipedctl.sweeps.runner import execute_serial
 from bipedctl.sweeps.sweep_spec import runs
 
-COMMAND = [sys.executable, "-m", "bipedctl"]
+#: ``python -m bipedctl`` as a terminal starts it: SIGINT and SIGTERM at their defaults and
+#: no signal blocked, whatever this test process inherited or does in its other threads
+#: (under the full suite a group SIGINT was twice ignored by a sweep that then ran to its
+#: end; the command's signal state at the signal is kept in SIGNAL_STATE for the message).
+COMMAND = [sys.executable, "-c",
+           "import os, signal, sys; signal.pthread_sigmask(signal.SIG_SETMASK, []);"
+           " signal.signal(signal.SIGINT, signal.SIG_DFL);"
+           " signal.signal(signal.SIGTERM, signal.SIG_DFL);"
+           " os.execv(sys.executable,"
+           " [sys.executable, '-m', 'bipedctl', *sys.argv[1:]])"]  # fmt: skip
+SIGNAL_STATE: dict[str, str] = {}
 
 
 def _terminated(
@@ -74,6 +84,10 @@ def _terminated(
         time.sleep(0.02)
     time.sleep(after_s)
     assert process.poll() is None, f"it ended before the signal: {''.join(out)}"
+    status = Path(f"/proc/{process.pid}/status").read_text().splitlines()
+    SIGNAL_STATE["at the signal"] = " ".join(
+        line for line in status if line.startswith(("SigBlk", "SigIgn", "SigCgt"))
+    )
     if group:
         os.killpg(process.pid, signum)
     else:
@@ -189,7 +203,9 @@ def test_a_signal_to_the_whole_group_stops_the_sweep_without_worker_tracebacks(
     argv = ["sweep", "sweep.toml", "--out", "out", "--workers", "1"]
     returned, printed, err = _terminated(argv, tmp_path, 0.1, signum=signum, group=True,
                                          ready=_a_run_finished(tmp_path / "out"))  # fmt: skip
-    assert returned == code, err or f"the sweep ended before the signal: {printed}"
+    assert returned == code, err or (
+        f"the sweep ended after the signal as if it had none ({SIGNAL_STATE}): {printed}"
+    )
     assert "Traceback" not in err and "leaked" not in err and "KeyboardInterrupt" not in err
     assert err.strip().splitlines()[-1].startswith("bipedctl sweep: interrupted")
     stored = _stored_ids(tmp_path / "out")
