@@ -108,6 +108,10 @@ NB_MODULE(_core, m)
     throw nb::python_error();
   m.doc() = "The compiled core of bipedctl: plant steps, kinematics and actuation in C++.";
   m.attr("pinocchio_version") = BIPEDCTL_PINOCCHIO_VERSION;
+  // Stretch.run's end codes (StretchEnd).
+  m.attr("STRETCH_PYTHON_SAMPLE") = static_cast<int>(bipedctl::StretchEnd::python_sample);
+  m.attr("STRETCH_LENGTH") = static_cast<int>(bipedctl::StretchEnd::length);
+  m.attr("STRETCH_STEP_GUARDS") = static_cast<int>(bipedctl::StretchEnd::step_guards);
 
   nb::class_<bipedctl::Landmarks>(m, "Landmarks")
     .def(nb::init<const std::string &, const std::vector<int> &>(), "model_text"_a, "frames"_a)
@@ -564,7 +568,10 @@ NB_MODULE(_core, m)
          double quiet_until_s, long sample, double t_previous_s, const Vector & q,
          const Vector & v, const Matrix & landmarks, bool armed, int status, int binding_code,
          const Vector & window_N, const Matrix & foot_forces_N,
-         nb::ndarray<double, nb::ndim<2>, nb::c_contig, nb::device::cpu> rows) {
+         nb::ndarray<double, nb::ndim<2>, nb::c_contig, nb::device::cpu> rows,
+         Eigen::Ref<Vector> q_out, Eigen::Ref<Vector> v_out, Eigen::Ref<Matrix> landmarks_out,
+         Eigen::Ref<Vector> window_out, Eigen::Ref<Matrix> foot_forces_out,
+         Eigen::Ref<Vector> scalars_out) {
         if (stance != 0 && stance != 1)
           throw nb::value_error("stance is 0 (left) or 1 (right)");
         expect_size("q", q, plant.nq());
@@ -572,8 +579,15 @@ NB_MODULE(_core, m)
         expect_shape("landmarks", landmarks, 3, 2);
         expect_shape("foot_forces_N", foot_forces_N, 2, 2);
         expect_size("feet_down", feet_down, 2);
+        expect_size("q_out", q_out, q.size());
+        expect_size("v_out", v_out, v.size());
+        expect_shape("landmarks_out", landmarks_out, 3, 2);
+        expect_size("window_out", window_out, window_N.size());
+        expect_shape("foot_forces_out", foot_forces_out, 2, 2);
+        expect_size("scalars_out", scalars_out, 6);
         if (window_N.size() < 1)
-          throw nb::value_error("window_N is empty");
+          throw nb::value_error(
+            "window_N has no sample: give the sensors' debounce window (at least one sample)");
         for (const auto * reference : {&ref_theta, &ref_dtheta, &ref_ddtheta})
           if (reference->cols() != 5 || reference->rows() != ref_theta.rows() || reference->rows() < 1)
             throw nb::value_error("the reference's θ, θ̇, θ̈ are N × 5 arrays of one N ≥ 1");
@@ -590,20 +604,28 @@ NB_MODULE(_core, m)
         const bipedctl::StretchEnd end = self.run(
           plant, law, phase, ref_theta, ref_dtheta, ref_ddtheta, ref_hip, ref_foot, plan_id,
           binding_codes, max_samples, t_end_s, quiet_until_s, state, log);
-        return nb::make_tuple(
-          static_cast<int>(end), state.sample, state.t_previous_s, out(state.q), out(state.v),
-          out(state.landmarks), state.armed, state.status, state.binding_code,
-          out(state.window_N), out(state.foot_forces_N));
+        // Into the caller's buffers: whatever Python raises once this returns (a Ctrl-C
+        // that came during the stretch), what the stretch did can still be handed back.
+        q_out = state.q;
+        v_out = state.v;
+        landmarks_out = state.landmarks;
+        window_out = state.window_N;
+        foot_forces_out = state.foot_forces_N;
+        scalars_out << static_cast<double>(end), static_cast<double>(state.sample),
+          state.t_previous_s, state.armed ? 1.0 : 0.0, static_cast<double>(state.status),
+          static_cast<double>(state.binding_code);
       },
       "plant"_a, "law"_a, "ssp"_a, "stance"_a, "phase_start_s"_a, "stance_anchor_z_m"_a,
       "header_phase"_a, "header_side"_a, "header_step"_a, "feet_down"_a, "moment_map"_a,
       "first_sample"_a, "ref_theta"_a, "ref_dtheta"_a, "ref_ddtheta"_a, "ref_hip"_a,
       "ref_foot"_a, "plan_id"_a, "binding_codes"_a, "max_samples"_a, "t_end_s"_a,
       "quiet_until_s"_a, "sample"_a, "t_previous_s"_a, "q"_a, "v"_a, "landmarks"_a, "armed"_a,
-      "status"_a, "binding_code"_a, "window_N"_a, "foot_forces_N"_a, "rows"_a,
-      "Quiet samples from this state: (end, sample, t_previous_s, q, v, landmarks, armed,"
-      " status, binding_code, window_N, foot_forces_N); end 0: the next sample is Python's, 1:"
-      " max_samples run, 2: the last sample's step guards fire (Python applies them).");
+      "status"_a, "binding_code"_a, "window_N"_a, "foot_forces_N"_a, "rows"_a, "q_out"_a,
+      "v_out"_a, "landmarks_out"_a, "window_out"_a, "foot_forces_out"_a, "scalars_out"_a,
+      "Quiet samples from this state, the state they end in written into the *_out buffers"
+      " (scalars_out: end, sample, t_previous_s, armed, status, binding_code); end 0: the next"
+      " sample is Python's, 1: max_samples run, 2: the last sample's step guards fire (Python"
+      " applies them).");
 
   m.def(
     "terminal_sliding_torque",

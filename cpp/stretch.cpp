@@ -6,6 +6,7 @@
 #include <cmath>
 #include <limits>
 #include <stdexcept>
+#include <string>
 
 #include <Eigen/LU>
 
@@ -282,6 +283,24 @@ namespace bipedctl
     Eigen::Ref<Matrix> rows) const
   {
     const StretchSetup & k = setup_;
+    const Eigen::Index nq = plant.nq(), nv = plant.nv(), points = plant.point_forces.rows();
+    const Eigen::Index actuators = k.selection.cols();
+    // Log.fields, then the law's internals: a row must fill the log exactly.
+    const Eigen::Index width = 6 + nq + nv + 6 * 5 + 2 * actuators + 2 + 6 + 2 + 2 + 4 + 2
+                               + 3 * points + law.internals_size();
+    if (rows.cols() != width)
+      throw std::invalid_argument(
+        "the log's rows are " + std::to_string(rows.cols()) + " wide, a stretch's "
+        + std::to_string(width) + ": the law's internals() must be its twin's ("
+        + std::to_string(law.internals_size()) + " numbers)");
+    if (k.selection.rows() != nv || k.theta_of_q[0].cols() != nv || k.theta_of_q[1].cols() != nv
+        || phase.moment_map.rows() != 2 || phase.moment_map.cols() != actuators)
+      throw std::invalid_argument(
+        "the stretch's maps do not fit the plant (nv = " + std::to_string(nv)
+        + "): build the stretch from this loop's coordinates and selection");
+    if (actuation_->takes_plans() && (plan_id < 0 || plan_id >= static_cast<int>(actuation_->plans())))
+      throw std::invalid_argument(
+        "plan_id is " + std::to_string(plan_id) + ", expected an id add_plan returned");
     const int stance = phase.stance, swing = 1 - stance;
     const int sensed_row = phase.ssp ? swing : stance; // PhaseMachine.at_sample's reading
     const double inf = std::numeric_limits<double>::infinity();
@@ -306,6 +325,10 @@ namespace bipedctl
           return StretchEnd::python_sample;
       }
       else if (window.maxCoeff() - k.touchdown_force_N <= 0.0)
+        return StretchEnd::python_sample;
+      // _integrate's timed guard (DSP's end) splits the step: Python's (it depends on t
+      // alone, so it is asked before the sample's work).
+      if (!phase.ssp && phase.phase_start_s + k.dsp_duration_s - t <= k.plant_dt_s + 1e-12)
         return StretchEnd::python_sample;
       const Vector theta = k.theta_of_q[stance] * state.q + k.theta_offset[stance];
       const Vector dtheta = k.theta_of_q[stance] * state.v;
@@ -334,15 +357,16 @@ namespace bipedctl
       {
         if (actuated.status == 2 && state.status != 2) // an infeasible stretch begins: an event
           return StretchEnd::python_sample;
+        if (actuated.binding >= static_cast<int>(binding_codes.size()))
+          throw std::invalid_argument(
+            "binding_codes has " + std::to_string(binding_codes.size())
+            + " codes, the plan binds constraint " + std::to_string(actuated.binding)
+            + ": give one code per constraint the plan names");
         binding_code = actuated.binding < 0 ? -1 : binding_codes[static_cast<std::size_t>(actuated.binding)];
         if (binding_code == -2) // a constraint that has not bound before: Python names it
           return StretchEnd::python_sample;
         status = actuated.status;
       }
-      // _integrate: the timed guard (DSP's end) splits the step: Python's.
-      const double t_sub = t;
-      if (!phase.ssp && phase.phase_start_s + k.dsp_duration_s - t_sub <= k.plant_dt_s + 1e-12)
-        return StretchEnd::python_sample;
       // From here the sample is run whole.
       law.commit();
       const Vector tau = k.selection * actuated.u;
@@ -379,8 +403,6 @@ namespace bipedctl
       put(plant.point_status);
       law.write_internals(row);
       row += law.internals_size();
-      if (row != rows.row(n).data() + rows.cols())
-        throw std::runtime_error("a stretch's log row does not fill the log's width");
       state.window_N = window;
       state.status = status;
       state.binding_code = binding_code;

@@ -234,3 +234,57 @@ def test_a_stateless_twin_is_its_law_at_random_samples_of_both_phases(robot, nam
         for value, reference in pairs:
             scale = max(1.0, float(np.max(np.abs(reference))))
             assert np.max(np.abs(value - reference)) <= 1e-12 * scale
+
+
+def test_a_sensed_guard_added_to_the_table_turns_the_stretches_off(monkeypatch) -> None:
+    """An edge the core does not evaluate keeps every sample in Python.
+
+    Here a second SSP state guard; the check reads the phase machine's own table.
+    """
+    from bipedctl.hybrid import phase_table as phase
+
+    touchdown = next(t for t in phase.TRANSITIONS if t.guard == "swing_foot_height_m")
+    sensed = dataclasses.replace(touchdown, contacts=("sensed",))
+    monkeypatch.setattr(phase, "TRANSITIONS", (*phase.TRANSITIONS, sensed))
+    walk = bc.load_scenario("paper-walk-physical")
+    simulator = Simulator(
+        dataclasses.replace(walk, simulation=dataclasses.replace(walk.simulation, steps=1))
+    )
+    simulator.run()
+    assert simulator.loop.stretch is not None and simulator.loop.stretch.samples_run == 0
+
+
+@pytest.mark.parametrize("after_s", [0.05, 0.15])
+def test_ctrl_c_during_a_stretch_keeps_every_sample_it_ran(after_s: float) -> None:
+    """An interrupt raised as the core returns: the loop, its log and its plant agree.
+
+    Without disturbances the plant steps once a sample, so its step count is the logged
+    samples; the partial run is the full run's start, and the loop's state its next q.
+    """
+    import signal
+
+    from bipedctl.errors import RunInterrupted
+
+    walk = bc.load_scenario("paper-walk-physical")
+    quiet = dataclasses.replace(walk, events=dataclasses.replace(walk.events, payloads=(),
+                                                                 torques=()))  # fmt: skip
+    full = Simulator(quiet).run()
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGALRM, interrupt)
+    simulator = Simulator(quiet)
+    try:
+        signal.setitimer(signal.ITIMER_REAL, after_s)
+        with pytest.raises(RunInterrupted) as stopped:
+            simulator.run()
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0.0)
+        signal.signal(signal.SIGALRM, previous)
+    partial, loop = stopped.value.trajectory, simulator.loop
+    n = len(partial)
+    assert 0 < n < len(full)
+    assert loop.samples == n and loop.plant.compiled_stepper.steps == n
+    np.testing.assert_array_equal(partial.q, full.q[:n])
+    np.testing.assert_array_equal(loop.state[0], full.q[n])

@@ -239,9 +239,9 @@ class AnftsmTwin:
         compiled = core()
         assert compiled is not None, "use_compiled_core(True) is said only by a compiled loop"
         self.law = law
-        surfaces = [law.surfaces[phase] for phase in (Phase.SSP, Phase.DSP)]
+        surfaces = [law.surfaces[phase].parameters for phase in (Phase.SSP, Phase.DSP)]
         self.core = compiled.AnftsmTwin(
-            *([s.alpha, s.beta, s.w1, s.w2, s.rate_floor, s.error_floor] for s in surfaces),
+            *surfaces,
             law.w["ssp"], law.w["dsp"], law.xi["ssp"], law.xi["dsp"], law.eps["ssp"],
             law.eps["dsp"], law.boundary_layer or 0.0, law.shared_estimates,
         )  # fmt: skip

@@ -112,8 +112,9 @@ class Controller(ABC):
 
         On the compiled core a frictional run hands the samples where no guard can fire
         to the core whole (:mod:`bipedctl.hybrid.stretch`), which needs the law there
-        too: ANFTSM returns its twin once ``use_compiled_core(True)`` was said. Every
-        other law (and a plug-in) keeps this default, and its samples stay in Python.
+        too: ANFTSM, NFTSM, SMC and CTC return their twins once ``use_compiled_core(True)``
+        was said (and not for a subclass that computes otherwise: :func:`computes_as`).
+        PD and a plug-in keep this default, and their samples stay in Python.
         """
         return None
 

@@ -124,6 +124,11 @@ class TerminalSurface:
                 stacklevel=4,
             )
 
+    @property
+    def parameters(self) -> list[float]:
+        """(α, β, w₁, w₂, rate_floor, error_floor): the surface as the compiled twins take it."""
+        return [self.alpha, self.beta, self.w1, self.w2, self.rate_floor, self.error_floor]
+
     def overflow(self, error_rad: float, rate_rad_per_s: float) -> ControllerError:
         """The error for a power of (27)–(30) that overflows at e, ė: the state has diverged."""
         return ControllerError(

@@ -141,12 +141,16 @@ class ClosedLoop:
         setup: The scenario's resolved parts.
         controller: The law (not reset here: :meth:`begin` and :meth:`start` do).
         log: Keep a log of every sample (for a Trajectory); a held loop needs none.
+        stretches: Let :meth:`run_quietly` run quiet stretches in the compiled core
+            (:mod:`~bipedctl.hybrid.stretch`), where the loop can have them.
 
     Attributes:
         plant: The plant (a payload replaces it by one with the heavier robot).
         machine: The phase machine.
         sensors, observer, law, actuation, disturbances: The stages.
         samples: Control samples stepped since the last begin/start.
+        stretch: The loop's :class:`~bipedctl.hybrid.stretch.QuietStretch`, or None.
+        ankle_map: (2 × actuators) the ankle torque a point foot's ground takes.
     """
 
     def __init__(
@@ -286,7 +290,7 @@ class ClosedLoop:
     def resume_after_stretch(
         self, q: np.ndarray, v: np.ndarray, samples: int, t_previous_s: float
     ) -> None:
-        """The state a quiet stretch ended in: (q, v) before sample ``samples``."""
+        """The state a quiet stretch ended in: (q, v) before sample ``samples`` (its use only)."""
         self._state = (q, v)
         self.samples = samples
         self._t_previous_s = t_previous_s

@@ -3,7 +3,8 @@ r"""Quiet stretches: the control samples where nothing can happen, run whole in 
 Most samples of a walk change nothing discrete: no guard fires, no event is due,
 the feasibility layer keeps its plan. On the compiled core, for a frictional plant
 and a law with a compiled twin (:meth:`~bipedctl.controllers.Controller.compiled_twin`:
-ANFTSM's), :class:`QuietStretch` hands such samples to the core in one call
+ANFTSM's, NFTSM's, SMC's and CTC's), :class:`QuietStretch` hands such samples to the core
+in one call
 (``cpp/stretch.cpp``), which makes each of them as :meth:`ClosedLoop.step
 <bipedctl.hybrid.closed_loop.ClosedLoop.step>` would: the sampled guards on the foot
 sensors, θ = A q + c, the reference, the reduced model, the law, the actuation and
@@ -24,10 +25,13 @@ sample in Python.
 from __future__ import annotations
 
 from types import ModuleType
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NamedTuple
+
+import numpy as np
 
 from bipedctl.controllers.base import CompiledTwin
-from bipedctl.hybrid.phase_table import TRANSITIONS, GuardKind, transitions_from
+from bipedctl.hybrid.phase_machine import PhaseMachine
+from bipedctl.hybrid.phase_table import GuardKind
 from bipedctl.hybrid.references import PhaseReference
 from bipedctl.hybrid.stages import CompiledActuation
 from bipedctl.hybrid.trajectory import PHASE_CODES, SIDE_CODES
@@ -50,8 +54,6 @@ CORE_GUARDS: dict[tuple[Phase, GuardKind], frozenset[str]] = {
     (Phase.DSP, "step"): frozenset({"fall_margin"}),
 }
 
-_STANCE_INDEX = {side: index for index, side in enumerate(SIDES)}
-
 
 class QuietStretch:
     """A closed loop's quiet samples in the compiled core (module docstring).
@@ -70,6 +72,9 @@ class QuietStretch:
         self.twin = twin
         self._core = core
         self._stretch: Any = None  # built at the first run: the phase machine's constants
+        self._out: _Buffers | None = None
+        self._checked: PhaseMachine | None = None
+        self._table_ok = False
         #: Samples run in the core so far (over every run of the loop).
         self.samples_run = 0
 
@@ -97,18 +102,19 @@ class QuietStretch:
             return 0
         assert isinstance(plant, FrictionalPlant) and isinstance(actuation, CompiledActuation)
         plan = actuation.registered_plan(machine.phase, machine.stance)
-        if plan is None:
+        if plan is None or not self._table_is_the_cores(machine):
             return 0
         stretch = self._stretch or self.build()
         self.twin.load()
-        ssp = machine.phase is Phase.SSP
         feet_down = machine.feet_down
         sensors = loop.sensors
         start = loop.samples
-        end, sample, t_previous, q, v, landmarks, armed, status, binding, window, forces = (
+        out = self._buffers(loop)
+        out.scalars[1] = start  # no sample ran, whatever stops the call
+        try:
             stretch.run(
-                plant.compiled_stepper, self.twin.core, ssp, _STANCE_INDEX[machine.stance],
-                machine.phase_start_s, machine.stance_anchor_z,
+                plant.compiled_stepper, self.twin.core, machine.phase is Phase.SSP,
+                SIDES.index(machine.stance), machine.phase_start_s, machine.stance_anchor_z,
                 float(PHASE_CODES[machine.phase.value]), float(SIDE_CODES[machine.stance]),
                 float(machine.step_index), feet_down.astype(float),
                 loop.ankle_map * feet_down[:, None], reference.first_sample, reference.theta,
@@ -116,25 +122,55 @@ class QuietStretch:
                 plan[1], max_samples, machine.t_end_s, loop.disturbances.quiet_until_s, start,
                 loop.t_previous_s, *loop.state, machine.landmarks, machine.armed,
                 actuation.status, actuation.binding_code, sensors.window_N,
-                sensors.foot_forces_N, log.rows,
-            )
-        )  # fmt: skip
-        ran = int(sample - start)
+                sensors.foot_forces_N, log.rows, out.q, out.v, out.landmarks, out.window,
+                out.foot_forces, out.scalars,
+            )  # fmt: skip
+        finally:  # a Ctrl-C raised as the call returns: the samples it ran are kept
+            ran = self._hand_back(out, start)
+        return ran
+
+    def _hand_back(self, out: _Buffers, start: int) -> int:
+        """The state a stretch ended in, into the loop and its stages; how many samples ran."""
+        end, sample, t_previous, armed, status, binding = out.scalars.tolist()
+        ran = int(sample) - start
         if ran == 0:
             return 0
+        loop = self.loop
+        machine, plant, log, actuation = loop.machine, loop.plant, loop.log, loop.actuation
+        assert log is not None and isinstance(actuation, CompiledActuation)
+        assert isinstance(plant, FrictionalPlant)
+        q, v = out.q.copy(), out.v.copy()
         self.samples_run += ran
-        loop.resume_after_stretch(q, v, sample, t_previous)
-        log.count = sample
-        machine.landmarks, machine.armed = landmarks, bool(armed)
-        sensors.window_N[:] = window
-        sensors.foot_forces_N = forces
-        actuation.status, actuation.binding_code = status, binding
+        loop.resume_after_stretch(q, v, int(sample), t_previous)
+        log.count = int(sample)
+        machine.landmarks, machine.armed = out.landmarks.copy(), bool(armed)
+        loop.sensors.window_N[:] = out.window
+        loop.sensors.foot_forces_N = out.foot_forces.copy()
+        actuation.status, actuation.binding_code = int(status), int(binding)
         plant.stepped_in_core(q)
         self.twin.store()
-        if end == _STEP_GUARDS:  # a fall after the last sample's step: the machine's to apply
-            t_sub = (sample - 1) * loop.control_period_s + loop.setup.plant_dt_s
+        if end == self._core.STRETCH_STEP_GUARDS:  # a fall after the last sample's step
+            t_sub = (int(sample) - 1) * loop.control_period_s + loop.setup.plant_dt_s
             machine.after_step(t_sub, plant, q, v)
         return ran
+
+    def _table_is_the_cores(self, machine: PhaseMachine) -> bool:
+        """Whether ``machine``'s sensed guards are the ones the core evaluates (CORE_GUARDS)."""
+        if self._checked is not machine:
+            table = {key: frozenset(edge.guard for edge in machine.machine[key])
+                     for key in CORE_GUARDS}  # fmt: skip
+            self._checked, self._table_ok = machine, table == CORE_GUARDS
+        return self._table_ok
+
+    def _buffers(self, loop: ClosedLoop) -> _Buffers:
+        q, v = loop.state
+        window = loop.sensors.window_N
+        out = self._out
+        if out is None or len(out.q) != len(q) or len(out.window) != len(window):
+            out = _Buffers(np.empty(len(q)), np.empty(len(v)), np.empty((3, 2)),
+                           np.empty(len(window)), np.empty((2, 2)), np.empty(6))  # fmt: skip
+            self._out = out
+        return out
 
     def build(self) -> Any:
         """Hand the loop's maps and its phase machine's thresholds to the core (first run)."""
@@ -155,7 +191,15 @@ class QuietStretch:
         return self._stretch
 
 
-_STEP_GUARDS = 2  # cpp/stretch.hpp StretchEnd::step_guards
+class _Buffers(NamedTuple):
+    """Where the core writes the state a stretch ends in (kept across stretches)."""
+
+    q: np.ndarray
+    v: np.ndarray
+    landmarks: np.ndarray
+    window: np.ndarray
+    foot_forces: np.ndarray
+    scalars: np.ndarray  # end, sample, t_previous_s, armed, status, binding code
 
 
 def quiet_stretch(loop: ClosedLoop) -> QuietStretch | None:
@@ -163,8 +207,8 @@ def quiet_stretch(loop: ClosedLoop) -> QuietStretch | None:
 
     A stretch needs the compiled core, a frictional plant stepped by it (the class
     itself: a subclass may change what a step does), one plant step per control
-    period, sensors without noise, a law with a compiled twin and a phase table whose
-    sensed guards are the core's (:data:`CORE_GUARDS`).
+    period, sensors without noise and a law with a compiled twin; each run also needs
+    a phase machine whose sensed guards are the core's (:data:`CORE_GUARDS`).
     """
     setup = loop.setup
     if setup.core is None or setup.substeps != 1 or not loop.sensors.quiet:
@@ -176,11 +220,6 @@ def quiet_stretch(loop: ClosedLoop) -> QuietStretch | None:
         return None
     twin = loop.controller.compiled_twin()
     if twin is None:
-        return None
-    table = {(phase, kind): frozenset(edge.guard for edge in
-                                      transitions_from(phase, kind, "sensed", TRANSITIONS))
-             for phase, kind in CORE_GUARDS}  # fmt: skip
-    if table != CORE_GUARDS:
         return None
     return QuietStretch(loop, twin, setup.core)
 

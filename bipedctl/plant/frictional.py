@@ -541,9 +541,11 @@ class FrictionalPlant(Plant):
         Its last step's point forces and statuses, the feet's forces and moments and the
         landmarks at q become this plant's, as :meth:`step` would have left them.
         """
-        stepper = self.contacts.stepper  # type: ignore[union-attr]
-        self.point_forces_N = stepper.point_forces
-        self.point_status = stepper.point_status
+        contacts = self.contacts
+        assert isinstance(contacts, CompiledCoulombContacts)
+        stepper = contacts.stepper
+        self.point_forces_N = contacts.point_forces_N = stepper.point_forces
+        self.point_status = contacts.point_status = stepper.point_status
         self._reported = (stepper.foot_forces, stepper.foot_moments)
         self.remember_landmarks(q, stepper.landmarks)
 
