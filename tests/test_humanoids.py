@@ -207,7 +207,7 @@ def _overrides(text: str) -> set[str]:
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", HUMANOIDS)
-def test_import_reproduces_the_shipped_spec(shipped, name):
+def test_import_reproduces_the_shipped_spec(shipped, name, tmp_path):
     """The same file, or the same spec but for the keys whose override it documents."""
     source = Path(shipped(name).spec.source)
     shipped = load_spec(source)
@@ -216,12 +216,11 @@ def test_import_reproduces_the_shipped_spec(shipped, name):
     overrides = _overrides(source.read_text())
     if not overrides:
         assert source.read_text() == text
-    path = source.parent / f".{name}.imported.toml"
-    try:
-        path.write_text(text)
-        fresh = load_spec(path)
-    finally:
-        path.unlink()
+    # Read from a folder of its own: a file beside the shipped specs would be seen by any
+    # test listing them meanwhile (the spec's relative paths are compared as written).
+    path = tmp_path / f"{name}.toml"
+    path.write_text(text)
+    fresh = load_spec(path)
     differ = {f for f in shipped.__dataclass_fields__ if f != "source"
               and getattr(shipped, f) != getattr(fresh, f)}  # fmt: skip
     assert differ == overrides
