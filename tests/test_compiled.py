@@ -47,10 +47,6 @@ import pytest
 import bipedctl as bc
 from bipedctl.actuation import FeasibilityStatus
 from bipedctl.compiled import core
-from bipedctl.controllers.anftsm import ANFTSM, AnftsmTwin
-from bipedctl.controllers.ctc import CTC, CtcTwin
-from bipedctl.controllers.nftsm import NFTSM, NftsmTwin
-from bipedctl.controllers.smc import SMC, SmcTwin
 from bipedctl.hybrid.events import Swap, Touchdown
 from bipedctl.hybrid.stages import Actuation, CompiledActuation, Law
 from bipedctl.hybrid.trajectory import PHASE_CODES
@@ -276,8 +272,9 @@ def shadow_run(scenario: bc.Scenario, seconds: float | None = None) -> ShadowRun
         return result
 
     law = loop.controller
-    make_twin = LAW_TWINS.get(type(law))
-    law_twin = None if make_twin is None else make_twin(law)
+    law.use_compiled_core(True)  # the twin a compiled loop's stretches would run
+    law_twin = law.compiled_twin()
+    law.use_compiled_core(False)  # and the reference for this Python-path run
 
     def command(stage: Law, observation: Any) -> Any:
         compare.t_s = loop.t_s
@@ -313,15 +310,6 @@ def shadow_run(scenario: bc.Scenario, seconds: float | None = None) -> ShadowRun
         for (cls, name), function in originals.items():
             setattr(cls, name, function)
     return ShadowRun(compare.check(), trajectory, convergence)
-
-
-#: The laws whose compiled twins quiet stretches run (bipedctl.hybrid.stretch).
-LAW_TWINS: dict[type, Callable[[Any], Any]] = {
-    ANFTSM: AnftsmTwin,
-    NFTSM: NftsmTwin,
-    SMC: SmcTwin,
-    CTC: CtcTwin,
-}
 
 
 FLOOR = [name for name in sorted(bc.shipped_scenarios())

@@ -150,7 +150,6 @@ class ClosedLoop:
         sensors, observer, law, actuation, disturbances: The stages.
         samples: Control samples stepped since the last begin/start.
         stretch: The loop's :class:`~bipedctl.hybrid.stretch.QuietStretch`, or None.
-        ankle_map: (2 × actuators) the ankle torque a point foot's ground takes.
     """
 
     def __init__(
@@ -177,9 +176,8 @@ class ClosedLoop:
         )  # fmt: skip
         self.disturbances = Disturbances(scenario.events)
         self.selection = setup.coords["left"].actuator_selection
-        #: (2 × actuators): the ankle torque a point foot's ground takes while it is down.
-        self.ankle_map = virtual_ankle_map(setup.nominal)
-        self._moment_map: tuple[np.ndarray | None, np.ndarray] = (None, self.ankle_map)
+        self._ankle_map = virtual_ankle_map(setup.nominal)
+        self._moment_map: tuple[np.ndarray | None, np.ndarray] = (None, self._ankle_map)
         self._keeps_log = log
         self.plant: Plant = setup.make_plant()
         self._plant_is_fresh = True  # the first begin/start uses it, later ones build anew
@@ -481,11 +479,8 @@ class ClosedLoop:
     ) -> tuple[np.ndarray, np.ndarray]:
         """Log sample n with the first plant step's contact data; returns (forces, moments)."""
         plant = self.plant
-        feet_down = self.machine.feet_down
-        if self._moment_map[0] is not feet_down:  # the virtual ankles of the feet down
-            self._moment_map = (feet_down, self.ankle_map * feet_down[:, None])
         forces = plant.foot_forces_N()
-        moments = plant.foot_moments_Nm() + self._moment_map[1].dot(u)
+        moments = plant.foot_moments_Nm() + self.moment_map().dot(u)
         if self.log is not None:
             row += [forces.ravel(), moments, plant.point_forces_N.ravel(), plant.point_status]
             try:
@@ -494,6 +489,13 @@ class ClosedLoop:
                 raise CommandError(f"internals() raised {exc!r}", exc) from exc
             self.log.record(n, row, internals)
         return forces, moments
+
+    def moment_map(self) -> np.ndarray:
+        """(2 × actuators): the ground moment the virtual ankles of the feet down take, per u."""
+        feet_down = self.machine.feet_down
+        if self._moment_map[0] is not feet_down:  # kept until the feet down change
+            self._moment_map = (feet_down, self._ankle_map * feet_down[:, None])
+        return self._moment_map[1]
 
     # -- construction ---------------------------------------------------------------------
 

@@ -117,7 +117,7 @@ class QuietStretch:
                 SIDES.index(machine.stance), machine.phase_start_s, machine.stance_anchor_z,
                 float(PHASE_CODES[machine.phase.value]), float(SIDE_CODES[machine.stance]),
                 float(machine.step_index), feet_down.astype(float),
-                loop.ankle_map * feet_down[:, None], reference.first_sample, reference.theta,
+                loop.moment_map(), reference.first_sample, reference.theta,
                 reference.dtheta, reference.ddtheta, reference.hip_m, reference.foot_m, plan[0],
                 plan[1], max_samples, machine.t_end_s, loop.disturbances.quiet_until_s, start,
                 loop.t_previous_s, *loop.state, machine.landmarks, machine.armed,
